@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Idempotent installer for every tool the project needs. Skips what is present.
+# Usage: scripts/install-tools.sh [wasm] [browser]
+#   wasm    : wasm32 target, wasm-bindgen-cli, wasm-pack, trunk, binaryen (wasm-opt)
+#   browser : Debian chromium + npm playwright-core (for the browser test)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export PATH="$HOME/.cargo/bin:$PATH"
+
+WASM_BINDGEN_VERSION=0.2.130
+TRUNK_VERSION='~0.21'
+BINARYEN_VERSION=123.0.0
+
+log() { printf '\033[1;34m[install]\033[0m %s\n' "$*"; }
+
+want_wasm=0; want_browser=0
+for a in "$@"; do
+  case "$a" in
+    wasm) want_wasm=1 ;;
+    browser) want_browser=1 ;;
+    *) echo "unknown component: $a" >&2; exit 2 ;;
+  esac
+done
+
+if [ "$want_wasm" = 1 ]; then
+  if ! rustup target list --installed | grep -q '^wasm32-unknown-unknown$'; then
+    log "adding rust target wasm32-unknown-unknown"
+    rustup target add wasm32-unknown-unknown
+  fi
+  # wasm-bindgen-cli must match the wasm-bindgen crate exactly; --locked fails (a locked dep is gone).
+  if ! wasm-bindgen --version 2>/dev/null | grep -q "$WASM_BINDGEN_VERSION"; then
+    log "installing wasm-bindgen-cli $WASM_BINDGEN_VERSION"
+    cargo install wasm-bindgen-cli --version "$WASM_BINDGEN_VERSION" --force
+  fi
+  if ! command -v wasm-pack >/dev/null; then
+    log "installing wasm-pack"
+    cargo install wasm-pack
+  fi
+  # trunk 0.22 needs a newer rustc than these machines have.
+  if ! trunk --version 2>/dev/null | grep -q ' 0\.21\.'; then
+    log "installing trunk $TRUNK_VERSION"
+    cargo install --locked trunk --version "$TRUNK_VERSION" --force
+  fi
+  # Debian's binaryen (v108) emits broken modules; use the npm build pinned in package.json.
+  if ! [ -x node_modules/.bin/wasm-opt ] || ! node_modules/.bin/wasm-opt --version | grep -q 'version_123'; then
+    log "installing npm dev tools (binaryen $BINARYEN_VERSION)"
+    npm install --no-audit --no-fund
+  fi
+fi
+
+if [ "$want_browser" = 1 ]; then
+  if ! [ -x /usr/bin/chromium ]; then
+    log "installing Debian chromium"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  fi
+  if ! [ -d node_modules/playwright-core ]; then
+    log "installing npm dev tools (playwright-core; it never downloads a browser)"
+    npm install --no-audit --no-fund
+  fi
+fi

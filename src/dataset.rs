@@ -1,0 +1,300 @@
+//! The pose dataset file written by `trainer import` (format in `docs/formats.md`).
+//!
+//! Frames of all clips are stored back to back; clip ranges keep training rollouts inside a clip.
+
+use crate::pose::PoseLayout;
+use crate::skeleton::Skeleton;
+use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
+use serde::{Deserialize, Serialize};
+
+pub const FORMAT: &str = "mvae-dataset/1";
+
+/// Features whose standard deviation is below this are treated as constant (divide by 1 instead).
+pub const STD_FLOOR: f32 = 1e-4;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Clip {
+    pub name: String,
+    /// Frame range `[start, end)` in the dataset's frames.
+    #[serde(skip)]
+    pub start: usize,
+    #[serde(skip)]
+    pub end: usize,
+    pub content: Option<String>,
+    pub style: Option<String>,
+    /// True for the left/right mirrored copy of a source clip.
+    pub mirrored: bool,
+}
+
+impl Clip {
+    pub fn len(&self) -> usize {
+        self.end - self.start
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.end == self.start
+    }
+}
+
+/// Per-feature z-score statistics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Normalisation {
+    pub mean: Vec<f32>,
+    pub std: Vec<f32>,
+}
+
+impl Normalisation {
+    /// Mean and standard deviation over rows of `frames` (`dim` wide), with [`STD_FLOOR`].
+    pub fn from_frames(frames: &[f32], dim: usize) -> Self {
+        let n = (frames.len() / dim).max(1) as f64;
+        let mut sum = vec![0f64; dim];
+        let mut sq = vec![0f64; dim];
+        for row in frames.chunks_exact(dim) {
+            for (k, v) in row.iter().enumerate() {
+                sum[k] += *v as f64;
+                sq[k] += (*v as f64) * (*v as f64);
+            }
+        }
+        let mean: Vec<f32> = sum.iter().map(|s| (s / n) as f32).collect();
+        let std = (0..dim)
+            .map(|k| {
+                let var = (sq[k] / n - (sum[k] / n).powi(2)).max(0.0);
+                let s = var.sqrt() as f32;
+                if s < STD_FLOOR {
+                    1.0
+                } else {
+                    s
+                }
+            })
+            .collect();
+        Self { mean, std }
+    }
+
+    pub fn normalise(&self, x: &mut [f32]) {
+        let d = self.mean.len();
+        for (k, v) in x.iter_mut().enumerate() {
+            *v = (*v - self.mean[k % d]) / self.std[k % d];
+        }
+    }
+
+    pub fn denormalise(&self, x: &mut [f32]) {
+        let d = self.mean.len();
+        for (k, v) in x.iter_mut().enumerate() {
+            *v = *v * self.std[k % d] + self.mean[k % d];
+        }
+    }
+
+    pub fn write(&self, w: &mut TensorFileWriter) {
+        w.f32("mean", &[self.mean.len()], &self.mean).f32("std", &[self.std.len()], &self.std);
+    }
+
+    pub fn read(f: &TensorFile, dim: usize) -> Result<Self> {
+        let mean = f.f32_shaped("mean", &[dim])?.data.clone();
+        let std = f.f32_shaped("std", &[dim])?.data.clone();
+        if std.iter().any(|s| !(*s > 0.0)) {
+            return Err(FileError::Invalid("std must be positive".into()));
+        }
+        Ok(Self { mean, std })
+    }
+}
+
+impl Skeleton {
+    pub fn write(&self, w: &mut TensorFileWriter) {
+        let parents: Vec<i64> = self.parents.iter().map(|p| *p as i64).collect();
+        w.i64("parents", &[parents.len()], &parents)
+            .f32("bone_lengths", &[self.bone_lengths.len()], &self.bone_lengths)
+            .meta_json("joint_names", &self.names);
+    }
+
+    pub fn read(f: &TensorFile) -> Result<Self> {
+        let names: Vec<String> = f.meta_json("joint_names")?;
+        let j = names.len();
+        let parents = f.i64("parents")?;
+        if parents.shape != [j] {
+            return Err(FileError::Shape { name: "parents".into(), got: parents.shape.clone(), expected: vec![j] });
+        }
+        let parents: Vec<i32> = parents.data.iter().map(|p| *p as i32).collect();
+        if parents.iter().enumerate().any(|(i, p)| *p >= i as i32 || *p < -1) {
+            return Err(FileError::Invalid("each joint's parent must come before it".into()));
+        }
+        let bone_lengths = f.f32_shaped("bone_lengths", &[j])?.data.clone();
+        Ok(Self { names, parents, bone_lengths })
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct LayoutMeta {
+    dim: usize,
+    joints: usize,
+    blocks: Vec<(String, usize, usize)>,
+}
+
+pub fn write_layout(w: &mut TensorFileWriter, layout: &PoseLayout) {
+    let blocks = layout.blocks().into_iter().map(|(n, r)| (n.to_string(), r.start, r.end)).collect();
+    w.meta_json("layout", &LayoutMeta { dim: layout.dim(), joints: layout.joints, blocks });
+}
+
+pub fn read_layout(f: &TensorFile) -> Result<PoseLayout> {
+    let m: LayoutMeta = f.meta_json("layout")?;
+    let layout = PoseLayout::new(m.joints);
+    if layout.dim() != m.dim {
+        return Err(FileError::BadMeta { key: "layout".into(), msg: format!("dim {} != 3 + 12 * {}", m.dim, m.joints) });
+    }
+    Ok(layout)
+}
+
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    pub layout: PoseLayout,
+    pub skeleton: Skeleton,
+    /// `[num_frames, layout.dim()]`, row major.
+    pub frames: Vec<f32>,
+    pub clips: Vec<Clip>,
+    pub norm: Normalisation,
+    pub fps: f32,
+}
+
+impl Dataset {
+    /// Assemble from clips of feature rows; computes the normalisation.
+    pub fn new(layout: PoseLayout, skeleton: Skeleton, clips: Vec<(Clip, Vec<Vec<f32>>)>, fps: f32) -> Self {
+        let mut frames = Vec::new();
+        let mut out = Vec::new();
+        for (mut clip, rows) in clips {
+            clip.start = frames.len() / layout.dim();
+            for r in &rows {
+                assert_eq!(r.len(), layout.dim());
+                frames.extend_from_slice(r);
+            }
+            clip.end = frames.len() / layout.dim();
+            out.push(clip);
+        }
+        let norm = Normalisation::from_frames(&frames, layout.dim());
+        Self { layout, skeleton, frames, clips: out, norm, fps }
+    }
+
+    pub fn num_frames(&self) -> usize {
+        self.frames.len() / self.layout.dim()
+    }
+
+    pub fn frame(&self, i: usize) -> &[f32] {
+        let d = self.layout.dim();
+        &self.frames[i * d..(i + 1) * d]
+    }
+
+    /// Frames `i` that can start a rollout of `steps` predictions without leaving their clip.
+    pub fn rollout_starts(&self, steps: usize) -> Vec<usize> {
+        self.clips.iter().flat_map(|c| c.start..c.end.saturating_sub(steps).max(c.start)).collect()
+    }
+
+    /// Which clip holds frame `i`.
+    pub fn clip_of(&self, i: usize) -> Option<usize> {
+        self.clips.iter().position(|c| c.start <= i && i < c.end)
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = TensorFileWriter::default();
+        let d = self.layout.dim();
+        w.meta("format", FORMAT).meta("fps", self.fps.to_string()).meta(
+            "units",
+            "metres and radians; velocities per frame; root space: +Z forward, +X left, +Y up",
+        );
+        w.f32("frames", &[self.num_frames(), d], &self.frames);
+        let ranges: Vec<i64> = self.clips.iter().flat_map(|c| [c.start as i64, c.end as i64]).collect();
+        w.i64("clip_ranges", &[self.clips.len(), 2], &ranges);
+        w.meta_json("clips", &self.clips);
+        write_layout(&mut w, &self.layout);
+        self.norm.write(&mut w);
+        self.skeleton.write(&mut w);
+        w.to_bytes()
+    }
+
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        let f = TensorFile::from_bytes(bytes)?;
+        let format = f.meta("format")?;
+        if format != FORMAT {
+            return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{format}`, expected `{FORMAT}`") });
+        }
+        let layout = read_layout(&f)?;
+        let d = layout.dim();
+        let frames = f.f32("frames")?;
+        if frames.shape.len() != 2 || frames.shape[1] != d {
+            return Err(FileError::Shape { name: "frames".into(), got: frames.shape.clone(), expected: vec![0, d] });
+        }
+        let n = frames.shape[0];
+        let mut clips: Vec<Clip> = f.meta_json("clips")?;
+        let ranges = f.i64("clip_ranges")?;
+        if ranges.shape != [clips.len(), 2] {
+            return Err(FileError::Shape { name: "clip_ranges".into(), got: ranges.shape.clone(), expected: vec![clips.len(), 2] });
+        }
+        for (c, r) in clips.iter_mut().zip(ranges.data.chunks_exact(2)) {
+            if r[0] < 0 || r[0] > r[1] || r[1] as usize > n {
+                return Err(FileError::Invalid(format!("clip `{}` has range {r:?} outside {n} frames", c.name)));
+            }
+            c.start = r[0] as usize;
+            c.end = r[1] as usize;
+        }
+        let skeleton = Skeleton::read(&f)?;
+        if skeleton.len() != layout.joints {
+            return Err(FileError::Invalid(format!("{} joints in skeleton, {} in layout", skeleton.len(), layout.joints)));
+        }
+        let fps = f.meta("fps")?.parse().map_err(|_| FileError::BadMeta { key: "fps".into(), msg: "not a number".into() })?;
+        Ok(Self { layout, skeleton, frames: frames.data.clone(), clips, norm: Normalisation::read(&f, d)?, fps })
+    }
+
+    pub fn load(path: &std::path::Path) -> std::result::Result<Self, String> {
+        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Self::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// A smaller dataset holding only the given clips (e.g. start poses for the page).
+    pub fn subset(&self, clip_indices: &[usize]) -> Self {
+        let d = self.layout.dim();
+        let clips = clip_indices
+            .iter()
+            .map(|&i| {
+                let c = &self.clips[i];
+                let rows = (c.start..c.end).map(|k| self.frame(k).to_vec()).collect();
+                (c.clone(), rows)
+            })
+            .collect();
+        let mut out = Self::new(self.layout, self.skeleton.clone(), clips, self.fps);
+        out.norm = self.norm.clone(); // keep the training statistics
+        debug_assert_eq!(out.frames.len() % d, 0);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tiny() -> Dataset {
+        let layout = PoseLayout::new(1);
+        let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
+        let clip = |name: &str| Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false };
+        let rows = |n: usize, v: f32| (0..n).map(|i| vec![v + i as f32; layout.dim()]).collect();
+        Dataset::new(layout, skeleton, vec![(clip("a"), rows(5, 0.0)), (clip("b"), rows(3, 10.0))], 30.0)
+    }
+
+    #[test]
+    fn round_trip_and_rollout_starts_stay_in_clip() {
+        let d = tiny();
+        let back = Dataset::from_bytes(&d.to_bytes()).unwrap();
+        assert_eq!(back.frames, d.frames);
+        assert_eq!(back.clips, d.clips);
+        assert_eq!((back.clips[1].start, back.clips[1].end), (5, 8));
+        // Two steps from frame i need frames i+1, i+2 in the same clip.
+        assert_eq!(d.rollout_starts(2), vec![0, 1, 2, 5]);
+        assert_eq!(d.clip_of(6), Some(1));
+    }
+
+    #[test]
+    fn normalisation_floors_constant_features() {
+        let n = Normalisation::from_frames(&[1.0, 5.0, 3.0, 5.0], 2);
+        assert_eq!(n.mean, vec![2.0, 5.0]);
+        assert_eq!(n.std, vec![1.0, 1.0]);
+        let mut x = vec![3.0, 5.0];
+        n.normalise(&mut x);
+        assert_eq!(x, vec![1.0, 0.0]);
+    }
+}

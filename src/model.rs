@@ -1,0 +1,200 @@
+//! The Motion VAE (paper, Section 3): an encoder that compresses a pose transition into a latent
+//! `z`, and a mixture-of-experts decoder that predicts the next pose from `z` and the previous pose.
+//!
+//! The decoder blends its six experts MANN-style, layer by layer. Blending the weights
+//! (`Σ g_e W_e) x + Σ g_e b_e` equals blending the outputs `Σ g_e (W_e x + b_e)`, so every layer is
+//! one stacked matmul over all experts followed by a gate-weighted sum: batched, no per-sample
+//! weight matrices.
+
+use candle_core::{DType, Device, Module, Result, Tensor, D};
+use candle_nn::{Init, VarBuilder};
+use serde::{Deserialize, Serialize};
+
+/// Model sizes; defaults are the paper's. Stored in every weights file so a file describes itself.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MvaeConfig {
+    /// Pose vector length F.
+    pub frame_size: usize,
+    pub latent_size: usize,
+    pub hidden_size: usize,
+    pub num_experts: usize,
+    pub gate_hidden_size: usize,
+}
+
+impl MvaeConfig {
+    pub fn paper(frame_size: usize) -> Self {
+        Self { frame_size, latent_size: 32, hidden_size: 256, num_experts: 6, gate_hidden_size: 256 }
+    }
+}
+
+/// Fully connected layer with the weight stored `[in, out]` (so `x · W`, no transpose).
+/// Initialised like PyTorch's `nn.Linear`: U(-1/√in, 1/√in).
+#[derive(Clone, Debug)]
+pub struct Dense {
+    weight: Tensor,
+    bias: Tensor,
+}
+
+fn uniform(fan_in: usize) -> Init {
+    let k = 1.0 / (fan_in as f64).sqrt();
+    Init::Uniform { lo: -k, up: k }
+}
+
+impl Dense {
+    pub fn new(in_dim: usize, out_dim: usize, vb: VarBuilder) -> Result<Self> {
+        let weight = vb.get_with_hints((in_dim, out_dim), "weight", uniform(in_dim))?;
+        let bias = vb.get_with_hints(out_dim, "bias", uniform(in_dim))?;
+        Ok(Self { weight, bias })
+    }
+}
+
+impl Module for Dense {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        x.matmul(&self.weight)?.broadcast_add(&self.bias)
+    }
+}
+
+/// One layer of all experts at once: weight `[in, E, out]`, bias `[E, out]`.
+#[derive(Clone, Debug)]
+pub struct ExpertLayer {
+    weight: Tensor,
+    bias: Tensor,
+    num_experts: usize,
+    out_dim: usize,
+}
+
+impl ExpertLayer {
+    pub fn new(in_dim: usize, out_dim: usize, num_experts: usize, vb: VarBuilder) -> Result<Self> {
+        let weight = vb.get_with_hints((in_dim, num_experts, out_dim), "weight", uniform(in_dim))?;
+        let bias = vb.get_with_hints((num_experts, out_dim), "bias", uniform(in_dim))?;
+        Ok(Self { weight, bias, num_experts, out_dim })
+    }
+
+    /// `x`: `[B, in]`, `gate`: `[B, E]` → `[B, out]`.
+    pub fn forward(&self, x: &Tensor, gate: &Tensor) -> Result<Tensor> {
+        let (b, in_dim) = x.dims2()?;
+        let (e, o) = (self.num_experts, self.out_dim);
+        let y = x
+            .matmul(&self.weight.reshape((in_dim, e * o))?)?
+            .broadcast_add(&self.bias.reshape(e * o)?)?
+            .reshape((b, e, o))?;
+        y.broadcast_mul(&gate.unsqueeze(2)?)?.sum(1)
+    }
+}
+
+/// Encoder: `[p_{t-1}, p_t]` → 256 → 256 (ELU) → heads μ and log σ².
+#[derive(Clone, Debug)]
+pub struct Encoder {
+    fc1: Dense,
+    fc2: Dense,
+    mu: Dense,
+    logvar: Dense,
+}
+
+impl Encoder {
+    pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
+        let h = cfg.hidden_size;
+        Ok(Self {
+            fc1: Dense::new(2 * cfg.frame_size, h, vb.pp("fc1"))?,
+            fc2: Dense::new(h, h, vb.pp("fc2"))?,
+            mu: Dense::new(h, cfg.latent_size, vb.pp("mu"))?,
+            logvar: Dense::new(h, cfg.latent_size, vb.pp("logvar"))?,
+        })
+    }
+
+    pub fn forward(&self, prev: &Tensor, cur: &Tensor) -> Result<(Tensor, Tensor)> {
+        let x = Tensor::cat(&[prev, cur], 1)?;
+        let h = self.fc1.forward(&x)?.elu(1.0)?;
+        let h = self.fc2.forward(&h)?.elu(1.0)?;
+        Ok((self.mu.forward(&h)?, self.logvar.forward(&h)?))
+    }
+}
+
+/// Mixture-of-experts decoder. The gate sees `[z, p_{t-1}]`; each expert layer sees `z`
+/// concatenated to its input, which the paper uses against posterior collapse.
+#[derive(Clone, Debug)]
+pub struct Decoder {
+    gate: [Dense; 3],
+    experts: [ExpertLayer; 3],
+    pub config: MvaeConfig,
+}
+
+impl Decoder {
+    pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
+        let (f, z, h, g, e) = (cfg.frame_size, cfg.latent_size, cfg.hidden_size, cfg.gate_hidden_size, cfg.num_experts);
+        let gvb = vb.pp("gate");
+        let evb = vb.pp("experts");
+        Ok(Self {
+            gate: [
+                Dense::new(z + f, g, gvb.pp("0"))?,
+                Dense::new(g, g, gvb.pp("1"))?,
+                Dense::new(g, e, gvb.pp("2"))?,
+            ],
+            experts: [
+                ExpertLayer::new(z + f, h, e, evb.pp("0"))?,
+                ExpertLayer::new(z + h, h, e, evb.pp("1"))?,
+                ExpertLayer::new(z + h, f, e, evb.pp("2"))?,
+            ],
+            config: cfg.clone(),
+        })
+    }
+
+    /// Blending coefficients `[B, E]` for latent `z` `[B, Z]` and previous pose `[B, F]`.
+    pub fn gate(&self, z: &Tensor, prev: &Tensor) -> Result<Tensor> {
+        let x = Tensor::cat(&[z, prev], 1)?;
+        let h = self.gate[0].forward(&x)?.elu(1.0)?;
+        let h = self.gate[1].forward(&h)?.elu(1.0)?;
+        candle_nn::ops::softmax(&self.gate[2].forward(&h)?, D::Minus1)
+    }
+
+    /// Next pose `[B, F]` (normalised) and the blending coefficients `[B, E]`.
+    pub fn forward(&self, z: &Tensor, prev: &Tensor) -> Result<(Tensor, Tensor)> {
+        let g = self.gate(z, prev)?;
+        let h = self.experts[0].forward(&Tensor::cat(&[z, prev], 1)?, &g)?.elu(1.0)?;
+        let h = self.experts[1].forward(&Tensor::cat(&[z, &h], 1)?, &g)?.elu(1.0)?;
+        let out = self.experts[2].forward(&Tensor::cat(&[z, &h], 1)?, &g)?;
+        Ok((out, g))
+    }
+}
+
+/// Encoder and decoder together, for training.
+#[derive(Clone, Debug)]
+pub struct Mvae {
+    pub encoder: Encoder,
+    pub decoder: Decoder,
+}
+
+/// One training step's outputs.
+pub struct MvaeOutput {
+    pub prediction: Tensor,
+    pub mu: Tensor,
+    pub logvar: Tensor,
+}
+
+impl Mvae {
+    pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
+        Ok(Self { encoder: Encoder::new(cfg, vb.pp("encoder"))?, decoder: Decoder::new(cfg, vb.pp("decoder"))? })
+    }
+
+    /// Reconstruct `cur` from `prev` with the reparameterisation `z = μ + σ ε` (`eps` given so runs are reproducible).
+    pub fn forward(&self, prev: &Tensor, cur: &Tensor, eps: &Tensor) -> Result<MvaeOutput> {
+        let (mu, logvar) = self.encoder.forward(prev, cur)?;
+        let z = (&mu + (&logvar * 0.5)?.exp()?.mul(eps)?)?;
+        let (prediction, _) = self.decoder.forward(&z, prev)?;
+        Ok(MvaeOutput { prediction, mu, logvar })
+    }
+}
+
+/// β-VAE loss terms: per-element MSE and per-latent-dimension KL to N(0, I).
+pub fn losses(out: &MvaeOutput, target: &Tensor) -> Result<(Tensor, Tensor)> {
+    let recon = (&out.prediction - target)?.sqr()?.mean_all()?;
+    let kl = ((1.0 + &out.logvar)? - out.mu.sqr()? - out.logvar.exp()?)?.mean_all()? * -0.5;
+    Ok((recon, kl?))
+}
+
+/// Build a tensor on the CPU from a slice.
+pub fn tensor2(data: &[f32], rows: usize, cols: usize) -> Result<Tensor> {
+    Tensor::from_slice(data, (rows, cols), &Device::Cpu)
+}
+
+pub const DTYPE: DType = DType::F32;

@@ -1,0 +1,141 @@
+//! The MVAE pose representation (paper, Section 3, "Pose Representation").
+//!
+//! A pose is one frame: root linear velocity on the ground and angular velocity, then joint
+//! positions, joint velocities and joint orientations, all in the character's root space.
+//!
+//! Conventions (world Y up, 30 Hz, metres, radians):
+//! - The root is the root joint projected on the ground; its heading `h` is the angle of the ground
+//!   projection of the root joint's forward axis, with facing direction `(sin h, 0, cos h)`, so `h`
+//!   grows in left turns.
+//! - Root space is the world translated to the root and rotated by `-h` about Y: the character faces
+//!   +Z, +X is its left and +Y is up.
+//! - Root velocity `[dx, dz, dh]` is the root displacement of this frame measured in the *previous*
+//!   frame's root space (metres per frame) and the wrapped heading change (radians per frame).
+//! - Joint velocities are world displacements per frame expressed in the *current* root space.
+//! - A joint orientation is two columns of its world rotation (the `forward` and `up` local axes of
+//!   the import), expressed in root space: 6 numbers per joint.
+
+use glam::{Mat3, Quat, Vec3};
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+/// Offsets of each block inside a pose vector of `3 + 12 J` numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PoseLayout {
+    pub joints: usize,
+}
+
+impl PoseLayout {
+    pub const ROOT_VELOCITY: Range<usize> = 0..3;
+
+    pub fn new(joints: usize) -> Self {
+        Self { joints }
+    }
+
+    pub fn dim(&self) -> usize {
+        3 + 12 * self.joints
+    }
+
+    pub fn positions(&self) -> Range<usize> {
+        3..3 + 3 * self.joints
+    }
+
+    pub fn velocities(&self) -> Range<usize> {
+        3 + 3 * self.joints..3 + 6 * self.joints
+    }
+
+    pub fn orientations(&self) -> Range<usize> {
+        3 + 6 * self.joints..3 + 12 * self.joints
+    }
+
+    /// Joint `j`'s root-space position in pose `p`.
+    pub fn position(&self, p: &[f32], j: usize) -> Vec3 {
+        Vec3::from_slice(&p[self.positions().start + 3 * j..])
+    }
+
+    pub fn velocity(&self, p: &[f32], j: usize) -> Vec3 {
+        Vec3::from_slice(&p[self.velocities().start + 3 * j..])
+    }
+
+    /// Named block ranges, written into files so other tools can read the layout.
+    pub fn blocks(&self) -> Vec<(&'static str, Range<usize>)> {
+        vec![
+            ("root_velocity", Self::ROOT_VELOCITY),
+            ("joint_positions", self.positions()),
+            ("joint_velocities", self.velocities()),
+            ("joint_orientations", self.orientations()),
+        ]
+    }
+}
+
+/// Wrap an angle to (-π, π].
+pub fn wrap_angle(a: f32) -> f32 {
+    let tau = std::f32::consts::TAU;
+    let w = (a + std::f32::consts::PI).rem_euclid(tau) - std::f32::consts::PI;
+    if w <= -std::f32::consts::PI {
+        w + tau
+    } else {
+        w
+    }
+}
+
+/// Heading of a world direction projected on the ground: `atan2(x, z)`.
+pub fn heading_of(dir: Vec3) -> f32 {
+    dir.x.atan2(dir.z)
+}
+
+/// World pose of one frame: joint positions (metres) and world rotations.
+#[derive(Clone, Debug, Default)]
+pub struct WorldFrame {
+    pub positions: Vec<Vec3>,
+    pub rotations: Vec<Mat3>,
+}
+
+/// Which joint carries the root and which of its local axes are forward and up.
+#[derive(Clone, Copy, Debug)]
+pub struct RootAxes {
+    pub root_joint: usize,
+    /// Local axis of the root joint that points where the character faces.
+    pub forward: Vec3,
+    /// Second local axis stored for every joint orientation.
+    pub up: Vec3,
+}
+
+/// Root position on the ground and heading of one world frame.
+pub fn root_of(frame: &WorldFrame, axes: &RootAxes) -> (Vec3, f32) {
+    let hips = frame.positions[axes.root_joint];
+    let f = frame.rotations[axes.root_joint] * axes.forward;
+    (Vec3::new(hips.x, 0.0, hips.z), heading_of(f))
+}
+
+/// Pose features for frames `1..n` of a clip (frame 0 has no previous frame to take velocities from).
+pub fn features(frames: &[WorldFrame], axes: &RootAxes) -> Vec<Vec<f32>> {
+    let roots: Vec<(Vec3, f32)> = frames.iter().map(|f| root_of(f, axes)).collect();
+    (1..frames.len())
+        .map(|t| {
+            let (r0, h0) = roots[t - 1];
+            let (r1, h1) = roots[t];
+            let to_prev = Quat::from_rotation_y(-h0);
+            let to_root = Quat::from_rotation_y(-h1);
+            let to_root_m = Mat3::from_quat(to_root);
+            let d = to_prev * (r1 - r0);
+            let cur = &frames[t];
+            let prev = &frames[t - 1];
+            let j = cur.positions.len();
+            let mut p = Vec::with_capacity(3 + 12 * j);
+            p.extend_from_slice(&[d.x, d.z, wrap_angle(h1 - h0)]);
+            for q in &cur.positions {
+                p.extend_from_slice(&(to_root * (*q - r1)).to_array());
+            }
+            for (q, q0) in cur.positions.iter().zip(&prev.positions) {
+                p.extend_from_slice(&(to_root * (*q - *q0)).to_array());
+            }
+            for g in &cur.rotations {
+                let g = to_root_m * *g;
+                p.extend_from_slice(&(g * axes.forward).to_array());
+                p.extend_from_slice(&(g * axes.up).to_array());
+            }
+            p
+        })
+        .collect()
+}

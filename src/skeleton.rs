@@ -1,0 +1,95 @@
+//! The skeleton: joint names, parent indices and bone lengths (metres).
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Skeleton {
+    pub names: Vec<String>,
+    /// Index of each joint's parent, `-1` for the root.
+    pub parents: Vec<i32>,
+    /// Distance from each joint to its parent in metres (0 for the root).
+    pub bone_lengths: Vec<f32>,
+}
+
+/// Which side of the body a joint is on, read from its name (`_L`/`_R`, `Left`/`Right`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Left,
+    Right,
+    Centre,
+}
+
+const SIDE_MARKERS: [(&str, &str); 4] = [("_L", "_R"), ("Left", "Right"), ("_l", "_r"), ("left", "right")];
+
+impl Skeleton {
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    pub fn side(&self, joint: usize) -> Side {
+        side_of(&self.names[joint])
+    }
+
+    /// For each joint, the index of its left/right mate (itself for centre joints).
+    pub fn mates(&self) -> Vec<usize> {
+        mates_of(&self.names)
+    }
+}
+
+pub fn side_of(name: &str) -> Side {
+    for (l, r) in SIDE_MARKERS {
+        if name.contains(l) {
+            return Side::Left;
+        }
+        if name.contains(r) {
+            return Side::Right;
+        }
+    }
+    Side::Centre
+}
+
+/// The name of the mirrored joint: `Hand_L` ↔ `Hand_R`, `LeftArm` ↔ `RightArm`.
+pub fn mirrored_name(name: &str) -> String {
+    for (l, r) in SIDE_MARKERS {
+        if name.contains(l) {
+            return name.replacen(l, r, 1);
+        }
+        if name.contains(r) {
+            return name.replacen(r, l, 1);
+        }
+    }
+    name.to_string()
+}
+
+/// Mate index for every joint; a joint whose mirrored name does not exist is its own mate.
+pub fn mates_of(names: &[String]) -> Vec<usize> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let m = mirrored_name(n);
+            names.iter().position(|x| *x == m).unwrap_or(i)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mates_swap_both_naming_styles() {
+        let names: Vec<String> = ["Hips", "UpperLeg_L", "UpperLeg_R", "LeftHand", "RightHand", "Spine"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        assert_eq!(mates_of(&names), vec![0, 2, 1, 4, 3, 5]);
+        assert_eq!(side_of("Toes_R"), Side::Right);
+        assert_eq!(side_of("LeftFoot"), Side::Left);
+        assert_eq!(side_of("Head"), Side::Centre);
+    }
+}

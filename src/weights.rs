@@ -1,0 +1,80 @@
+//! The self-describing MVAE weights file (`assets/mvae.safetensors`, docs/formats.md): network
+//! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
+
+use crate::dataset::{read_layout, write_layout, Normalisation};
+use crate::model::{Decoder, MvaeConfig};
+use crate::pose::PoseLayout;
+use crate::skeleton::Skeleton;
+use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarBuilder;
+use std::collections::HashMap;
+
+pub const FORMAT: &str = "mvae-model/1";
+
+/// Everything about a trained model except its tensors.
+#[derive(Clone, Debug)]
+pub struct ModelInfo {
+    pub config: MvaeConfig,
+    pub layout: PoseLayout,
+    pub skeleton: Skeleton,
+    pub norm: Normalisation,
+}
+
+impl ModelInfo {
+    /// Write the description; tensors are added by the caller.
+    pub fn write(&self, w: &mut TensorFileWriter, format: &str) {
+        w.meta("format", format).meta_json("config", &self.config);
+        write_layout(w, &self.layout);
+        self.skeleton.write(w);
+        self.norm.write(w);
+    }
+
+    pub fn read(f: &TensorFile, format: &str) -> Result<Self> {
+        let got = f.meta("format")?;
+        if got != format {
+            return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected `{format}`") });
+        }
+        let config: MvaeConfig = f.meta_json("config")?;
+        let layout = read_layout(f)?;
+        if layout.dim() != config.frame_size {
+            return Err(FileError::Invalid(format!("config frame_size {} but layout dim {}", config.frame_size, layout.dim())));
+        }
+        let skeleton = Skeleton::read(f)?;
+        if skeleton.len() != layout.joints {
+            return Err(FileError::Invalid(format!("{} joints in skeleton, {} in layout", skeleton.len(), layout.joints)));
+        }
+        Ok(Self { norm: Normalisation::read(f, layout.dim())?, config, layout, skeleton })
+    }
+}
+
+/// Candle tensors named `prefix*` from a parsed file, with the prefix removed.
+pub fn tensors_with_prefix(f: &TensorFile, prefix: &str, device: &Device) -> Result<HashMap<String, Tensor>> {
+    f.f32s
+        .iter()
+        .filter_map(|(k, a)| k.strip_prefix(prefix).map(|n| (n.to_string(), a)))
+        .map(|(n, a)| {
+            Tensor::from_slice(&a.data, a.shape.as_slice(), device)
+                .map(|t| (n, t))
+                .map_err(|e| FileError::Invalid(e.to_string()))
+        })
+        .collect()
+}
+
+/// A trained decoder ready for inference.
+pub struct MotionModel {
+    pub info: ModelInfo,
+    pub decoder: Decoder,
+}
+
+impl MotionModel {
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        let f = TensorFile::from_bytes(bytes)?;
+        let info = ModelInfo::read(&f, FORMAT)?;
+        let device = Device::Cpu;
+        let tensors = tensors_with_prefix(&f, "decoder.", &device)?;
+        let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
+        let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
+        Ok(Self { info, decoder })
+    }
+}

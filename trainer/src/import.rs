@@ -1,0 +1,319 @@
+//! `trainer import`: BVH files → one pose dataset file (docs/formats.md).
+
+use crate::bvh::{Bvh, BvhError};
+use anyhow::{bail, Context, Result};
+use glam::{Mat3, Vec3};
+use indicatif::{ProgressBar, ProgressStyle};
+use mvae::dataset::{Clip, Dataset};
+use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
+use mvae::skeleton::{mates_of, mirrored_name, Skeleton};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug)]
+pub struct ImportOptions {
+    pub mirror: bool,
+    pub skip_bad: bool,
+    /// Joint whose ground projection is the root; default: the first joint that is kept.
+    pub root_joint: Option<String>,
+    /// Local axes of the root joint: forward (facing) and up. Also the two columns stored per joint.
+    pub forward: Vec3,
+    pub up: Vec3,
+    /// BVH units to metres.
+    pub scale: f32,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        Self { mirror: false, skip_bad: false, root_joint: None, forward: Vec3::Z, up: Vec3::X, scale: 0.01 }
+    }
+}
+
+/// Parse `+z`, `-x`, ... into a unit axis.
+pub fn parse_axis(s: &str) -> Result<Vec3, String> {
+    let (sign, a) = match s.as_bytes().first() {
+        Some(b'-') => (-1.0, &s[1..]),
+        Some(b'+') => (1.0, &s[1..]),
+        _ => (1.0, s),
+    };
+    let v = match a.to_ascii_lowercase().as_str() {
+        "x" => Vec3::X,
+        "y" => Vec3::Y,
+        "z" => Vec3::Z,
+        _ => return Err(format!("axis must be one of +x -x +y -y +z -z, got `{s}`")),
+    };
+    Ok(v * sign)
+}
+
+/// Expand `--data` arguments (files or folders, searched recursively) or resolve a `--list` file.
+pub fn collect_files(data: &[PathBuf], list: Option<&Path>) -> Result<Vec<PathBuf>> {
+    if let Some(list) = list {
+        let text = std::fs::read_to_string(list).with_context(|| format!("reading list {}", list.display()))?;
+        let base = match data {
+            [d] if d.is_dir() => d.clone(),
+            _ => list.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        };
+        return Ok(text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(|l| base.join(l)).collect());
+    }
+    let mut out = Vec::new();
+    for d in data {
+        if d.is_dir() {
+            walk(d, &mut out)?;
+        } else {
+            out.push(d.clone());
+        }
+    }
+    if out.is_empty() {
+        bail!("no .bvh files found in {data:?}");
+    }
+    Ok(out)
+}
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.map(|e| e.map(|e| e.path())).collect::<Result<_, _>>()?;
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            walk(&p, out)?;
+        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// Content/style labels from the `.json` sidecar and `cfg/{content,style}_label.txt` beside it.
+fn labels(bvh: &Path) -> (Option<String>, Option<String>) {
+    let Ok(text) = std::fs::read_to_string(bvh.with_extension("json")) else { return (None, None) };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return (None, None) };
+    let cfg = bvh.parent().unwrap_or(Path::new(".")).join("cfg");
+    let lookup = |key: &str| -> Option<String> {
+        let i = v.get(key)?.as_u64()? as usize;
+        let names = std::fs::read_to_string(cfg.join(format!("{key}_label.txt"))).ok();
+        let name = names.as_deref().and_then(|n| n.lines().nth(i)).map(str::trim).unwrap_or("");
+        if name.is_empty() {
+            return Some(i.to_string());
+        }
+        // `dataset-2_walk` → `walk`
+        Some(name.strip_prefix("dataset").and_then(|r| r.split_once('_')).map(|(_, r)| r).unwrap_or(name).to_string())
+    };
+    (lookup("content"), lookup("style"))
+}
+
+/// The error for the first joint where `b` differs from the reference hierarchy.
+fn check_same_hierarchy(reference: &Bvh, reference_file: &Path, b: &Bvh, file: &Path) -> Result<(), BvhError> {
+    let err = |line, msg: String| BvhError { file: file.display().to_string(), line, msg };
+    for (i, j) in b.joints.iter().enumerate() {
+        let Some(r) = reference.joints.get(i) else {
+            return Err(err(j.line, format!("joint `{}` is not in the hierarchy of {}", j.name, reference_file.display())));
+        };
+        if r.name != j.name || r.parent != j.parent || r.channels != j.channels {
+            return Err(err(j.line, format!("joint `{}` differs from joint `{}` of {} (name, parent or channels)", j.name, r.name, reference_file.display())));
+        }
+    }
+    if b.joints.len() != reference.joints.len() {
+        return Err(err(1, format!("{} joints, {} has {}", b.joints.len(), reference_file.display(), reference.joints.len())));
+    }
+    Ok(())
+}
+
+/// Left/right mirroring of world frames: reflect world X, swap mates, and fix each joint's local
+/// handedness with a per-joint reflection `Ml` (`G'_j = M · G_mate(j) · Ml_j`).
+pub struct Mirror {
+    mates: Vec<usize>,
+    local: Vec<Mat3>,
+}
+
+const WORLD_MIRROR: Mat3 = Mat3::from_cols(Vec3::NEG_X, Vec3::Y, Vec3::Z);
+
+impl Mirror {
+    /// `Ml_j` is the reflection (one of −I or a single-axis flip) that maps the local bone offsets of
+    /// `j`'s children onto those of its mate's children; when the offsets do not decide (a single
+    /// bone along one axis, or a leaf) the parent's choice is kept, so chains stay consistent.
+    pub fn new(names: &[String], parents: &[i32], frames: &[WorldFrame]) -> Self {
+        let mates = mates_of(names);
+        let n = names.len();
+        let (first, last) = (&frames[0], &frames[frames.len() - 1]);
+        let local_t = |f: &WorldFrame, c: usize| {
+            let p = parents[c] as usize;
+            f.rotations[p].transpose() * (f.positions[c] - f.positions[p])
+        };
+        let candidates = [Vec3::NEG_ONE, Vec3::new(-1.0, 1.0, 1.0), Vec3::new(1.0, -1.0, 1.0), Vec3::new(1.0, 1.0, -1.0)];
+        let mut local = vec![Mat3::IDENTITY; n];
+        for j in 0..n {
+            let m = mates[j];
+            // Constraints from children with a fixed offset (not from root motion) of j and of its mate.
+            let mut cons = Vec::new();
+            for c in (0..n).filter(|&c| parents[c] == j as i32) {
+                let mc = mates[c];
+                if parents[mc] != m as i32 {
+                    continue;
+                }
+                let (t0, t1) = (local_t(first, c), local_t(last, c));
+                if (t0 - t1).length() < 1e-4 {
+                    cons.push((t0, local_t(first, mc)));
+                    cons.push((local_t(first, mc), t0));
+                }
+            }
+            let fits = |s: Vec3| cons.iter().all(|(a, b)| (s * *a - *b).length() <= 0.05 * b.length() + 2e-3);
+            let inherited = if parents[j] >= 0 { Some(local[parents[j] as usize]) } else { None };
+            let choice = inherited
+                .filter(|mlp| fits(mlp.diagonal()))
+                .or_else(|| {
+                    let order: Vec<Vec3> = if parents[j] < 0 { vec![candidates[1], candidates[0], candidates[2], candidates[3]] } else { candidates.to_vec() };
+                    order.into_iter().find(|s| fits(*s)).map(Mat3::from_diagonal)
+                })
+                .unwrap_or_else(|| Mat3::from_diagonal(if parents[j] < 0 { candidates[1] } else { candidates[0] }));
+            local[j] = choice;
+        }
+        Self { mates, local }
+    }
+
+    pub fn apply(&self, f: &WorldFrame) -> WorldFrame {
+        WorldFrame {
+            positions: self.mates.iter().map(|&m| WORLD_MIRROR * f.positions[m]).collect(),
+            rotations: self.mates.iter().zip(&self.local).map(|(&m, ml)| WORLD_MIRROR * f.rotations[m] * *ml).collect(),
+        }
+    }
+}
+
+trait Diagonal {
+    fn diagonal(&self) -> Vec3;
+}
+
+impl Diagonal for Mat3 {
+    fn diagonal(&self) -> Vec3 {
+        Vec3::new(self.x_axis.x, self.y_axis.y, self.z_axis.z)
+    }
+}
+
+/// A parsed clip, with the skipped dummy root already removed.
+struct Source {
+    path: PathBuf,
+    frames: Vec<WorldFrame>,
+    content: Option<String>,
+    style: Option<String>,
+}
+
+pub struct ImportReport {
+    pub dataset: Dataset,
+    pub skipped: Vec<String>,
+}
+
+/// Read, check and convert every file. Fails on the first bad file unless `skip_bad`.
+pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result<ImportReport> {
+    let bar = if progress { ProgressBar::new(files.len() as u64) } else { ProgressBar::hidden() };
+    bar.set_style(ProgressStyle::with_template("{spinner} parsing [{bar:40}] {pos}/{len} {msg} ({eta})").unwrap());
+    let mut parsed: Vec<(PathBuf, Bvh)> = Vec::new();
+    let mut skipped = Vec::new();
+    for path in files {
+        bar.set_message(path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default());
+        let result = Bvh::load(path).and_then(|b| match parsed.first() {
+            Some((rp, rb)) => check_same_hierarchy(rb, rp, &b, path).map(|_| b),
+            None => Ok(b),
+        });
+        let result = result.and_then(|b| match parsed.first() {
+            Some((_, rb)) if (rb.frame_time - b.frame_time).abs() > 1e-4 => Err(BvhError {
+                file: path.display().to_string(),
+                line: 0,
+                msg: format!("frame time {} differs from {} of the first file", b.frame_time, rb.frame_time),
+            }),
+            _ => Ok(b),
+        });
+        match result {
+            Ok(b) => parsed.push((path.clone(), b)),
+            Err(e) if opts.skip_bad => {
+                bar.println(format!("skipping: {e}"));
+                skipped.push(e.to_string());
+            }
+            Err(e) => return Err(e.into()),
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let Some((_, reference)) = parsed.first() else { bail!("no readable BVH files") };
+    let reference = reference.clone();
+    let frame_time = reference.frame_time;
+
+    // Skip a dummy root that never moves in any file: it carries no motion and would be a constant joint.
+    let drop_root = reference.joints.len() > 1 && parsed.iter().all(|(_, b)| b.joint_is_static(0));
+    let first = usize::from(drop_root);
+    let names: Vec<String> = reference.joints[first..].iter().map(|j| j.name.clone()).collect();
+    let parents: Vec<i32> = reference.joints[first..]
+        .iter()
+        .map(|j| j.parent.map(|p| p as i32 - first as i32).filter(|p| *p >= 0).unwrap_or(-1))
+        .collect();
+    let root_joint = match &opts.root_joint {
+        Some(n) => names.iter().position(|x| x == n).with_context(|| format!("root joint `{n}` not in {names:?}"))?,
+        None => 0,
+    };
+    let axes = RootAxes { root_joint, forward: opts.forward, up: opts.up };
+
+    let sources: Vec<Source> = parsed
+        .iter()
+        .map(|(path, b)| {
+            let frames = b
+                .forward_kinematics(opts.scale)
+                .into_iter()
+                .map(|f| WorldFrame { positions: f.positions[first..].to_vec(), rotations: f.rotations[first..].to_vec() })
+                .collect();
+            let (content, style) = labels(path);
+            Source { path: path.clone(), frames, content, style }
+        })
+        .collect();
+    let f0 = &sources[0].frames[0];
+    let bone_lengths = parents.iter().enumerate().map(|(j, &p)| if p < 0 { 0.0 } else { (f0.positions[j] - f0.positions[p as usize]).length() }).collect();
+    let skeleton = Skeleton { names: names.clone(), parents: parents.clone(), bone_lengths };
+    let mirror = opts.mirror.then(|| Mirror::new(&names, &parents, &sources[0].frames));
+
+    let layout = PoseLayout::new(names.len());
+    let mut clips = Vec::new();
+    for s in &sources {
+        if s.frames.len() < 2 {
+            let msg = format!("{}: needs at least 2 frames for velocities", s.path.display());
+            if opts.skip_bad {
+                skipped.push(msg);
+                continue;
+            }
+            bail!(msg);
+        }
+        let name = s.path.file_stem().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        // A mirrored left turn is a right turn: swap side words in the content label too.
+        let content = |mirrored: bool| s.content.as_deref().map(|c| if mirrored { mirrored_name(c) } else { c.to_string() });
+        let clip = |name: String, mirrored| Clip { name, start: 0, end: 0, content: content(mirrored), style: s.style.clone(), mirrored };
+        clips.push((clip(name.clone(), false), features(&s.frames, &axes)));
+        if let Some(m) = &mirror {
+            let mirrored: Vec<WorldFrame> = s.frames.iter().map(|f| m.apply(f)).collect();
+            clips.push((clip(format!("{name}_mirror"), true), features(&mirrored, &axes)));
+        }
+    }
+    Ok(ImportReport { dataset: Dataset::new(layout, skeleton, clips, 1.0 / frame_time), skipped })
+}
+
+/// The summary `trainer import` prints.
+pub fn summary(d: &Dataset) -> String {
+    let n = d.num_frames();
+    let mut by_content: BTreeMap<String, usize> = BTreeMap::new();
+    let mut by_style: BTreeMap<String, usize> = BTreeMap::new();
+    for c in &d.clips {
+        *by_content.entry(c.content.clone().unwrap_or_else(|| "(unlabelled)".into())).or_default() += c.len();
+        *by_style.entry(c.style.clone().unwrap_or_else(|| "(unlabelled)".into())).or_default() += c.len();
+    }
+    let mut s = format!(
+        "clips {} ({} mirrored), frames {}, {:.1} min at {:.0} fps, joints {}, F = {}\n",
+        d.clips.len(),
+        d.clips.iter().filter(|c| c.mirrored).count(),
+        n,
+        n as f32 / d.fps / 60.0,
+        d.fps,
+        d.layout.joints,
+        d.layout.dim()
+    );
+    for (title, map) in [("content", by_content), ("style", by_style)] {
+        s += &format!("frames by {title}:\n");
+        for (k, v) in map {
+            s += &format!("  {k:<24} {v:>7}\n");
+        }
+    }
+    s
+}

@@ -1,0 +1,8 @@
+//! The native half: BVH import, MVAE training and evaluation. Shared math lives in the `mvae` crate.
+
+pub mod adam;
+pub mod bvh;
+pub mod import;
+pub mod io;
+pub mod plot;
+pub mod train;

@@ -1,0 +1,179 @@
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::time::Instant;
+use trainer::import::{collect_files, import, parse_axis, summary, ImportOptions};
+use trainer::io::write_atomic;
+use trainer::train::{TrainConfig, Trainer};
+use mvae::dataset::Dataset;
+use mvae::model::MvaeConfig;
+use indicatif::{ProgressBar, ProgressStyle};
+use anyhow::Context;
+
+#[derive(Parser)]
+#[command(name = "trainer", about = "Motion VAE trainer: import BVH, train and evaluate models for the playground")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Read BVH files and write one pose dataset (safetensors, see docs/formats.md).
+    Import {
+        /// BVH files or folders (searched recursively). With --list, the folder the list is relative to.
+        #[arg(long, num_args = 1.., required = true)]
+        data: Vec<PathBuf>,
+        /// Output dataset file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also add a left/right mirrored copy of every clip.
+        #[arg(long)]
+        mirror: bool,
+        /// Text file with one BVH path per line, relative to --data.
+        #[arg(long)]
+        list: Option<PathBuf>,
+        /// Report and skip unreadable files instead of failing.
+        #[arg(long)]
+        skip_bad: bool,
+        /// Joint whose ground projection is the root (default: first joint after a static dummy root).
+        #[arg(long)]
+        root_joint: Option<String>,
+        /// Local forward axis of the root joint.
+        #[arg(long, default_value = "+z", value_parser = parse_axis)]
+        forward_axis: glam::Vec3,
+        /// Local up axis of the root joint (stored with forward as each joint's orientation).
+        #[arg(long, default_value = "+x", value_parser = parse_axis)]
+        up_axis: glam::Vec3,
+        /// Scale from BVH units to metres.
+        #[arg(long, default_value_t = 0.01)]
+        scale: f32,
+    },
+    /// Train the MVAE (β-VAE with scheduled sampling). Writes a checkpoint every epoch.
+    TrainMvae {
+        #[arg(long)]
+        dataset: PathBuf,
+        /// Checkpoint (full model + optimizer); a CSV log and a loss plot are written beside it.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the page's decoder file here after every epoch (e.g. assets/mvae.safetensors).
+        #[arg(long)]
+        export: Option<PathBuf>,
+        /// Epochs of the supervised, scheduled-sampling and autoregressive phases.
+        #[arg(long, default_value = "20,20,140", value_delimiter = ',')]
+        epochs: Vec<usize>,
+        #[arg(long, default_value_t = 64)]
+        batch_size: usize,
+        #[arg(long, default_value_t = 8)]
+        rollout: usize,
+        #[arg(long, default_value_t = 1e-4)]
+        lr: f32,
+        #[arg(long, default_value_t = 0.2)]
+        beta: f32,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Rollouts per epoch (default: one per valid start frame).
+        #[arg(long)]
+        rollouts_per_epoch: Option<usize>,
+        /// Store the exported decoder in f16.
+        #[arg(long)]
+        f16: bool,
+        /// Continue from the checkpoint at --out (same schedule position).
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Print training throughput (frame-steps of the rollout per second) for some batch sizes.
+    BenchTrain {
+        #[arg(long)]
+        dataset: PathBuf,
+        #[arg(long, default_value = "64,256", value_delimiter = ',')]
+        batch_sizes: Vec<usize>,
+        /// Mini-batches (rollouts of 8 steps) timed per batch size.
+        #[arg(long, default_value_t = 20)]
+        batches: usize,
+    },
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Import { data, out, mirror, list, skip_bad, root_joint, forward_axis, up_axis, scale } => {
+            let t = Instant::now();
+            let files = collect_files(&data, list.as_deref())?;
+            let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale };
+            let report = import(&files, &opts, true)?;
+            write_atomic(&out, &report.dataset.to_bytes())?;
+            print!("{}", summary(&report.dataset));
+            if !report.skipped.is_empty() {
+                println!("skipped {} file(s):", report.skipped.len());
+                for s in &report.skipped {
+                    println!("  {s}");
+                }
+            }
+            println!("wrote {} in {:.1} s", out.display(), t.elapsed().as_secs_f32());
+        }
+        Command::TrainMvae { dataset, out, export, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, f16, resume } => {
+            let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+            let mut trainer = if resume {
+                let t = Trainer::resume(&data, &out)?;
+                println!("resuming {} at epoch {} of {}", out.display(), t.epoch + 1, t.cfg.total_epochs());
+                t
+            } else {
+                let [sup, ramp, auto] = epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
+                let cfg = TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch };
+                Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
+            };
+            train_loop(&mut trainer, &out, export.as_deref(), f16)?;
+        }
+        Command::BenchTrain { dataset, batch_sizes, batches } => {
+            let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+            for b in batch_sizes {
+                let cfg = TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * batches), ..TrainConfig::default() };
+                let mut t = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?;
+                let warm = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * 2), ..TrainConfig::default() });
+                warm?.run_epoch(|_, _, _, _| {})?;
+                let s = t.run_epoch(|_, _, _, _| {})?;
+                println!("batch {b:>4}: {:>8.0} frames/s ({} rollouts of {} steps)", s.frames_per_s, batches, t.cfg.rollout);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Epoch loop with progress bar, CSV log, loss plot and an atomic checkpoint after every epoch.
+fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path::Path>, f16: bool) -> Result<()> {
+    let csv = out.with_extension("csv");
+    let svg = out.with_extension("loss.svg");
+    if t.epoch == 0 {
+        write_atomic(&csv, b"epoch,recon,kl,recon_over_kl,ground_truth_p,lr,frames_per_s\n")?;
+    }
+    let total = t.cfg.total_epochs();
+    let batches = t.batches_per_epoch();
+    let bar = ProgressBar::new((total * batches) as u64);
+    bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {percent}% ETA {eta_precise} {msg}").unwrap());
+    bar.set_position((t.epoch * batches) as u64);
+    bar.reset_eta();
+    while t.epoch < total {
+        let epoch = t.epoch;
+        let s = t.run_epoch(|b, _, r, k| {
+            bar.set_position((epoch * batches + b) as u64);
+            bar.set_message(format!("epoch {}/{} recon {r:.4} kl {k:.4}", epoch + 1, total));
+        })?;
+        let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
+        log += &format!("{},{},{},{},{},{},{}\n", s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s);
+        write_atomic(&csv, log.as_bytes())?;
+        t.save_checkpoint(out)?;
+        if let Some(e) = export {
+            write_atomic(e, &t.export_decoder(f16)?)?;
+        }
+        let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
+        trainer::plot::loss_curves(&svg, "MVAE training", &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())])
+            .context("writing loss plot")?;
+        bar.println(format!(
+            "epoch {:>3}/{total}: recon {:.5} kl {:.5} recon/kl {:.2} p {:.2} lr {:.2e} {:.0} frames/s",
+            s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s
+        ));
+    }
+    bar.finish_and_clear();
+    println!("done: {} epochs, checkpoint {}", total, out.display());
+    Ok(())
+}

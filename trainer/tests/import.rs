@@ -1,0 +1,234 @@
+//! BVH import on fixtures written here: FK, features, mirroring, root integration, malformed input.
+
+use glam::{Vec2, Vec3};
+use mvae::character::Root;
+use mvae::pose::{features, root_of, PoseLayout, RootAxes};
+use std::path::PathBuf;
+use trainer::bvh::Bvh;
+use trainer::import::{import, ImportOptions, Mirror};
+
+const HIERARCHY: &str = "HIERARCHY
+ROOT joint_Root
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Hips
+  {
+    OFFSET 0 0 0
+    CHANNELS 6 Xposition Yposition Zposition Yrotation Xrotation Zrotation
+    JOINT Spine
+    {
+      OFFSET 0 12 0
+      CHANNELS 3 Yrotation Xrotation Zrotation
+      JOINT Head
+      {
+        OFFSET 0 30 2
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 10 0
+        }
+      }
+    }
+    JOINT UpperLeg_L
+    {
+      OFFSET 9 -5 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT LowerLeg_L
+      {
+        OFFSET 0 -42 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 -40 0
+        }
+      }
+    }
+    JOINT UpperLeg_R
+    {
+      OFFSET -9 -5 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT LowerLeg_R
+      {
+        OFFSET 0 -42 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 -40 0
+        }
+      }
+    }
+  }
+}
+";
+
+/// Hips walk a circle (their yaw comes first, so the sway and tilt leave the heading exact) of radius `radius` cm (a left turn: heading grows), with a swaying spine and swinging legs.
+fn circle_walk(frames: usize, radius: f32) -> String {
+    let mut s = format!("{HIERARCHY}MOTION\nFrames: {frames}\nFrame Time: 0.0333333\n");
+    for f in 0..frames {
+        let th = f as f32 * 0.03; // radians per frame around the circle
+        let (x, z) = (radius * (1.0 - th.cos()), radius * th.sin());
+        let heading = th.to_degrees(); // facing along the tangent (sin th, 0, cos th)
+        let sway = 5.0 * (f as f32 * 0.3).sin();
+        let swing = 25.0 * (f as f32 * 0.3).sin();
+        let mut v = vec![0.0f32; 6];
+        v.extend([x, 90.0 + 2.0 * (f as f32 * 0.6).sin(), z, heading, 3.0, sway]);
+        v.extend([sway, 4.0, -sway]);
+        v.extend([2.0, -sway, 1.0]);
+        v.extend([0.0, swing, 0.0, 0.0, swing.abs(), 0.0]);
+        v.extend([0.0, -swing, 0.0, 0.0, swing.abs(), 0.0]);
+        s += &v.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(" ");
+        s += "\n";
+    }
+    s
+}
+
+fn axes() -> RootAxes {
+    RootAxes { root_joint: 1, forward: Vec3::Z, up: Vec3::X }
+}
+
+#[test]
+fn forward_kinematics_applies_channels_in_written_order() {
+    let text = "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT B\n {\n  OFFSET 0 0 10\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 0 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.033333\n100 200 300 90 90 0 0 0 0\n";
+    let b = Bvh::parse(text, "t.bvh").unwrap();
+    let f = &b.forward_kinematics(0.01)[0];
+    // Rz(90)·Rx(90) maps the offset (0, 0, 10) to (10, 0, 0); the reverse order would give (0, -10, 0).
+    assert!((f.positions[0] - Vec3::new(1.0, 2.0, 3.0)).length() < 1e-6);
+    assert!((f.positions[1] - Vec3::new(1.1, 2.0, 3.0)).length() < 1e-6, "{:?}", f.positions[1]);
+}
+
+#[test]
+fn circle_features_match_the_geometry() {
+    let b = Bvh::parse(&circle_walk(60, 200.0), "circle.bvh").unwrap();
+    let frames = b.forward_kinematics(0.01);
+    let feats = features(&frames, &axes());
+    assert_eq!(feats.len(), 59);
+    let layout = PoseLayout::new(b.joints.len());
+    assert_eq!(feats[0].len(), layout.dim());
+    for p in &feats {
+        // Chord of the circle seen from the previous frame's facing: forward 2R sin(dθ/2) cos(dθ/2), left 2R sin²(dθ/2).
+        let chord = 2.0 * 2.0 * (0.015f32).sin();
+        assert!((p[1] - chord * 0.015f32.cos()).abs() < 1e-5, "forward {}", p[1]);
+        assert!((p[0] - chord * 0.015f32.sin()).abs() < 1e-5, "left {}", p[0]);
+        assert!((p[2] - 0.03).abs() < 1e-5, "turn {}", p[2]);
+        // The Hips are above the root, 0.9 m up, give or take the bob.
+        let hips = layout.position(p, 1);
+        assert!(hips.x.abs() < 1e-5 && hips.z.abs() < 1e-5 && (hips.y - 0.9).abs() < 0.021);
+    }
+}
+
+#[test]
+fn integrating_root_velocities_reproduces_world_positions() {
+    let b = Bvh::parse(&circle_walk(120, 150.0), "circle.bvh").unwrap();
+    let frames = b.forward_kinematics(0.01);
+    let feats = features(&frames, &axes());
+    let layout = PoseLayout::new(b.joints.len());
+    let (p0, h0) = root_of(&frames[0], &axes());
+    let mut root = Root::new(Vec2::new(p0.x, p0.z), h0);
+    let mut worst = 0f32;
+    for (t, p) in feats.iter().enumerate() {
+        root.integrate(p);
+        for (a, b) in root.world_joints(&layout, p).iter().zip(&frames[t + 1].positions) {
+            worst = worst.max((*a - *b).length());
+        }
+    }
+    assert!(worst <= 1e-4, "max error {worst} m");
+}
+
+#[test]
+fn mirroring_twice_is_identity_and_mirrors_the_turn() {
+    let bvh = Bvh::parse(&circle_walk(40, 200.0), "circle.bvh").unwrap();
+    let frames = bvh.forward_kinematics(0.01);
+    let names: Vec<String> = bvh.joints.iter().map(|j| j.name.clone()).collect();
+    let parents: Vec<i32> = bvh.joints.iter().map(|j| j.parent.map_or(-1, |p| p as i32)).collect();
+    let m = Mirror::new(&names, &parents, &frames);
+    let once: Vec<_> = frames.iter().map(|f| m.apply(f)).collect();
+    let twice: Vec<_> = once.iter().map(|f| m.apply(f)).collect();
+    let (f0, f1, f2) = (features(&frames, &axes()), features(&once, &axes()), features(&twice, &axes()));
+    for (a, b) in f0.iter().flatten().zip(f2.iter().flatten()) {
+        assert!((a - b).abs() < 1e-5);
+    }
+    let layout = PoseLayout::new(names.len());
+    for (a, b) in f0.iter().zip(&f1) {
+        assert!((a[2] + b[2]).abs() < 1e-5, "turn is negated");
+        assert!((a[0] + b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5, "lateral velocity negated");
+        // Left leg of the mirror = right leg of the original, reflected in x.
+        let (l, r) = (layout.position(b, 4), layout.position(a, 6));
+        assert!((l - Vec3::new(-r.x, r.y, r.z)).length() < 1e-5);
+        // The mirrored world frames are proper rotations with bones where FK puts them.
+        // (The Hips, joint 1, take their translation from channels, not the offset.)
+        for (j, &p) in parents.iter().enumerate().filter(|(j, p)| **p >= 0 && *j != 1) {
+            let o = once[0].rotations[j];
+            assert!((o.determinant() - 1.0).abs() < 1e-4);
+            let p = p as usize;
+            let bone = once[0].rotations[p].transpose() * (once[0].positions[j] - once[0].positions[p]);
+            assert!((bone.length() - (bvh.joints[j].offset.length() * 0.01)).abs() < 1e-4);
+        }
+    }
+}
+
+fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
+    let p = dir.path().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn import_skips_static_dummy_root_and_adds_mirrors() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = vec![write(&dir, "a.bvh", &circle_walk(30, 200.0)), write(&dir, "b.bvh", &circle_walk(20, 100.0))];
+    let opts = ImportOptions { mirror: true, ..ImportOptions::default() };
+    let d = import(&files, &opts, false).unwrap().dataset;
+    assert_eq!(d.skeleton.names[0], "Hips", "joint_Root never moves and is dropped");
+    assert_eq!(d.skeleton.parents[0], -1);
+    assert_eq!(d.layout.joints, 7);
+    assert_eq!(d.clips.len(), 4);
+    assert_eq!(d.num_frames(), 2 * (29 + 19));
+    assert!((d.skeleton.bone_lengths[2] - (0.3f32.hypot(0.02))).abs() < 1e-5, "Head bone");
+    assert!(d.clips[1].mirrored && d.clips[1].name == "a_mirror");
+}
+
+fn expect_error(text: &str, line: usize, needle: &str) {
+    let e = Bvh::parse(text, "bad.bvh").unwrap_err();
+    assert_eq!(e.line, line, "{e}");
+    assert!(e.to_string().starts_with(&format!("bad.bvh:{line}:")), "{e}");
+    assert!(e.msg.contains(needle), "{e}");
+}
+
+#[test]
+fn malformed_input_names_the_line() {
+    let good = circle_walk(3, 100.0);
+    let lines: Vec<&str> = good.lines().collect();
+    let motion = lines.iter().position(|l| *l == "MOTION").unwrap() + 1; // 1-based line of MOTION
+    // Truncated MOTION block: the last frame line is gone.
+    expect_error(&lines[..lines.len() - 1].join("\n"), lines.len() - 1, "truncated");
+    // A frame line with one value missing.
+    let mut short = lines.clone();
+    let cut = short[motion + 3].rsplit_once(' ').unwrap().0.to_string();
+    short[motion + 3] = &cut;
+    expect_error(&short.join("\n"), motion + 4, "values");
+    // Non-numeric value.
+    let bad = lines[motion + 2].replacen("0.000000", "abc", 1);
+    let mut nonnum = lines.clone();
+    nonnum[motion + 2] = &bad;
+    expect_error(&nonnum.join("\n"), motion + 3, "non-numeric");
+    // Unknown channel name on line 5.
+    expect_error(&good.replacen("Xposition", "Wposition", 1), 5, "unknown channel");
+    // Zero frames.
+    expect_error(&good.replace("Frames: 3", "Frames: 0"), motion + 1, "zero frames");
+}
+
+#[test]
+fn mismatched_hierarchy_is_an_error_unless_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = write(&dir, "a.bvh", &circle_walk(10, 100.0));
+    let other = circle_walk(10, 100.0).replace("JOINT Head", "JOINT Neck");
+    let bad = write(&dir, "b.bvh", &other);
+    let e = import(&[good.clone(), bad.clone()], &ImportOptions::default(), false).err().unwrap().to_string();
+    let head_line = other.lines().position(|l| l.contains("JOINT Neck")).unwrap() + 1;
+    assert!(e.contains(&format!("b.bvh:{head_line}:")), "{e}");
+    let opts = ImportOptions { skip_bad: true, ..ImportOptions::default() };
+    let r = import(&[good, bad], &opts, false).unwrap();
+    assert_eq!(r.dataset.clips.len(), 1);
+    assert_eq!(r.skipped.len(), 1);
+}
