@@ -10,6 +10,7 @@ pub mod character;
 pub mod dataset;
 pub mod model;
 pub mod pose;
+pub mod render;
 pub mod skeleton;
 pub mod tensor_file;
 pub mod weights;

@@ -82,7 +82,10 @@ impl ExpertLayer {
     }
 }
 
-/// Encoder: `[p_{t-1}, p_t]` → 256 → 256 (ELU) → heads μ and log σ².
+/// Encoder: `[p_{t-1}, p_t]` → 256 → 256 (ELU) → heads μ and log σ². The current pose `p_t` is
+/// also concatenated to the input of every later layer (as the authors' code does): with the
+/// condition pose alone nearly predicting the next one, this keeps `z` informative instead of
+/// letting the KL term collapse the posterior.
 #[derive(Clone, Debug)]
 pub struct Encoder {
     fc1: Dense,
@@ -93,20 +96,20 @@ pub struct Encoder {
 
 impl Encoder {
     pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
-        let h = cfg.hidden_size;
+        let (f, h) = (cfg.frame_size, cfg.hidden_size);
         Ok(Self {
-            fc1: Dense::new(2 * cfg.frame_size, h, vb.pp("fc1"))?,
-            fc2: Dense::new(h, h, vb.pp("fc2"))?,
-            mu: Dense::new(h, cfg.latent_size, vb.pp("mu"))?,
-            logvar: Dense::new(h, cfg.latent_size, vb.pp("logvar"))?,
+            fc1: Dense::new(2 * f, h, vb.pp("fc1"))?,
+            fc2: Dense::new(f + h, h, vb.pp("fc2"))?,
+            mu: Dense::new(f + h, cfg.latent_size, vb.pp("mu"))?,
+            logvar: Dense::new(f + h, cfg.latent_size, vb.pp("logvar"))?,
         })
     }
 
     pub fn forward(&self, prev: &Tensor, cur: &Tensor) -> Result<(Tensor, Tensor)> {
-        let x = Tensor::cat(&[prev, cur], 1)?;
-        let h = self.fc1.forward(&x)?.elu(1.0)?;
-        let h = self.fc2.forward(&h)?.elu(1.0)?;
-        Ok((self.mu.forward(&h)?, self.logvar.forward(&h)?))
+        let h = self.fc1.forward(&Tensor::cat(&[prev, cur], 1)?)?.elu(1.0)?;
+        let h = self.fc2.forward(&Tensor::cat(&[cur, &h], 1)?)?.elu(1.0)?;
+        let s = Tensor::cat(&[cur, &h], 1)?;
+        Ok((self.mu.forward(&s)?, self.logvar.forward(&s)?))
     }
 }
 

@@ -82,6 +82,16 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Write a few clips of a dataset for the page (start poses, playback, reference trajectories).
+    ExportClips {
+        #[arg(long)]
+        dataset: PathBuf,
+        #[arg(long, default_value = "assets/clips.safetensors")]
+        out: PathBuf,
+        /// Clips taken per content label (unmirrored, in file order).
+        #[arg(long, default_value_t = 2)]
+        per_content: usize,
+    },
     /// Print training throughput (frame-steps of the rollout per second) for some batch sizes.
     BenchTrain {
         #[arg(long)]
@@ -124,6 +134,22 @@ fn main() -> Result<()> {
             };
             train_loop(&mut trainer, &out, export.as_deref(), f16)?;
         }
+        Command::ExportClips { dataset, out, per_content } => {
+            let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+            let mut taken: std::collections::BTreeMap<Option<String>, usize> = Default::default();
+            let picked: Vec<usize> = (0..data.clips.len())
+                .filter(|&i| {
+                    let c = &data.clips[i];
+                    let n = taken.entry(c.content.clone()).or_default();
+                    let take = !c.mirrored && *n < per_content;
+                    *n += usize::from(take);
+                    take
+                })
+                .collect();
+            let sub = data.subset(&picked);
+            write_atomic(&out, &sub.to_bytes())?;
+            println!("wrote {} clips, {} frames to {}", sub.clips.len(), sub.num_frames(), out.display());
+        }
         Command::BenchTrain { dataset, batch_sizes, batches } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
             for b in batch_sizes {
@@ -132,7 +158,11 @@ fn main() -> Result<()> {
                 let warm = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * 2), ..TrainConfig::default() });
                 warm?.run_epoch(|_, _, _, _| {})?;
                 let s = t.run_epoch(|_, _, _, _| {})?;
-                println!("batch {b:>4}: {:>8.0} frames/s ({} rollouts of {} steps)", s.frames_per_s, batches, t.cfg.rollout);
+                let [f, bw, a] = t.profile_step(10)?;
+                println!(
+                    "batch {b:>4}: {:>8.0} frames/s ({} rollouts of {} steps); per step: forward {f:.2} ms, backward {bw:.2} ms, adam {a:.2} ms",
+                    s.frames_per_s, batches, t.cfg.rollout
+                );
             }
         }
     }
@@ -157,6 +187,9 @@ fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path:
         let s = t.run_epoch(|b, _, r, k| {
             bar.set_position((epoch * batches + b) as u64);
             bar.set_message(format!("epoch {}/{} recon {r:.4} kl {k:.4}", epoch + 1, total));
+            if bar.is_hidden() && b % (batches / 10).max(1) == 0 {
+                println!("epoch {}/{total} batch {b}/{batches}: recon {r:.5} kl {k:.5}", epoch + 1);
+            }
         })?;
         let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
         log += &format!("{},{},{},{},{},{},{}\n", s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s);
@@ -168,10 +201,22 @@ fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path:
         let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
         trainer::plot::loss_curves(&svg, "MVAE training", &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())])
             .context("writing loss plot")?;
-        bar.println(format!(
+        let line = format!(
             "epoch {:>3}/{total}: recon {:.5} kl {:.5} recon/kl {:.2} p {:.2} lr {:.2e} {:.0} frames/s",
-            s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s
-        ));
+            s.epoch + 1,
+            s.recon,
+            s.kl,
+            s.recon / s.kl,
+            s.p,
+            s.lr,
+            s.frames_per_s
+        );
+        // println on a hidden bar (output not a terminal, e.g. a log file) prints nothing.
+        if bar.is_hidden() {
+            println!("{line}");
+        } else {
+            bar.println(line);
+        }
     }
     bar.finish_and_clear();
     println!("done: {} epochs, checkpoint {}", total, out.display());

@@ -173,6 +173,34 @@ impl Trainer {
         Ok(EpochStats { epoch, recon: (recon_sum / n) as f32, kl: (kl_sum / n) as f32, p, lr, frames_per_s })
     }
 
+    /// Milliseconds per training step split into forward, backward and Adam update, averaged over
+    /// `iters` steps on one batch (profiling for `bench-train`).
+    pub fn profile_step(&mut self, iters: usize) -> Result<[f64; 3]> {
+        let (b, z) = (self.cfg.batch_size, self.info.config.latent_size);
+        let idx: Vec<u32> = self.starts[..b].iter().map(|&s| s as u32).collect();
+        let idx = Tensor::new(idx.as_slice(), &Device::Cpu)?;
+        let cond = self.frames.index_select(&idx, 0)?;
+        let target = self.frames.index_select(&(idx + 1.0)?, 0)?;
+        let eps = Tensor::zeros((b, z), DType::F32, &Device::Cpu)?;
+        let mut t = [0f64; 3];
+        for _ in 0..iters {
+            let t0 = std::time::Instant::now();
+            let out = self.model.forward(&cond, &target, &eps)?;
+            let (recon, kl) = losses(&out, &target)?;
+            let loss = (&recon + (&kl * self.cfg.beta as f64)?)?;
+            loss.to_scalar::<f32>()?;
+            let t1 = std::time::Instant::now();
+            let grads = loss.backward()?;
+            let t2 = std::time::Instant::now();
+            self.opt.step(&grads, 0.0)?;
+            let t3 = std::time::Instant::now();
+            t[0] += (t1 - t0).as_secs_f64();
+            t[1] += (t2 - t1).as_secs_f64();
+            t[2] += (t3 - t2).as_secs_f64();
+        }
+        Ok(t.map(|x| 1e3 * x / iters as f64))
+    }
+
     /// Parameter values by name.
     pub fn parameters(&self) -> Result<Vec<(String, Vec<usize>, Vec<f32>)>> {
         self.names

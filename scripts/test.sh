@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Run every test: installs what is missing, then native tests, wasm tests under node, and the
+# real-browser test of the built page.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-tools.sh wasm browser
+export PATH="$HOME/.cargo/bin:$PWD/node_modules/.bin:$PATH"
+echo "== cargo test --workspace"
+cargo test --workspace
+echo "== wasm-pack test --node"
+wasm-pack test --node --release
+echo "== browser test"
+bash scripts/browser-test.sh

@@ -1,0 +1,63 @@
+// Real-browser test: open the built page (dist/ served on 127.0.0.1) in headless Debian Chromium,
+// wait for it to load, and check what a person would see. Screenshots go to test-output/.
+// Usage: node tests/browser/e2e.mjs http://127.0.0.1:PORT/
+import { chromium } from 'playwright-core';
+import { mkdirSync } from 'node:fs';
+import assert from 'node:assert/strict';
+
+const url = process.argv[2];
+const out = 'test-output/browser';
+mkdirSync(out, { recursive: true });
+
+const browser = await chromium.launch({
+  executablePath: '/usr/bin/chromium',
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking',
+    '--disable-component-update', '--disable-sync', '--disable-quic'],
+});
+let failures = 0;
+let passes = 0;
+async function check(name, fn) {
+  try {
+    await fn();
+    passes++;
+    console.log(`ok - ${name}`);
+  } catch (e) {
+    failures++;
+    console.log(`not ok - ${name}\n  ${e.message.split('\n').join('\n  ')}`);
+  }
+}
+
+try {
+  const page = await browser.newPage({ viewport: { width: 1100, height: 1400 } });
+  const consoleErrors = [];
+  page.on('console', (m) => m.type() === 'error' && consoleErrors.push(m.text()));
+  page.on('pageerror', (e) => consoleErrors.push(e.message));
+  await page.goto(url);
+  await page.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+  const status = await page.evaluate(() => window.mvae.status());
+  console.log('status', JSON.stringify(status));
+
+  await check('page loads its assets without errors', async () => {
+    assert.ok(status.loaded.includes('assets/clips.safetensors'), JSON.stringify(status));
+    assert.equal(status.lastError, null);
+  });
+
+  await check('playback canvas animates', async () => {
+    const canvas = page.locator('#playback-canvas');
+    const a = await canvas.screenshot({ path: `${out}/playback-1.png` });
+    await page.waitForTimeout(800);
+    const b = await canvas.screenshot({ path: `${out}/playback-2.png` });
+    assert.ok(!a.equals(b), 'two screenshots 0.8 s apart are identical');
+    const s = await page.evaluate(() => window.mvae.status().cells.playback.steps);
+    assert.ok(s > 10, `only ${s} simulation steps`);
+  });
+
+  await check('no console errors', async () => {
+    assert.deepEqual(consoleErrors, []);
+  });
+  await page.screenshot({ path: `${out}/page.png`, fullPage: true });
+} finally {
+  await browser.close();
+}
+console.log(`${passes} passed, ${failures} failed`);
+process.exit(failures ? 1 : 0);
