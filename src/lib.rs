@@ -7,6 +7,7 @@
 //! Everything here builds for native (the trainer) and wasm32 (the playground page).
 
 pub mod character;
+pub mod controller;
 pub mod dataset;
 pub mod model;
 pub mod pose;

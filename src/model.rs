@@ -188,11 +188,15 @@ impl Mvae {
     }
 }
 
-/// β-VAE loss terms: per-element MSE and per-latent-dimension KL to N(0, I).
+/// β-VAE loss terms in the standard form the paper's β = 0.2 refers to: squared error summed over
+/// the pose features and KL to N(0, I) summed over the latent dimensions, both averaged over the
+/// batch. (With per-element means instead, β = 0.2 would weigh the KL 255/32 ≈ 8× more; measured:
+/// that collapses the posterior, KL ≈ 1e-4 per dimension after three epochs.)
 pub fn losses(out: &MvaeOutput, target: &Tensor) -> Result<(Tensor, Tensor)> {
-    let recon = (&out.prediction - target)?.sqr()?.mean_all()?;
-    let kl = ((1.0 + &out.logvar)? - out.mu.sqr()? - out.logvar.exp()?)?.mean_all()? * -0.5;
-    Ok((recon, kl?))
+    let b = target.dim(0)? as f64;
+    let recon = ((&out.prediction - target)?.sqr()?.sum_all()? / b)?;
+    let kl = (((1.0 + &out.logvar)? - out.mu.sqr()? - out.logvar.exp()?)?.sum_all()? * (-0.5 / b))?;
+    Ok((recon, kl))
 }
 
 /// Build a tensor on the CPU from a slice.

@@ -11,6 +11,8 @@ use candle_nn::VarBuilder;
 use std::collections::HashMap;
 
 pub const FORMAT: &str = "mvae-model/1";
+/// Training checkpoints hold the same description and decoder, plus encoder and optimizer state.
+pub const CHECKPOINT_FORMAT: &str = "mvae-checkpoint/1";
 
 /// Everything about a trained model except its tensors.
 #[derive(Clone, Debug)]
@@ -30,10 +32,11 @@ impl ModelInfo {
         self.norm.write(w);
     }
 
-    pub fn read(f: &TensorFile, format: &str) -> Result<Self> {
+    /// Read the description of a file whose format is one of `formats`.
+    pub fn read(f: &TensorFile, formats: &[&str]) -> Result<Self> {
         let got = f.meta("format")?;
-        if got != format {
-            return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected `{format}`") });
+        if !formats.contains(&got) {
+            return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected one of {formats:?}") });
         }
         let config: MvaeConfig = f.meta_json("config")?;
         let layout = read_layout(f)?;
@@ -68,13 +71,28 @@ pub struct MotionModel {
 }
 
 impl MotionModel {
+    /// Load a model file or a training checkpoint (its decoder part).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         let f = TensorFile::from_bytes(bytes)?;
-        let info = ModelInfo::read(&f, FORMAT)?;
+        let info = ModelInfo::read(&f, &[FORMAT, CHECKPOINT_FORMAT])?;
         let device = Device::Cpu;
         let tensors = tensors_with_prefix(&f, "decoder.", &device)?;
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
         let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
         Ok(Self { info, decoder })
+    }
+
+    pub fn frame_size(&self) -> usize {
+        self.info.config.frame_size
+    }
+
+    pub fn latent_size(&self) -> usize {
+        self.info.config.latent_size
+    }
+
+    /// One decoder step for a batch: normalised previous poses `[B, F]` and latents `[B, Z]` →
+    /// normalised next poses `[B, F]` and expert blending coefficients `[B, E]`.
+    pub fn decode(&self, prev: &Tensor, z: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+        self.decoder.forward(z, prev)
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod adam;
 pub mod bvh;
+pub mod eval;
 pub mod import;
 pub mod io;
 pub mod plot;

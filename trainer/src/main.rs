@@ -82,6 +82,21 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Evaluate a model with random walks against the mocap (foot skate, bone error, divergence, ...).
+    EvalMvae {
+        /// Model file or training checkpoint.
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long)]
+        dataset: PathBuf,
+        /// Print JSON only.
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 64)]
+        walks: usize,
+        #[arg(long, default_value_t = 1000)]
+        frames: usize,
+    },
     /// Write a few clips of a dataset for the page (start poses, playback, reference trajectories).
     ExportClips {
         #[arg(long)]
@@ -133,6 +148,18 @@ fn main() -> Result<()> {
                 Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
             };
             train_loop(&mut trainer, &out, export.as_deref(), f16)?;
+        }
+        Command::EvalMvae { model, dataset, json, walks, frames } => {
+            let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+            let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
+            let m = mvae::weights::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
+            let t = Instant::now();
+            let opts = trainer::eval::EvalOptions { starts: walks, frames, ..Default::default() };
+            let report = trainer::eval::evaluate(&m, &data, &opts)?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            if !json {
+                eprintln!("evaluated in {:.1} s", t.elapsed().as_secs_f32());
+            }
         }
         Command::ExportClips { dataset, out, per_content } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;

@@ -14,15 +14,13 @@ use candle_nn::{VarBuilder, VarMap};
 use mvae::dataset::Dataset;
 use mvae::model::{losses, Mvae, MvaeConfig};
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
-use mvae::weights::{tensors_with_prefix, ModelInfo, FORMAT as MODEL_FORMAT};
+use mvae::weights::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
 use rand::rngs::SmallRng;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal, Uniform};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-pub const CHECKPOINT_FORMAT: &str = "mvae-checkpoint/1";
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -230,7 +228,7 @@ impl Trainer {
     pub fn resume(dataset: &Dataset, path: &Path) -> Result<Self> {
         let bytes = std::fs::read(path).with_context(|| format!("reading checkpoint {}", path.display()))?;
         let f = TensorFile::from_bytes(&bytes).with_context(|| format!("checkpoint {}", path.display()))?;
-        let info = ModelInfo::read(&f, CHECKPOINT_FORMAT)?;
+        let info = ModelInfo::read(&f, &[CHECKPOINT_FORMAT])?;
         let cfg: TrainConfig = f.meta_json("train")?;
         let mut t = Self::new(dataset, info.config.clone(), cfg)?;
         t.epoch = f.meta("epoch")?.parse().context("checkpoint epoch")?;
@@ -276,13 +274,4 @@ fn init_uniform(names: &[String], vars: &[Var], seed: u64) -> Result<()> {
         var.set(&Tensor::from_vec(data, var.dims(), &Device::Cpu)?)?;
     }
     Ok(())
-}
-
-/// Read the full model (encoder and decoder) back from a checkpoint, for evaluation.
-pub fn load_checkpoint_model(bytes: &[u8]) -> Result<(ModelInfo, Mvae)> {
-    let f = TensorFile::from_bytes(bytes)?;
-    let info = ModelInfo::read(&f, CHECKPOINT_FORMAT)?;
-    let tensors = tensors_with_prefix(&f, "", &Device::Cpu)?;
-    let model = Mvae::new(&info.config, VarBuilder::from_tensors(tensors, DType::F32, &Device::Cpu))?;
-    Ok((info, model))
 }

@@ -1,0 +1,76 @@
+//! Controllers choose the latent `z` that drives the decoder each step (paper, Sections 4–5).
+//! [`Characters`] is the shared state they act on: a batch of characters, each a current pose and a
+//! root in the world.
+
+use crate::character::Root;
+use crate::weights::MotionModel;
+use candle_core::{Device, Result, Tensor};
+use rand::rngs::SmallRng;
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+/// A batch of characters advanced together by one decoder call per step.
+#[derive(Clone)]
+pub struct Characters {
+    /// Current poses, normalised, `[B, F]` (the decoder's condition).
+    cond: Tensor,
+    /// Current poses in feature units, `B × F` row major.
+    pub poses: Vec<f32>,
+    pub roots: Vec<Root>,
+    /// Expert blending coefficients of the last step, `B × E`.
+    pub gates: Vec<f32>,
+    frame_size: usize,
+}
+
+impl Characters {
+    /// Characters starting from the given poses (feature units) and roots.
+    pub fn new(model: &MotionModel, poses: &[&[f32]], roots: Vec<Root>) -> Result<Self> {
+        let f = model.frame_size();
+        assert_eq!(poses.len(), roots.len(), "one root per pose");
+        let flat: Vec<f32> = poses.iter().flat_map(|p| p.iter().copied()).collect();
+        let mut norm = flat.clone();
+        model.info.norm.normalise(&mut norm);
+        let cond = Tensor::from_vec(norm, (poses.len(), f), &Device::Cpu)?;
+        let e = model.info.config.num_experts;
+        Ok(Self { cond, poses: flat, roots, gates: vec![1.0 / e as f32; poses.len() * e], frame_size: f })
+    }
+
+    pub fn len(&self) -> usize {
+        self.roots.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.roots.is_empty()
+    }
+
+    pub fn pose(&self, i: usize) -> &[f32] {
+        &self.poses[i * self.frame_size..(i + 1) * self.frame_size]
+    }
+
+    /// Advance every character by one decoder step with latents `z` (`B × Z`, row major).
+    pub fn step(&mut self, model: &MotionModel, z: &[f32]) -> Result<()> {
+        let b = self.len();
+        let z = Tensor::from_slice(z, (b, model.latent_size()), &Device::Cpu)?;
+        let (next, gates) = model.decode(&self.cond, &z)?;
+        let mut poses = next.flatten_all()?.to_vec1::<f32>()?;
+        self.cond = next;
+        model.info.norm.denormalise(&mut poses);
+        self.poses = poses;
+        self.gates = gates.flatten_all()?.to_vec1::<f32>()?;
+        for (i, r) in self.roots.iter_mut().enumerate() {
+            r.integrate(&self.poses[i * self.frame_size..(i + 1) * self.frame_size]);
+        }
+        Ok(())
+    }
+
+    /// One step of the paper's random walk: a fresh `z ~ N(0, I)` per character.
+    pub fn random_walk_step(&mut self, model: &MotionModel, rng: &mut SmallRng) -> Result<()> {
+        let z = random_latents(rng, self.len() * model.latent_size());
+        self.step(model, &z)
+    }
+}
+
+/// `n` samples of N(0, 1).
+pub fn random_latents(rng: &mut SmallRng, n: usize) -> Vec<f32> {
+    (0..n).map(|_| rng.sample::<f32, _>(StandardNormal)).collect()
+}

@@ -1,0 +1,167 @@
+//! MVAE model and training on tiny models and a synthetic dataset.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use mvae::dataset::{Clip, Dataset};
+use mvae::model::{losses, Mvae, MvaeConfig};
+use mvae::pose::PoseLayout;
+use mvae::skeleton::Skeleton;
+use mvae::tensor_file::{TensorFile, TensorFileWriter};
+use mvae::weights::MotionModel;
+use trainer::train::{TrainConfig, Trainer};
+
+fn tiny_config(frame_size: usize) -> MvaeConfig {
+    MvaeConfig { frame_size, latent_size: 4, hidden_size: 16, num_experts: 3, gate_hidden_size: 8 }
+}
+
+/// Two clips of a smooth periodic "pose" with one joint (F = 15).
+fn synthetic() -> Dataset {
+    let layout = PoseLayout::new(1);
+    let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
+    let clip = |name: &str, phase: f32| {
+        let rows = (0..120)
+            .map(|t| (0..layout.dim()).map(|k| ((t as f32 * 0.2 + phase) * (1.0 + k as f32 * 0.1)).sin()).collect())
+            .collect();
+        (Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false }, rows)
+    };
+    Dataset::new(layout, skeleton, vec![clip("a", 0.0), clip("b", 1.3)], 30.0)
+}
+
+fn train_cfg(epochs: [usize; 3]) -> TrainConfig {
+    TrainConfig { epochs, batch_size: 16, rollout: 4, lr: 1e-3, rollouts_per_epoch: Some(64), ..TrainConfig::default() }
+}
+
+#[test]
+fn shapes_and_gate_is_a_distribution() {
+    let cfg = tiny_config(15);
+    let vm = VarMap::new();
+    let m = Mvae::new(&cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
+    let prev = Tensor::randn(0f32, 1.0, (5, 15), &Device::Cpu).unwrap();
+    let cur = Tensor::randn(0f32, 1.0, (5, 15), &Device::Cpu).unwrap();
+    let (mu, logvar) = m.encoder.forward(&prev, &cur).unwrap();
+    assert_eq!((mu.dims(), logvar.dims()), (&[5, 4][..], &[5, 4][..]));
+    let (out, gate) = m.decoder.forward(&mu, &prev).unwrap();
+    assert_eq!((out.dims(), gate.dims()), (&[5, 15][..], &[5, 3][..]));
+    for s in gate.sum(1).unwrap().to_vec1::<f32>().unwrap() {
+        assert!((s - 1.0).abs() < 1e-5);
+    }
+}
+
+#[test]
+fn gradients_match_finite_differences() {
+    let cfg = tiny_config(15);
+    let vm = VarMap::new();
+    let m = Mvae::new(&cfg, VarBuilder::from_varmap(&vm, DType::F64, &Device::Cpu)).unwrap();
+    let prev = Tensor::randn(0f64, 1.0, (3, 15), &Device::Cpu).unwrap();
+    let cur = Tensor::randn(0f64, 1.0, (3, 15), &Device::Cpu).unwrap();
+    let eps = Tensor::randn(0f64, 1.0, (3, 4), &Device::Cpu).unwrap();
+    let loss = || {
+        let out = m.forward(&prev, &cur, &eps).unwrap();
+        let (r, k) = losses(&out, &cur).unwrap();
+        (r + (k * 0.2).unwrap()).unwrap()
+    };
+    let grads = loss().backward().unwrap();
+    let vars = vm.data().lock().unwrap().clone();
+    let mut checked = 0;
+    for name in ["encoder.fc1.weight", "encoder.mu.bias", "decoder.gate.0.weight", "decoder.experts.1.weight", "decoder.experts.2.bias"] {
+        let var = &vars[name];
+        let g: Vec<f64> = grads.get(var).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+        let base: Vec<f64> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+        for k in [0, base.len() / 2, base.len() - 1] {
+            let h = 1e-6;
+            let mut bumped = base.clone();
+            bumped[k] += h;
+            var.set(&Tensor::from_vec(bumped.clone(), var.dims(), &Device::Cpu).unwrap()).unwrap();
+            let up = loss().to_scalar::<f64>().unwrap();
+            bumped[k] -= 2.0 * h;
+            var.set(&Tensor::from_vec(bumped, var.dims(), &Device::Cpu).unwrap()).unwrap();
+            let down = loss().to_scalar::<f64>().unwrap();
+            var.set(&Tensor::from_vec(base.clone(), var.dims(), &Device::Cpu).unwrap()).unwrap();
+            let fd = (up - down) / (2.0 * h);
+            assert!((fd - g[k]).abs() <= 1e-5 + 1e-4 * fd.abs(), "{name}[{k}]: autograd {} vs finite difference {fd}", g[k]);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 15);
+}
+
+#[test]
+fn training_lowers_the_loss() {
+    let d = synthetic();
+    let cfg = TrainConfig { rollouts_per_epoch: Some(256), lr: 3e-3, ..train_cfg([4, 1, 1]) };
+    let mut t = Trainer::new(&d, tiny_config(15), cfg).unwrap();
+    let first = t.run_epoch(|_, _, _, _| {}).unwrap();
+    let mut stats = vec![first];
+    while t.epoch < t.cfg.total_epochs() {
+        stats.push(t.run_epoch(|_, _, _, _| {}).unwrap());
+    }
+    let supervised_end = stats[3];
+    assert!(supervised_end.recon < 0.5 * first.recon, "recon {} → {}", first.recon, supervised_end.recon);
+    assert_eq!(stats[0].p, 1.0, "starts supervised");
+    assert_eq!(stats[5].p, 0.0, "ends autoregressive");
+}
+
+#[test]
+fn resume_after_a_kill_matches_an_uninterrupted_run() {
+    let d = synthetic();
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("m.ckpt.safetensors");
+    let mut straight = Trainer::new(&d, tiny_config(15), train_cfg([1, 2, 1])).unwrap();
+    for _ in 0..4 {
+        straight.run_epoch(|_, _, _, _| {}).unwrap();
+    }
+    {
+        let mut first = Trainer::new(&d, tiny_config(15), train_cfg([1, 2, 1])).unwrap();
+        for _ in 0..2 {
+            first.run_epoch(|_, _, _, _| {}).unwrap();
+        }
+        first.save_checkpoint(&ckpt).unwrap();
+        // Dropped here: the process "dies" with only the checkpoint on disk.
+    }
+    let mut resumed = Trainer::resume(&d, &ckpt).unwrap();
+    assert_eq!(resumed.epoch, 2);
+    while resumed.epoch < 4 {
+        resumed.run_epoch(|_, _, _, _| {}).unwrap();
+    }
+    let (a, b) = (straight.parameters().unwrap(), resumed.parameters().unwrap());
+    assert_eq!(a.len(), b.len());
+    for ((na, _, va), (nb, _, vb)) in a.iter().zip(&b) {
+        assert_eq!(na, nb);
+        assert_eq!(va, vb, "parameter {na} differs");
+    }
+}
+
+#[test]
+fn bad_weight_files_are_errors() {
+    let d = synthetic();
+    let t = Trainer::new(&d, tiny_config(15), train_cfg([1, 0, 0])).unwrap();
+    let bytes = t.export_decoder(false).unwrap();
+    let model = MotionModel::from_bytes(&bytes).unwrap();
+    assert_eq!(model.info.config, tiny_config(15));
+    for cut in [0, 10, bytes.len() / 2, bytes.len() - 3] {
+        assert!(MotionModel::from_bytes(&bytes[..cut]).is_err(), "truncated at {cut}");
+    }
+    // Same tensors, but the file claims a wider hidden layer.
+    let f = TensorFile::from_bytes(&bytes).unwrap();
+    let mut w = TensorFileWriter::default();
+    for (n, a) in &f.f32s {
+        w.f32(n, &a.shape, &a.data);
+    }
+    for (n, a) in &f.i64s {
+        w.i64(n, &a.shape, &a.data);
+    }
+    for (k, v) in &f.meta {
+        w.meta(k, v.clone());
+    }
+    w.meta_json("config", &MvaeConfig { hidden_size: 32, ..tiny_config(15) });
+    let err = MotionModel::from_bytes(&w.to_bytes()).err().expect("mismatched shapes must fail").to_string();
+    assert!(err.contains("decoder weights"), "{err}");
+    // f16 export loads and stays close to f32.
+    let half = MotionModel::from_bytes(&t.export_decoder(true).unwrap()).unwrap();
+    let prev = Tensor::randn(0f32, 1.0, (4, 15), &Device::Cpu).unwrap();
+    let z = Tensor::randn(0f32, 1.0, (4, 4), &Device::Cpu).unwrap();
+    let a = model.decode(&prev, &z).unwrap().0;
+    let b = half.decode(&prev, &z).unwrap().0;
+    let diff = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    assert!(diff < 1e-2, "f16 changes outputs by {diff}");
+}
