@@ -8,6 +8,7 @@
 
 pub mod character;
 pub mod controller;
+pub mod task;
 pub mod dataset;
 pub mod model;
 pub mod pose;

@@ -113,6 +113,7 @@ function frame(now) {
       }
     }
     cell.sim.draw(cell.ctx, cell.canvas.width, cell.canvas.height);
+    cell.afterDraw?.();
   }
   requestAnimationFrame(frame);
 }
@@ -130,17 +131,168 @@ window.addEventListener('keydown', (e) => {
   }
 });
 
+/** A pool of MPC workers, each with its own wasm instance (no SharedArrayBuffer needed). */
+class WorkerPool {
+  constructor(size, modelBytes) {
+    this.workers = [];
+    this.pending = new Map();
+    this.nextId = 0;
+    this.ready = Promise.all(
+      Array.from({ length: size }, () => {
+        const w = new Worker('./worker.js', { type: 'module' });
+        this.workers.push(w);
+        return new Promise((resolve, reject) => {
+          w.onmessage = (e) => {
+            const m = e.data;
+            if (m.type === 'ready') resolve();
+            else if (m.type === 'share') this.pending.get(m.id)?.resolve(m.out);
+            else if (m.type === 'error') {
+              (this.pending.get(m.id)?.reject ?? reject)(new Error(`MPC worker: ${m.message}`));
+            }
+            this.pending.delete(m.id);
+          };
+          w.postMessage({ type: 'init', modelBytes: modelBytes.slice() });
+        });
+      }),
+    );
+  }
+  get size() {
+    return this.workers.length;
+  }
+  plan(i, request, n, h, seed) {
+    const id = this.nextId++;
+    return new Promise((resolve, reject) => {
+      this.pending.set(id, { resolve, reject });
+      this.workers[i].postMessage({ type: 'plan', id, request, n, h, seed });
+    });
+  }
+  terminate() {
+    this.workers.forEach((w) => w.terminate());
+  }
+}
+
+/** Split n samples over k shares as evenly as possible. */
+const shareOf = (n, k, i) => Math.floor(n / k) + (i < n % k ? 1 : 0);
+
+/** The MPC cell's step with planning spread over workers; the simulation waits for each plan. */
+function workerStep(mpc, getPool) {
+  let inflight = false;
+  let seed = 1;
+  return () => {
+    const pool = getPool();
+    if (!pool) return mpc.step();
+    if (inflight) return;
+    inflight = true;
+    const request = mpc.plan_request();
+    const n = mpc.samples(), h = mpc.horizon();
+    Promise.all(pool.workers.map((_, i) => pool.plan(i, request, shareOf(n, pool.size, i), h, seed++)))
+      .then((shares) => mpc.apply_rollouts(shares))
+      .catch((err) => window.mvaeReportError(err.message ?? err))
+      .finally(() => {
+        inflight = false;
+      });
+  };
+}
+
+function slider(id, onChange, fmt = (v) => v) {
+  const el = $(id);
+  const out = $(id + '-value');
+  const update = () => {
+    if (out) out.textContent = fmt(el.value);
+    onChange(Number(el.value));
+  };
+  el.addEventListener('input', update);
+  return el;
+}
+
 async function start(wasm) {
   try {
-    const clips = await fetchBytes('assets/clips.safetensors');
-    const player = new wasm.ClipPlayer(clips);
+    const [modelBytes, clipBytes] = [await fetchBytes('assets/mvae.safetensors'), await fetchBytes('assets/clips.safetensors')];
+    const model = new wasm.Model(modelBytes);
+    state.loaded.push('assets/mvae.safetensors');
+    const clips = new wasm.Clips(clipBytes);
     state.loaded.push('assets/clips.safetensors');
+    $('model-info').textContent = `model: ${model.describe()}`;
+    const clipNames = clips.names();
+
+    // 1. Random walk (and 3. gating of one of its characters).
+    const walk = new wasm.RandomWalkCell(model, clips, 1);
+    const walkClip = $('walk-clip');
+    clipNames.forEach((n, i) => walkClip.add(new Option(n, i)));
+    walkClip.value = '0';
+    const restartWalk = () => walk.set_start(Number(walkClip.value), Number($('walk-at').value) / 100);
+    walkClip.addEventListener('change', restartWalk);
+    $('walk-at').addEventListener('change', restartWalk);
+    $('walk-restart').addEventListener('click', restartWalk);
+    $('walk-follow').addEventListener('change', (e) => walk.set_follow(e.target.checked));
+    slider('walk-count', (n) => {
+      walk.set_count(n);
+      $('gating-char').max = n;
+    });
+    slider('gating-char', (i) => walk.select(i - 1));
+    const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps(), error: walk.error() ?? null }));
+    const plot = $('walk-plot').getContext('2d');
+    const gating = $('gating-canvas').getContext('2d');
+    walkCell.afterDraw = () => {
+      walk.draw_trajectories(plot, plot.canvas.width, plot.canvas.height);
+      walk.draw_gating(gating, gating.canvas.width, gating.canvas.height);
+    };
+
+    // 2. Sampling-based control on the Target task.
+    const mpc = new wasm.TargetCell(model, clips, 2);
+    const workersSel = $('mpc-workers');
+    const maxWorkers = Math.max(1, Math.min(8, navigator.hardwareConcurrency || 2));
+    workersSel.add(new Option('none (main thread)', 0));
+    for (let k = 1; k <= maxWorkers; k++) workersSel.add(new Option(String(k), k));
+    let pool = null;
+    const setWorkers = async (k) => {
+      pool?.terminate();
+      pool = null;
+      if (k > 0) {
+        const p = new WorkerPool(k, modelBytes);
+        await p.ready;
+        pool = p;
+      }
+    };
+    workersSel.value = String(maxWorkers);
+    workersSel.addEventListener('change', () => setWorkers(Number(workersSel.value)).catch((e) => window.mvaeReportError(e.message)));
+    await setWorkers(maxWorkers);
+    slider('mpc-n', (n) => mpc.set_samples(n));
+    slider('mpc-h', (h) => mpc.set_horizon(h));
+    const mpcSim = {
+      step: workerStep(mpc, () => pool),
+      draw: (...a) => mpc.draw(...a),
+      orbit: (dx, dy) => mpc.orbit(dx, dy),
+      zoom: (s) => mpc.zoom(s),
+      reset: () => mpc.reset(),
+    };
+    const mpcCell = addCell('mpc', $('mpc-canvas'), mpcSim, () => ({
+      controlSteps: mpc.steps(),
+      controlStepsPerSecond: mpc.steps_per_second(),
+      distance: mpc.distance(),
+      target: Array.from(mpc.target()),
+      reached: mpc.reached(),
+      samples: mpc.samples(),
+      horizon: mpc.horizon(),
+      workers: pool?.size ?? 0,
+      error: mpc.error() ?? null,
+    }));
+    mpcCell.onClick = (x, y) => mpc.click(x, y);
+    mpcCell.afterDraw = () => {
+      $('mpc-readout').textContent =
+        `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}`;
+    };
+
+    // 4. Mocap playback.
+    const player = new wasm.ClipPlayer(clips);
     const select = $('playback-clip');
-    player.clip_names().forEach((n, i) => select.add(new Option(n, i)));
+    clipNames.forEach((n, i) => select.add(new Option(n, i)));
     select.addEventListener('change', () => player.set_clip(Number(select.value)));
     $('playback-follow').addEventListener('change', (e) => player.set_follow(e.target.checked));
     player.reset = () => player.set_clip(Number(select.value));
     addCell('playback', $('playback-canvas'), player, () => ({ frames: player.frames_played() }));
+
+    slider('speed', (v) => (state.speed = v), (v) => `${v}×`);
     setStatus('ready');
     requestAnimationFrame(frame);
   } catch (err) {

@@ -2,6 +2,8 @@
 //! [`Characters`] is the shared state they act on: a batch of characters, each a current pose and a
 //! root in the world.
 
+pub mod mpc;
+
 use crate::character::Root;
 use crate::weights::MotionModel;
 use candle_core::{Device, Result, Tensor};

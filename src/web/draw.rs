@@ -106,3 +106,121 @@ pub fn skeleton(ctx: &Ctx, proj: &Projector, sk: &Skeleton, joints: &[Vec3], col
         ctx.stroke();
     }
 }
+
+/// A marker disc on the ground (targets).
+pub fn ground_marker(ctx: &Ctx, proj: &Projector, at: Vec2, radius: f32, colour: &str) {
+    let pts: Vec<_> = (0..32)
+        .filter_map(|k| {
+            let a = k as f32 / 32.0 * std::f32::consts::TAU;
+            proj.project(Vec3::new(at.x + radius * a.cos(), 0.003, at.y + radius * a.sin()))
+        })
+        .collect();
+    if pts.len() < 3 {
+        return;
+    }
+    ctx.set_fill_style_str(colour);
+    ctx.begin_path();
+    ctx.move_to(pts[0].x as f64, pts[0].y as f64);
+    for p in &pts[1..] {
+        ctx.line_to(p.x as f64, p.y as f64);
+    }
+    ctx.close_path();
+    ctx.fill();
+}
+
+/// Top-down plot of ground paths (world x, z), scaled to fit; `series` are (points, colour, width).
+pub fn top_down(ctx: &Ctx, w: f64, h: f64, series: &[(&[Vec2], &str, f64)]) {
+    ctx.set_fill_style_str("#fff");
+    ctx.fill_rect(0.0, 0.0, w, h);
+    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+    for (pts, _, _) in series {
+        for p in pts.iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+    }
+    if lo.x > hi.x {
+        return;
+    }
+    let span = (hi - lo).max_element().max(2.0);
+    let centre = (lo + hi) * 0.5;
+    let scale = (w.min(h) * 0.9) / span as f64;
+    // World x to the right, z upwards on the plot.
+    let map = |p: Vec2| (w / 2.0 + (p.x - centre.x) as f64 * scale, h / 2.0 - (p.y - centre.y) as f64 * scale);
+    // Grid every 1 m (10 m for large plots) over the visible range.
+    ctx.set_stroke_style_str("rgba(0,0,0,0.07)");
+    ctx.set_line_width(1.0);
+    let step = if span > 40.0 { 10.0 } else { 1.0 };
+    let (hw, hh) = ((w / 2.0 / scale) as f32, (h / 2.0 / scale) as f32);
+    let mut gx = ((centre.x - hw) / step).floor() * step;
+    while gx <= centre.x + hw {
+        let (x, _) = map(Vec2::new(gx, centre.y));
+        ctx.begin_path();
+        ctx.move_to(x, 0.0);
+        ctx.line_to(x, h);
+        ctx.stroke();
+        gx += step;
+    }
+    let mut gz = ((centre.y - hh) / step).floor() * step;
+    while gz <= centre.y + hh {
+        let (_, y) = map(Vec2::new(centre.x, gz));
+        ctx.begin_path();
+        ctx.move_to(0.0, y);
+        ctx.line_to(w, y);
+        ctx.stroke();
+        gz += step;
+    }
+    for (pts, colour, width) in series {
+        ctx.set_stroke_style_str(colour);
+        ctx.set_line_width(*width);
+        ctx.begin_path();
+        for (i, p) in pts.iter().filter(|p| p.is_finite()).enumerate() {
+            let (x, y) = map(*p);
+            if i == 0 {
+                ctx.move_to(x, y);
+            } else {
+                ctx.line_to(x, y);
+            }
+        }
+        ctx.stroke();
+    }
+    ctx.set_fill_style_str("#666");
+    ctx.set_font("12px sans-serif");
+    let _ = ctx.fill_text(&format!("{span:.0} m across"), 8.0, h - 8.0);
+}
+
+/// Time series plot: `series[k]` is one line (values in 0..1), newest last.
+pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&str], label: &str) {
+    ctx.set_fill_style_str("#fff");
+    ctx.fill_rect(0.0, 0.0, w, h);
+    ctx.set_stroke_style_str("rgba(0,0,0,0.1)");
+    ctx.set_line_width(1.0);
+    for k in 0..=4 {
+        let y = h - 20.0 - (h - 30.0) * k as f64 / 4.0;
+        ctx.begin_path();
+        ctx.move_to(30.0, y);
+        ctx.line_to(w, y);
+        ctx.stroke();
+    }
+    let n = series.iter().map(|s| s.len()).max().unwrap_or(0).max(2);
+    for (s, colour) in series.iter().zip(colours.iter().cycle()) {
+        ctx.set_stroke_style_str(colour);
+        ctx.set_line_width(2.0);
+        ctx.begin_path();
+        for (i, v) in s.iter().enumerate() {
+            let x = 30.0 + (w - 30.0) * i as f64 / (n - 1) as f64;
+            let y = h - 20.0 - (h - 30.0) * v.clamp(0.0, 1.0) as f64;
+            if i == 0 {
+                ctx.move_to(x, y);
+            } else {
+                ctx.line_to(x, y);
+            }
+        }
+        ctx.stroke();
+    }
+    ctx.set_fill_style_str("#666");
+    ctx.set_font("12px sans-serif");
+    let _ = ctx.fill_text("1", 12.0, 16.0);
+    let _ = ctx.fill_text("0", 12.0, h - 16.0);
+    let _ = ctx.fill_text(label, 36.0, h - 4.0);
+}

@@ -3,9 +3,17 @@
 
 mod draw;
 mod player;
+mod random_walk;
+mod target;
+mod view;
 
 pub use player::ClipPlayer;
+pub use random_walk::RandomWalkCell;
+pub use target::TargetCell;
 
+use crate::dataset::Dataset;
+use crate::weights::MotionModel;
+use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 
 #[wasm_bindgen]
@@ -26,4 +34,48 @@ pub fn start() {
 
 pub(crate) fn js_err(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
+}
+
+/// The loaded model, shared by every cell.
+#[wasm_bindgen]
+pub struct Model(Rc<MotionModel>);
+
+#[wasm_bindgen]
+impl Model {
+    /// Parse `mvae.safetensors`; a corrupt or mismatched file is a readable error.
+    #[wasm_bindgen(constructor)]
+    pub fn new(bytes: &[u8]) -> Result<Model, JsError> {
+        MotionModel::from_bytes(bytes).map(|m| Model(Rc::new(m))).map_err(|e| js_err(format!("model file: {e}")))
+    }
+
+    /// A one-line description for the page.
+    pub fn describe(&self) -> String {
+        let c = &self.0.info.config;
+        format!("latent {}, {} experts, hidden {}, {} joints, F = {}", c.latent_size, c.num_experts, c.hidden_size, self.0.info.layout.joints, c.frame_size)
+    }
+}
+
+/// The exported mocap clips: start poses and reference trajectories.
+#[wasm_bindgen]
+pub struct Clips(Rc<Dataset>);
+
+#[wasm_bindgen]
+impl Clips {
+    #[wasm_bindgen(constructor)]
+    pub fn new(bytes: &[u8]) -> Result<Clips, JsError> {
+        let d = Dataset::from_bytes(bytes).map_err(|e| js_err(format!("clips file: {e}")))?;
+        if d.clips.is_empty() {
+            return Err(JsError::new("the clips file holds no clips"));
+        }
+        Ok(Clips(Rc::new(d)))
+    }
+
+    pub fn names(&self) -> Vec<String> {
+        self.0.clips.iter().map(|c| c.name.clone()).collect()
+    }
+}
+
+/// Milliseconds from the page's clock.
+pub(crate) fn now_ms() -> f64 {
+    web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
 }

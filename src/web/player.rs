@@ -1,42 +1,33 @@
 //! Clip playback: the mocap clips exported with the page, replayed by integrating their root
 //! velocities exactly as a model's predictions are.
 
-use super::{draw, js_err};
+use super::view::View;
+use super::{draw, Clips};
 use crate::character::Root;
 use crate::dataset::Dataset;
-use crate::render::{Camera, Projector};
 use glam::Vec2;
+use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
 
 #[wasm_bindgen]
 pub struct ClipPlayer {
-    data: Dataset,
+    data: Rc<Dataset>,
     clip: usize,
     frame: usize,
     root: Root,
     trail: Vec<Vec2>,
-    camera: Camera,
-    follow: bool,
+    view: View,
     frames_played: u64,
 }
 
 #[wasm_bindgen]
 impl ClipPlayer {
-    /// Parse an exported clips file (the dataset format).
     #[wasm_bindgen(constructor)]
-    pub fn new(bytes: &[u8]) -> Result<ClipPlayer, JsError> {
-        let data = Dataset::from_bytes(bytes).map_err(js_err)?;
-        if data.clips.is_empty() {
-            return Err(JsError::new("the clips file holds no clips"));
-        }
-        let mut p = ClipPlayer { data, clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), camera: Camera::default(), follow: true, frames_played: 0 };
+    pub fn new(clips: &Clips) -> ClipPlayer {
+        let mut p = ClipPlayer { data: clips.0.clone(), clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), view: View::default(), frames_played: 0 };
         p.set_clip(0);
-        Ok(p)
-    }
-
-    pub fn clip_names(&self) -> Vec<String> {
-        self.data.clips.iter().map(|c| c.name.clone()).collect()
+        p
     }
 
     pub fn set_clip(&mut self, i: usize) {
@@ -63,26 +54,21 @@ impl ClipPlayer {
     }
 
     pub fn set_follow(&mut self, on: bool) {
-        self.follow = on;
+        self.view.follow = on;
     }
 
     pub fn orbit(&mut self, dx: f32, dy: f32) {
-        self.camera.orbit(dx, dy);
+        self.view.camera.orbit(dx, dy);
     }
 
     pub fn zoom(&mut self, steps: f32) {
-        self.camera.zoom(steps);
+        self.view.camera.zoom(steps);
     }
 
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
         let pose = self.data.frame(self.frame);
         let joints = self.root.world_joints(&self.data.layout, pose);
-        if self.follow {
-            self.camera.target = glam::Vec3::new(self.root.position.x, 0.9, self.root.position.y);
-        }
-        let proj = Projector::new(&self.camera, width, height);
-        draw::clear(ctx, width as f64, height as f64);
-        draw::ground(ctx, &proj, self.root.position, 8);
+        let proj = self.view.begin(ctx, width, height, self.root.position);
         draw::ground_path(ctx, &proj, &self.trail, "rgba(31,119,180,0.6)", 2.0);
         draw::shadow(ctx, &proj, &joints);
         draw::skeleton(ctx, &proj, &self.data.skeleton, &joints, 0);

@@ -1,0 +1,75 @@
+//! Tasks (paper, Section 6): what the character is asked to do, its observation and reward.
+
+use crate::character::Root;
+use glam::Vec2;
+use rand::Rng;
+
+pub const FOOT: f32 = 0.3048;
+
+/// Target (paper §6.1): walk to a target placed at random in a 120 × 80 ft arena; reached when the
+/// root (the pelvis on the ground) is within 2 ft. Reward: progress towards the target each step,
+/// plus a one-time bonus on reaching it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Target {
+    /// Arena half extents in world (x, z), centred on the origin.
+    pub half_extent: Vec2,
+    pub target: Vec2,
+    pub reach_radius: f32,
+    pub bonus: f32,
+}
+
+impl Default for Target {
+    fn default() -> Self {
+        Self { half_extent: Vec2::new(60.0, 40.0) * FOOT, target: Vec2::new(5.0, 5.0), reach_radius: 2.0 * FOOT, bonus: 1.0 }
+    }
+}
+
+impl Target {
+    pub fn distance(&self, root: &Root) -> f32 {
+        (self.target - root.position).length()
+    }
+
+    pub fn reached(&self, root: &Root) -> bool {
+        self.distance(root) <= self.reach_radius
+    }
+
+    /// Reward for moving from `before` to `after`: progress, plus the bonus if `after` reaches the target.
+    pub fn reward(&self, before: &Root, after: &Root) -> f32 {
+        let progress = self.distance(before) - self.distance(after);
+        progress + if self.reached(after) { self.bonus } else { 0.0 }
+    }
+
+    /// The policy's observation: the target in root space (x = left, y = forward).
+    pub fn observation(&self, root: &Root) -> Vec2 {
+        root.world_to_local_2d(self.target)
+    }
+
+    /// A new target uniformly in the arena.
+    pub fn respawn(&mut self, rng: &mut impl Rng) {
+        let h = self.half_extent;
+        self.target = Vec2::new(rng.random_range(-h.x..h.x), rng.random_range(-h.y..h.y));
+    }
+
+    /// Keep a clicked target inside the arena.
+    pub fn set_target(&mut self, p: Vec2) {
+        self.target = p.clamp(-self.half_extent, self.half_extent);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reward_is_progress_plus_bonus() {
+        let t = Target { target: Vec2::new(0.0, 3.0), ..Target::default() };
+        let a = Root::new(Vec2::ZERO, 0.0);
+        let b = Root::new(Vec2::new(0.0, 1.0), 0.0);
+        assert!((t.reward(&a, &b) - 1.0).abs() < 1e-6);
+        assert!((t.reward(&b, &a) + 1.0).abs() < 1e-6);
+        let near = Root::new(Vec2::new(0.0, 2.8), 0.0);
+        assert!((t.reward(&b, &near) - (1.8 + t.bonus)).abs() < 1e-5);
+        // Target straight ahead is at local (0, 3).
+        assert!((t.observation(&a) - Vec2::new(0.0, 3.0)).length() < 1e-6);
+    }
+}

@@ -1,0 +1,182 @@
+//! Random walk cell (paper §4.1): N characters from one start frame, a fresh z ~ N(0, I) per
+//! character per step; root trajectories against the mocap's own, and the expert gating.
+
+use super::view::View;
+use super::{draw, js_err, Clips, Model};
+use crate::character::Root;
+use crate::controller::Characters;
+use crate::dataset::Dataset;
+use crate::weights::MotionModel;
+use glam::Vec2;
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+use std::collections::VecDeque;
+use std::rc::Rc;
+use wasm_bindgen::prelude::*;
+use web_sys::CanvasRenderingContext2d;
+
+/// Steps of trajectory kept (the paper's figure shows 300).
+const TRAIL: usize = 300;
+/// Steps of gating history (5 s at 30 Hz).
+const GATE_HISTORY: usize = 150;
+const GATE_COLOURS: [&str; 8] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"];
+
+#[wasm_bindgen]
+pub struct RandomWalkCell {
+    model: Rc<MotionModel>,
+    clips: Rc<Dataset>,
+    chars: Characters,
+    rng: SmallRng,
+    count: usize,
+    start: usize,
+    trails: Vec<VecDeque<Vec2>>,
+    mocap: Vec<Vec2>,
+    gates: Vec<VecDeque<Vec<f32>>>,
+    selected: usize,
+    view: View,
+    steps: u64,
+    error: Option<String>,
+}
+
+#[wasm_bindgen]
+impl RandomWalkCell {
+    #[wasm_bindgen(constructor)]
+    pub fn new(model: &Model, clips: &Clips, seed: u32) -> Result<RandomWalkCell, JsError> {
+        if model.0.info.layout != clips.0.layout {
+            return Err(JsError::new("the clips and the model have different pose layouts"));
+        }
+        let chars = Characters::new(&model.0, &[clips.0.frame(0)], vec![Root::default()]).map_err(js_err)?;
+        let mut c = RandomWalkCell {
+            model: model.0.clone(),
+            clips: clips.0.clone(),
+            chars,
+            rng: SmallRng::seed_from_u64(seed as u64),
+            count: 8,
+            start: 0,
+            trails: Vec::new(),
+            mocap: Vec::new(),
+            gates: Vec::new(),
+            selected: 0,
+            view: View::default(),
+            steps: 0,
+            error: None,
+        };
+        c.set_start(0, 0.33)?;
+        Ok(c)
+    }
+
+    /// Start frame: clip `clip` at fraction `at` of its length; a negative clip picks one at random.
+    pub fn set_start(&mut self, clip: i32, at: f32) -> Result<(), JsError> {
+        let clips = &self.clips.clips;
+        let c = if clip < 0 { self.rng.random_range(0..clips.len()) } else { (clip as usize).min(clips.len() - 1) };
+        let at = if clip < 0 { self.rng.random::<f32>() } else { at.clamp(0.0, 1.0) };
+        let c = &clips[c];
+        self.start = c.start + ((c.len() - 1) as f32 * at) as usize;
+        // The mocap's own trajectory from the start frame, as in the paper's figure.
+        let mut root = Root::default();
+        self.mocap = std::iter::once(root.position)
+            .chain((self.start + 1..c.end.min(self.start + 1 + TRAIL)).map(|i| {
+                root.integrate(self.clips.frame(i));
+                root.position
+            }))
+            .collect();
+        self.reset()
+    }
+
+    pub fn set_count(&mut self, n: usize) -> Result<(), JsError> {
+        self.count = n.clamp(1, 16);
+        self.reset()
+    }
+
+    pub fn reset(&mut self) -> Result<(), JsError> {
+        let pose = self.clips.frame(self.start);
+        self.chars = Characters::new(&self.model, &vec![pose; self.count], vec![Root::default(); self.count]).map_err(js_err)?;
+        self.trails = vec![VecDeque::from([Vec2::ZERO]); self.count];
+        self.gates = vec![VecDeque::new(); self.count];
+        self.selected = self.selected.min(self.count - 1);
+        self.steps = 0;
+        Ok(())
+    }
+
+    pub fn select(&mut self, i: usize) {
+        self.selected = i.min(self.count - 1);
+    }
+
+    pub fn step(&mut self) {
+        if let Err(e) = self.chars.random_walk_step(&self.model, &mut self.rng) {
+            self.error = Some(e.to_string());
+            return;
+        }
+        let e = self.model.info.config.num_experts;
+        for i in 0..self.count {
+            let t = &mut self.trails[i];
+            t.push_back(self.chars.roots[i].position);
+            if t.len() > TRAIL + 1 {
+                t.pop_front();
+            }
+            let g = &mut self.gates[i];
+            g.push_back(self.chars.gates[i * e..(i + 1) * e].to_vec());
+            if g.len() > GATE_HISTORY {
+                g.pop_front();
+            }
+        }
+        self.steps += 1;
+    }
+
+    pub fn steps(&self) -> f64 {
+        self.steps as f64
+    }
+
+    pub fn error(&self) -> Option<String> {
+        self.error.clone()
+    }
+
+    pub fn set_follow(&mut self, on: bool) {
+        self.view.follow = on;
+    }
+
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        self.view.camera.orbit(dx, dy);
+    }
+
+    pub fn zoom(&mut self, steps: f32) {
+        self.view.camera.zoom(steps);
+    }
+
+    /// 3D view of all characters; the camera follows the selected one.
+    pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
+        let layout = self.model.info.layout;
+        let proj = self.view.begin(ctx, width, height, self.chars.roots[self.selected].position);
+        let sk = &self.model.info.skeleton;
+        let mocap: Vec<Vec2> = self.mocap.clone();
+        draw::ground_path(ctx, &proj, &mocap, "rgba(31,119,180,0.8)", 2.0);
+        let joints: Vec<_> = (0..self.count).map(|i| self.chars.roots[i].world_joints(&layout, self.chars.pose(i))).collect();
+        for j in &joints {
+            draw::shadow(ctx, &proj, j);
+        }
+        for (i, j) in joints.iter().enumerate() {
+            let trail: Vec<Vec2> = self.trails[i].iter().copied().collect();
+            draw::ground_path(ctx, &proj, &trail, "rgba(0,0,0,0.25)", 1.0);
+            draw::skeleton(ctx, &proj, sk, j, i);
+        }
+    }
+
+    /// Top-down root trajectories of the last 300 steps; the mocap's own in blue.
+    pub fn draw_trajectories(&self, ctx: &CanvasRenderingContext2d, width: f64, height: f64) {
+        let trails: Vec<Vec<Vec2>> = self.trails.iter().map(|t| t.iter().copied().collect()).collect();
+        let colours: Vec<&str> = (0..self.count).map(|i| draw::PALETTE[i % draw::PALETTE.len()].1).collect();
+        let mut series: Vec<(&[Vec2], &str, f64)> = vec![(&self.mocap, "#1f77b4", 3.0)];
+        for (t, c) in trails.iter().zip(&colours) {
+            series.push((t, c, 1.5));
+        }
+        draw::top_down(ctx, width, height, &series);
+    }
+
+    /// Blending coefficients of the selected character over the last 5 s.
+    pub fn draw_gating(&self, ctx: &CanvasRenderingContext2d, width: f64, height: f64) {
+        let e = self.model.info.config.num_experts;
+        let hist = &self.gates[self.selected];
+        let series: Vec<Vec<f32>> = (0..e).map(|k| hist.iter().map(|g| g[k]).collect()).collect();
+        draw::time_series(ctx, width, height, &series, &GATE_COLOURS, &format!("expert weights, character {}, last 5 s", self.selected + 1));
+    }
+}

@@ -1,0 +1,38 @@
+//! The 3D view every cell shares: orbit camera, optional follow, ground and clicks on it.
+
+use super::draw;
+use crate::render::{Camera, Projector};
+use glam::{Vec2, Vec3};
+use web_sys::CanvasRenderingContext2d;
+
+pub struct View {
+    pub camera: Camera,
+    pub follow: bool,
+    size: (f32, f32),
+}
+
+impl Default for View {
+    fn default() -> Self {
+        Self { camera: Camera::default(), follow: true, size: (1.0, 1.0) }
+    }
+}
+
+impl View {
+    /// Clear the canvas, move the camera to `focus` if following, draw the ground; returns the projector.
+    pub fn begin(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32, focus: Vec2) -> Projector {
+        self.size = (width, height);
+        if self.follow {
+            self.camera.target = Vec3::new(focus.x, 0.9, focus.y);
+        }
+        let proj = Projector::new(&self.camera, width, height);
+        draw::clear(ctx, width as f64, height as f64);
+        let c = Vec2::new(self.camera.target.x, self.camera.target.z);
+        draw::ground(ctx, &proj, c, (self.camera.distance * 1.5).clamp(6.0, 40.0) as i32);
+        proj
+    }
+
+    /// World ground point (x, z) under canvas pixel `(x, y)` of the last drawn frame.
+    pub fn ground_at(&self, x: f32, y: f32) -> Option<Vec2> {
+        Projector::new(&self.camera, self.size.0, self.size.1).unproject_to_ground(x, y)
+    }
+}
