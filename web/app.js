@@ -3,6 +3,7 @@
 
 const $ = (id) => document.getElementById(id);
 const SIM_HZ = 30;
+const MAX_CATCH_UP = 3;
 
 const state = { loaded: [], lastError: null, paused: false, speed: 1, cells: {} };
 
@@ -61,7 +62,7 @@ async function fetchBytes(url) {
  * step(), draw(ctx, w, h), orbit(dx, dy), zoom(steps) and optional reset().
  * Adding a cell is one call to addCell.
  */
-function addCell(name, canvas, sim, extraStatus = () => ({})) {
+function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
   const ctx = canvas.getContext('2d');
   const cell = { sim, canvas, ctx, acc: 0, steps: 0, status: () => ({ steps: cell.steps, ...extraStatus() }) };
   let drag = null;
@@ -89,6 +90,15 @@ function addCell(name, canvas, sim, extraStatus = () => ({})) {
     e.preventDefault();
     sim.zoom(Math.sign(e.deltaY));
   }, { passive: false });
+  // Cells off screen neither simulate nor draw: the page stays responsive however many cells it has.
+  // (`alsoShows`: other elements drawn from this simulation, such as plots.)
+  cell.visible = true;
+  const shown = new Map();
+  const observer = new IntersectionObserver((entries) => {
+    entries.forEach((e) => shown.set(e.target, e.isIntersecting));
+    cell.visible = [...shown.values()].some(Boolean);
+  });
+  [canvas, ...alsoShows].forEach((el) => observer.observe(el));
   state.cells[name] = cell;
   state.focus ??= name;
   return cell;
@@ -104,9 +114,11 @@ function frame(now) {
   const dt = Math.min(0.25, (now - last) / 1000);
   last = now;
   for (const cell of Object.values(state.cells)) {
+    if (!cell.visible) continue;
     if (!state.paused) {
-      // Fixed 30 Hz simulation, drawn at the display rate.
-      cell.acc += dt * state.speed * SIM_HZ;
+      // Fixed 30 Hz simulation, drawn at the display rate. A slow frame runs at most
+      // MAX_CATCH_UP steps: the simulation slows down instead of freezing the page.
+      cell.acc = Math.min(cell.acc + dt * state.speed * SIM_HZ, MAX_CATCH_UP);
       while (cell.acc >= 1) {
         cell.acc -= 1;
         stepCell(cell);
@@ -230,7 +242,10 @@ async function start(wasm) {
       $('gating-char').max = n;
     });
     slider('gating-char', (i) => walk.select(i - 1));
-    const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps(), error: walk.error() ?? null }));
+    const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps(), error: walk.error() ?? null }), [
+      $('walk-plot'),
+      $('gating-canvas'),
+    ]);
     const plot = $('walk-plot').getContext('2d');
     const gating = $('gating-canvas').getContext('2d');
     walkCell.afterDraw = () => {

@@ -1,6 +1,7 @@
 //! The browser layer: wasm-bindgen exports used by `web/app.js`. Thin by design; the math is in
 //! the core modules.
 
+mod bench;
 mod draw;
 mod player;
 mod random_walk;

@@ -52,6 +52,40 @@ try {
     assert.ok(s > 10, `only ${s} simulation steps`);
   });
 
+  await check('random walk and plots animate', async () => {
+    for (const id of ['walk-canvas', 'walk-plot', 'gating-canvas']) {
+      const el = page.locator('#' + id);
+      const a = await el.screenshot({ path: `${out}/${id}-1.png` });
+      await page.waitForTimeout(600);
+      const b = await el.screenshot({ path: `${out}/${id}-2.png` });
+      assert.ok(!a.equals(b), `${id} did not change`);
+    }
+  });
+
+  await check('clicking the ground in the MPC cell moves the target and the character follows', async () => {
+    const canvas = page.locator('#mpc-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    const before = await page.evaluate(() => window.mvae.status().cells.mpc);
+    const box = await canvas.boundingBox();
+    await page.mouse.click(box.x + box.width * 0.8, box.y + box.height * 0.75);
+    const after = await page.evaluate(() => window.mvae.status().cells.mpc);
+    assert.notDeepEqual(after.target, before.target, 'target did not move');
+    const d0 = after.distance;
+    let best = d0;
+    const t0 = Date.now();
+    while (Date.now() - t0 < 10000 && best > d0 - 1.0) {
+      await page.waitForTimeout(250);
+      const s = await page.evaluate(() => window.mvae.status().cells.mpc);
+      if (s.reached > after.reached) best = 0; // reached it: a new target was drawn
+      else best = Math.min(best, s.distance);
+    }
+    await canvas.screenshot({ path: `${out}/mpc.png` });
+    const s = await page.evaluate(() => window.mvae.status().cells.mpc);
+    console.log(`  mpc: ${d0.toFixed(2)} m → ${best.toFixed(2)} m in ${((Date.now() - t0) / 1000).toFixed(1)} s, ` +
+      `${s.controlStepsPerSecond.toFixed(1)} control steps/s with ${s.workers} workers`);
+    assert.ok(best <= d0 - 1.0, `distance ${d0} → ${best}: not 1 m closer within 10 s`);
+  });
+
   await check('no console errors', async () => {
     assert.deepEqual(consoleErrors, []);
   });

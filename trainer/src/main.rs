@@ -107,6 +107,13 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         per_content: usize,
     },
+    /// Print native decoder calls/s (batch 1 and 200) and MPC control steps/s (N = 200, H = 4).
+    BenchDecoder {
+        #[arg(long, default_value = "assets/mvae.safetensors")]
+        model: PathBuf,
+        #[arg(long, default_value = "assets/clips.safetensors")]
+        clips: PathBuf,
+    },
     /// Print training throughput (frame-steps of the rollout per second) for some batch sizes.
     BenchTrain {
         #[arg(long)]
@@ -176,6 +183,30 @@ fn main() -> Result<()> {
             let sub = data.subset(&picked);
             write_atomic(&out, &sub.to_bytes())?;
             println!("wrote {} clips, {} frames to {}", sub.clips.len(), sub.num_frames(), out.display());
+        }
+        Command::BenchDecoder { model, clips } => {
+            let m = mvae::weights::MotionModel::from_bytes(&std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?)?;
+            let clips = Dataset::load(&clips).map_err(anyhow::Error::msg)?;
+            for batch in [1usize, 200] {
+                let iters = if batch == 1 { 4000 } else { 100 };
+                let prev = candle_core::Tensor::zeros((batch, m.frame_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
+                let z = candle_core::Tensor::zeros((batch, m.latent_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
+                let t = Instant::now();
+                for _ in 0..iters {
+                    m.decode(&prev, &z)?;
+                }
+                println!("native decoder batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
+            }
+            let mut chars = mvae::controller::Characters::new(&m, &[clips.frame(0)], vec![Default::default()])?;
+            let task = mvae::task::Target::default();
+            let mut rng = <rand::rngs::SmallRng as rand::SeedableRng>::seed_from_u64(1);
+            let t = Instant::now();
+            let mut steps = 0;
+            while t.elapsed().as_secs_f32() < 3.0 {
+                mvae::controller::mpc::control_step(&m, &mut chars, &task, 200, 4, &mut rng)?;
+                steps += 1;
+            }
+            println!("native MPC N=200 H=4: {:.1} control steps/s", steps as f64 / t.elapsed().as_secs_f64());
         }
         Command::BenchTrain { dataset, batch_sizes, batches } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;

@@ -1,0 +1,17 @@
+//! Work loops for the benchmark (`scripts/bench.sh`), timed by the caller in JavaScript.
+
+use super::{js_err, Model};
+use candle_core::{Device, Tensor};
+use wasm_bindgen::prelude::*;
+
+/// Run `iters` decoder calls on a batch of `batch` poses (zeros in normalised space, z = 0.5).
+#[wasm_bindgen]
+pub fn run_decoder(model: &Model, batch: usize, iters: usize) -> Result<(), JsError> {
+    let m = &model.0;
+    let prev = Tensor::zeros((batch, m.frame_size()), candle_core::DType::F32, &Device::Cpu).map_err(js_err)?;
+    let z = (Tensor::ones((batch, m.latent_size()), candle_core::DType::F32, &Device::Cpu).map_err(js_err)? * 0.5).map_err(js_err)?;
+    for _ in 0..iters {
+        m.decode(&prev, &z).map_err(js_err)?;
+    }
+    Ok(())
+}

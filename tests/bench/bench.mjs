@@ -1,0 +1,75 @@
+// Benchmark under node: decoder calls/s of the wasm build (batch 1 and 200) and MPC control
+// steps/s (N = 200, H = 4) on the main thread and spread over 1..k worker threads, each with its
+// own wasm instance, as the page does with Web Workers.
+// Usage: node tests/bench/bench.mjs DIST_DIR [max_workers]
+import { readFileSync } from 'node:fs';
+import { Worker, isMainThread, parentPort, workerData } from 'node:worker_threads';
+import { pathToFileURL } from 'node:url';
+import { join, resolve } from 'node:path';
+
+async function load(dist) {
+  const wasm = await import(pathToFileURL(join(dist, 'mvae.js')).href);
+  await wasm.default({ module_or_path: readFileSync(join(dist, 'mvae_bg.wasm')) });
+  return wasm;
+}
+
+if (!isMainThread) {
+  const wasm = await load(workerData.dist);
+  const model = new wasm.Model(readFileSync(workerData.model));
+  parentPort.on('message', (m) => {
+    const out = wasm.mpc_rollouts(model, m.request, m.n, m.h, m.seed);
+    parentPort.postMessage(out, [out.buffer]);
+  });
+  parentPort.postMessage('ready');
+} else {
+  const dist = resolve(process.argv[2] ?? 'dist');
+  const maxWorkers = Number(process.argv[3] ?? 4);
+  const modelPath = join(dist, 'assets/mvae.safetensors');
+  globalThis.window = globalThis; // the panic hook reports through window.mvaeReportError
+  globalThis.mvaeReportError = (m) => console.error(m);
+  const wasm = await load(dist);
+  const model = new wasm.Model(readFileSync(modelPath));
+  const clips = new wasm.Clips(readFileSync(join(dist, 'assets/clips.safetensors')));
+
+  for (const batch of [1, 200]) {
+    const iters = batch === 1 ? 2000 : 40;
+    wasm.run_decoder(model, batch, Math.ceil(iters / 10));
+    const t0 = performance.now();
+    wasm.run_decoder(model, batch, iters);
+    const s = (performance.now() - t0) / 1000;
+    console.log(`wasm decoder batch ${String(batch).padStart(3)}: ${((batch * iters) / s).toFixed(0).padStart(7)} calls/s`);
+  }
+
+  const N = 200, H = 4, seconds = 4;
+  const mpc = new wasm.TargetCell(model, clips, 1);
+  let t0 = performance.now(), steps = 0;
+  while (performance.now() - t0 < seconds * 1000) {
+    mpc.step();
+    steps++;
+  }
+  console.log(`wasm MPC N=${N} H=${H}, main thread: ${(steps / ((performance.now() - t0) / 1000)).toFixed(1)} control steps/s`);
+
+  for (let k = 1; k <= maxWorkers; k++) {
+    const workers = await Promise.all(
+      Array.from({ length: k }, () => new Promise((res) => {
+        const w = new Worker(new URL(import.meta.url), { workerData: { dist, model: modelPath } });
+        w.once('message', () => res(w));
+      })),
+    );
+    const plan = (w, request, n, seed) => new Promise((res) => {
+      w.once('message', (out) => res(out));
+      w.postMessage({ request, n, h: H, seed });
+    });
+    let seed = 1;
+    steps = 0;
+    t0 = performance.now();
+    while (performance.now() - t0 < seconds * 1000) {
+      const request = mpc.plan_request();
+      const shares = await Promise.all(workers.map((w, i) => plan(w, request, Math.floor(N / k) + (i < N % k ? 1 : 0), seed++)));
+      mpc.apply_rollouts(shares);
+      steps++;
+    }
+    console.log(`wasm MPC N=${N} H=${H}, ${k} worker(s): ${(steps / ((performance.now() - t0) / 1000)).toFixed(1)} control steps/s`);
+    workers.forEach((w) => w.terminate());
+  }
+}

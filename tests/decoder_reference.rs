@@ -1,0 +1,30 @@
+//! Native decoder outputs for fixed inputs, written to a fixture the wasm test compares against.
+//! Run with `UPDATE_FIXTURES=1` after retraining the committed model.
+#![cfg(not(target_arch = "wasm32"))]
+
+mod common;
+
+use candle_core::{Device, Tensor};
+use common::*;
+use mvae::dataset::Dataset;
+use mvae::tensor_file::{TensorFile, TensorFileWriter};
+use mvae::weights::MotionModel;
+
+#[test]
+fn fixture_matches_the_native_decoder() {
+    let model = MotionModel::from_bytes(MODEL).unwrap();
+    let clips = Dataset::from_bytes(CLIPS).unwrap();
+    let (prev, z) = reference_inputs(&model, &clips);
+    let f = model.frame_size();
+    let prev = Tensor::from_vec(prev, (BATCH, f), &Device::Cpu).unwrap();
+    let z = Tensor::from_vec(z, (BATCH, model.latent_size()), &Device::Cpu).unwrap();
+    let out: Vec<f32> = model.decode(&prev, &z).unwrap().0.flatten_all().unwrap().to_vec1().unwrap();
+    if std::env::var_os("UPDATE_FIXTURES").is_some() {
+        let mut w = TensorFileWriter::default();
+        w.f32("output", &[BATCH, f], &out);
+        std::fs::write(REFERENCE_PATH, w.to_bytes()).unwrap();
+    }
+    let expected = TensorFile::from_bytes(&std::fs::read(REFERENCE_PATH).unwrap()).unwrap().f32("output").unwrap().data.clone();
+    let worst = out.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    assert!(worst < 1e-5, "the fixture is stale (max diff {worst}); rerun with UPDATE_FIXTURES=1");
+}
