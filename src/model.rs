@@ -113,6 +113,17 @@ impl Encoder {
     }
 }
 
+/// A layer's weight `[in, ..]` and bias, flattened, for the hand-written kernel (`fast_decoder`).
+pub struct RawLayer {
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub in_dim: usize,
+}
+
+fn raw(weight: &Tensor, bias: &Tensor) -> Result<RawLayer> {
+    Ok(RawLayer { weight: weight.flatten_all()?.to_vec1()?, bias: bias.flatten_all()?.to_vec1()?, in_dim: weight.dim(0)? })
+}
+
 /// Mixture-of-experts decoder. The gate sees `[z, p_{t-1}]`; each expert layer sees `z`
 /// concatenated to its input, which the paper uses against posterior collapse.
 #[derive(Clone, Debug)]
@@ -140,6 +151,13 @@ impl Decoder {
             ],
             config: cfg.clone(),
         })
+    }
+
+    /// Gate layers then expert layers, as plain vectors.
+    pub fn raw_layers(&self) -> Result<(Vec<RawLayer>, Vec<RawLayer>)> {
+        let gate = self.gate.iter().map(|d| raw(&d.weight, &d.bias)).collect::<Result<_>>()?;
+        let experts = self.experts.iter().map(|l| raw(&l.weight, &l.bias)).collect::<Result<_>>()?;
+        Ok((gate, experts))
     }
 
     /// Blending coefficients `[B, E]` for latent `z` `[B, Z]` and previous pose `[B, F]`.

@@ -2,6 +2,7 @@
 //! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
 
 use crate::dataset::{read_layout, write_layout, Normalisation};
+use crate::fast_decoder::FastDecoder;
 use crate::model::{Decoder, MvaeConfig};
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
@@ -64,10 +65,16 @@ pub fn tensors_with_prefix(f: &TensorFile, prefix: &str, device: &Device) -> Res
         .collect()
 }
 
+/// Batches up to this size run through the hand-written kernel, larger ones through candle:
+/// measured in wasm (DEVELOPERS.md), the kernel wins at small batches (random walk) and candle's
+/// matmul at the MPC's batch of 200.
+pub const KERNEL_MAX_BATCH: usize = 32;
+
 /// A trained decoder ready for inference.
 pub struct MotionModel {
     pub info: ModelInfo,
     pub decoder: Decoder,
+    kernel: FastDecoder,
 }
 
 impl MotionModel {
@@ -79,7 +86,8 @@ impl MotionModel {
         let tensors = tensors_with_prefix(&f, "decoder.", &device)?;
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
         let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
-        Ok(Self { info, decoder })
+        let kernel = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
+        Ok(Self { info, decoder, kernel })
     }
 
     pub fn frame_size(&self) -> usize {
@@ -94,5 +102,16 @@ impl MotionModel {
     /// normalised next poses `[B, F]` and expert blending coefficients `[B, E]`.
     pub fn decode(&self, prev: &Tensor, z: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
         self.decoder.forward(z, prev)
+    }
+
+    /// [`MotionModel::decode`] on row-major slices, through the faster backend for this batch size.
+    pub fn decode_slices(&self, prev: &[f32], z: &[f32], batch: usize) -> candle_core::Result<(Vec<f32>, Vec<f32>)> {
+        if batch <= KERNEL_MAX_BATCH {
+            return Ok(self.kernel.forward(z, prev, batch));
+        }
+        let prev = Tensor::from_slice(prev, (batch, self.frame_size()), &Device::Cpu)?;
+        let z = Tensor::from_slice(z, (batch, self.latent_size()), &Device::Cpu)?;
+        let (next, gates) = self.decode(&prev, &z)?;
+        Ok((next.flatten_all()?.to_vec1()?, gates.flatten_all()?.to_vec1()?))
     }
 }

@@ -28,3 +28,22 @@ fn fixture_matches_the_native_decoder() {
     let worst = out.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
     assert!(worst < 1e-5, "the fixture is stale (max diff {worst}); rerun with UPDATE_FIXTURES=1");
 }
+
+#[test]
+fn fast_decoder_matches_candle() {
+    let model = MotionModel::from_bytes(MODEL).unwrap();
+    let clips = Dataset::from_bytes(CLIPS).unwrap();
+    let fast = mvae::fast_decoder::FastDecoder::new(&model.decoder).unwrap();
+    let (mut prev, mut z) = reference_inputs(&model, &clips);
+    // An odd batch exercises the kernel's edge rows.
+    prev.extend_from_slice(&prev[..model.frame_size()].to_vec());
+    z.extend((0..model.latent_size()).map(|k| k as f32 * 0.1 - 1.0));
+    let b = BATCH + 1;
+    let (out, gates) = fast.forward(&z, &prev, b);
+    let t = |v: Vec<f32>, c| Tensor::from_vec(v, (b, c), &Device::Cpu).unwrap();
+    let (want, want_g) = model.decode(&t(prev, model.frame_size()), &t(z, model.latent_size())).unwrap();
+    let want: Vec<f32> = want.flatten_all().unwrap().to_vec1().unwrap();
+    let want_g: Vec<f32> = want_g.flatten_all().unwrap().to_vec1().unwrap();
+    let worst = out.iter().zip(&want).chain(gates.iter().zip(&want_g)).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    assert!(worst < 1e-4, "fast decoder differs from candle by {worst}");
+}

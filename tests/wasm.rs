@@ -27,14 +27,18 @@ fn decoder_matches_native_on_fixed_weights() {
     let (model, clips) = load();
     let (prev, z) = reference_inputs(&model, &clips);
     let f = model.frame_size();
-    let prev = Tensor::from_vec(prev, (BATCH, f), &Device::Cpu).unwrap();
-    let z = Tensor::from_vec(z, (BATCH, model.latent_size()), &Device::Cpu).unwrap();
-    let out: Vec<f32> = model.decode(&prev, &z).unwrap().0.flatten_all().unwrap().to_vec1().unwrap();
     let reference = include_bytes!("fixtures/decoder_reference.safetensors");
     let file = TensorFile::from_bytes(reference).unwrap();
     let expected = &file.f32("output").unwrap().data;
-    let worst = out.iter().zip(expected).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
-    assert!(worst < 1e-4, "wasm differs from native by {worst}");
+    // Both wasm backends: the simd128 kernel (small batches) and candle.
+    let kernel = model.decode_slices(&prev, &z, BATCH).unwrap().0;
+    let pt = Tensor::from_vec(prev, (BATCH, f), &Device::Cpu).unwrap();
+    let zt = Tensor::from_vec(z, (BATCH, model.latent_size()), &Device::Cpu).unwrap();
+    let candle: Vec<f32> = model.decode(&pt, &zt).unwrap().0.flatten_all().unwrap().to_vec1().unwrap();
+    for (name, out) in [("kernel", kernel), ("candle", candle)] {
+        let worst = out.iter().zip(expected).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+        assert!(worst < 1e-4, "wasm {name} differs from native by {worst}");
+    }
 }
 
 fn walk(model: &MotionModel, clips: &Dataset, seed: u64) -> Vec<f32> {

@@ -6,7 +6,7 @@ pub mod mpc;
 
 use crate::character::Root;
 use crate::weights::MotionModel;
-use candle_core::{Device, Result, Tensor};
+use candle_core::Result;
 use rand::rngs::SmallRng;
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -14,8 +14,8 @@ use rand_distr::StandardNormal;
 /// A batch of characters advanced together by one decoder call per step.
 #[derive(Clone)]
 pub struct Characters {
-    /// Current poses, normalised, `[B, F]` (the decoder's condition).
-    cond: Tensor,
+    /// Current poses, normalised, `B × F` (the decoder's condition).
+    cond: Vec<f32>,
     /// Current poses in feature units, `B × F` row major.
     pub poses: Vec<f32>,
     pub roots: Vec<Root>,
@@ -32,9 +32,8 @@ impl Characters {
         let flat: Vec<f32> = poses.iter().flat_map(|p| p.iter().copied()).collect();
         let mut norm = flat.clone();
         model.info.norm.normalise(&mut norm);
-        let cond = Tensor::from_vec(norm, (poses.len(), f), &Device::Cpu)?;
         let e = model.info.config.num_experts;
-        Ok(Self { cond, poses: flat, roots, gates: vec![1.0 / e as f32; poses.len() * e], frame_size: f })
+        Ok(Self { cond: norm, poses: flat, roots, gates: vec![1.0 / e as f32; poses.len() * e], frame_size: f })
     }
 
     pub fn len(&self) -> usize {
@@ -51,14 +50,12 @@ impl Characters {
 
     /// Advance every character by one decoder step with latents `z` (`B × Z`, row major).
     pub fn step(&mut self, model: &MotionModel, z: &[f32]) -> Result<()> {
-        let b = self.len();
-        let z = Tensor::from_slice(z, (b, model.latent_size()), &Device::Cpu)?;
-        let (next, gates) = model.decode(&self.cond, &z)?;
-        let mut poses = next.flatten_all()?.to_vec1::<f32>()?;
+        let (next, gates) = model.decode_slices(&self.cond, z, self.len())?;
+        let mut poses = next.clone();
         self.cond = next;
         model.info.norm.denormalise(&mut poses);
         self.poses = poses;
-        self.gates = gates.flatten_all()?.to_vec1::<f32>()?;
+        self.gates = gates;
         for (i, r) in self.roots.iter_mut().enumerate() {
             r.integrate(&self.poses[i * self.frame_size..(i + 1) * self.frame_size]);
         }

@@ -15,3 +15,16 @@ pub fn run_decoder(model: &Model, batch: usize, iters: usize) -> Result<(), JsEr
     }
     Ok(())
 }
+
+/// As [`run_decoder`], through the hand-written kernel.
+#[wasm_bindgen]
+pub fn run_kernel_decoder(model: &Model, batch: usize, iters: usize) -> Result<(), JsError> {
+    let m = &model.0;
+    let fast = crate::fast_decoder::FastDecoder::new(&m.decoder).map_err(js_err)?;
+    let prev = vec![0.0; batch * m.frame_size()];
+    let z = vec![0.5; batch * m.latent_size()];
+    for _ in 0..iters {
+        fast.forward(&z, &prev, batch);
+    }
+    Ok(())
+}

@@ -31,13 +31,15 @@ if (!isMainThread) {
   const model = new wasm.Model(readFileSync(modelPath));
   const clips = new wasm.Clips(readFileSync(join(dist, 'assets/clips.safetensors')));
 
-  for (const batch of [1, 200]) {
-    const iters = batch === 1 ? 2000 : 40;
-    wasm.run_decoder(model, batch, Math.ceil(iters / 10));
-    const t0 = performance.now();
-    wasm.run_decoder(model, batch, iters);
-    const s = (performance.now() - t0) / 1000;
-    console.log(`wasm decoder batch ${String(batch).padStart(3)}: ${((batch * iters) / s).toFixed(0).padStart(7)} calls/s`);
+  for (const [name, run] of [['candle', wasm.run_decoder], ['simd128 kernel', wasm.run_kernel_decoder]]) {
+    for (const batch of [1, 200]) {
+      const iters = batch === 1 ? 2000 : 40;
+      run(model, batch, Math.ceil(iters / 10));
+      const t0 = performance.now();
+      run(model, batch, iters);
+      const s = (performance.now() - t0) / 1000;
+      console.log(`wasm decoder (${name}) batch ${String(batch).padStart(3)}: ${((batch * iters) / s).toFixed(0).padStart(7)} calls/s`);
+    }
   }
 
   const N = 200, H = 4, seconds = 4;
