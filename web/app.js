@@ -293,6 +293,7 @@ async function start(wasm) {
       error: mpc.error() ?? null,
     }));
     mpcCell.onClick = (x, y) => mpc.click(x, y);
+    window.mvae.mpc = mpc; // for tests and the console
     mpcCell.afterDraw = () => {
       $('mpc-readout').textContent =
         `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}`;

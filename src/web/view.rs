@@ -1,7 +1,7 @@
 //! The 3D view every cell shares: orbit camera, optional follow, ground and clicks on it.
 
 use super::draw;
-use crate::render::{Camera, Projector};
+use crate::render::{Camera, Projected, Projector};
 use glam::{Vec2, Vec3};
 use web_sys::CanvasRenderingContext2d;
 
@@ -29,6 +29,11 @@ impl View {
         let c = Vec2::new(self.camera.target.x, self.camera.target.z);
         draw::ground(ctx, &proj, c, (self.camera.distance * 1.5).clamp(6.0, 40.0) as i32);
         proj
+    }
+
+    /// Canvas pixel of a world point in the last drawn frame.
+    pub fn screen_of(&self, p: Vec3) -> Option<Projected> {
+        Projector::new(&self.camera, self.size.0, self.size.1).project(p)
     }
 
     /// World ground point (x, z) under canvas pixel `(x, y)` of the last drawn frame.

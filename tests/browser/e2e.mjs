@@ -66,10 +66,22 @@ try {
     const canvas = page.locator('#mpc-canvas');
     await canvas.scrollIntoViewIfNeeded();
     const before = await page.evaluate(() => window.mvae.status().cells.mpc);
+    // Aim 4 m ahead of the character and 1.5 m to its left, where the paper's planner can steer to.
+    await page.keyboard.press(' '); // pause while aiming
+    const aim = await page.evaluate(() => {
+      const [x, z, h] = window.mvae.mpc.root();
+      const p = [x + 4 * Math.sin(h) + 1.5 * Math.cos(h), z + 4 * Math.cos(h) - 1.5 * Math.sin(h)];
+      return { p, px: Array.from(window.mvae.mpc.screen_position(p[0], p[1])), w: document.getElementById('mpc-canvas').width };
+    });
+    assert.equal(aim.px.length, 2, 'aim point is behind the camera');
     const box = await canvas.boundingBox();
-    await page.mouse.click(box.x + box.width * 0.8, box.y + box.height * 0.75);
+    const k = box.width / aim.w;
+    await page.mouse.click(box.x + aim.px[0] * k, box.y + aim.px[1] * k);
+    await page.keyboard.press(' ');
     const after = await page.evaluate(() => window.mvae.status().cells.mpc);
     assert.notDeepEqual(after.target, before.target, 'target did not move');
+    const miss = Math.hypot(after.target[0] - aim.p[0], after.target[1] - aim.p[1]);
+    assert.ok(miss < 0.2, `clicked ground point is ${miss} m from where the target went`);
     const d0 = after.distance;
     let best = d0;
     const t0 = Date.now();

@@ -226,23 +226,32 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
     let div_starts = spread_starts(d, o.diversity_starts);
     let poses: Vec<&[f32]> = div_starts.iter().flat_map(|&i| std::iter::repeat_n(d.frame(i), o.diversity_walks)).collect();
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()])?;
+    let mut alive = vec![true; poses.len()];
     for _ in 0..o.diversity_frames {
         chars.random_walk_step(model, &mut rng)?;
+        for (i, ok) in alive.iter_mut().enumerate() {
+            let pose = chars.pose(i);
+            *ok &= pose.iter().all(|v| v.is_finite()) && bone_error(sk, &chars.roots[i].world_joints(&d.layout, pose)) <= DIVERGED_BONE_ERROR;
+        }
     }
+    // Mean pairwise root distance among the walks of each start that did not diverge.
     let mut spreads = Vec::new();
     for s in 0..o.diversity_starts {
-        let group = &chars.roots[s * o.diversity_walks..(s + 1) * o.diversity_walks];
+        let idx: Vec<usize> = (s * o.diversity_walks..(s + 1) * o.diversity_walks).filter(|&i| alive[i]).collect();
         let mut sum = 0.0;
         let mut n = 0;
-        for a in 0..group.len() {
-            for b in a + 1..group.len() {
-                sum += (group[a].position - group[b].position).length();
+        for (k, &a) in idx.iter().enumerate() {
+            for &b in &idx[k + 1..] {
+                sum += (chars.roots[a].position - chars.roots[b].position).length();
                 n += 1;
             }
         }
-        spreads.push(sum / n.max(1) as f32);
+        if n > 0 {
+            spreads.push(sum / n as f32);
+        }
     }
-    let div_mean = spreads.iter().filter(|v| v.is_finite()).sum::<f32>() / spreads.len().max(1) as f32;
+    let div_mean = spreads.iter().sum::<f32>() / spreads.len().max(1) as f32;
+    let div_diverged = alive.iter().filter(|a| !**a).count() as f32 / alive.len() as f32;
 
     Ok(json!({
         "walks": o.starts,
@@ -258,7 +267,43 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             "walks_per_start": o.diversity_walks,
             "after_frames": o.diversity_frames,
             "mean_pairwise_root_distance_m": div_mean,
+            "diverged_fraction": div_diverged,
             "per_start_m": spreads,
         },
     }))
+}
+
+/// How far two models' random walks drift apart with identical latents (e.g. f16 against f32
+/// weights): mean joint distance in metres after each of `checkpoints` frames.
+pub fn compare(a: &MotionModel, b: &MotionModel, d: &Dataset, walks: usize, checkpoints: &[usize], seed: u64) -> Result<Value> {
+    let starts = spread_starts(d, walks);
+    let poses: Vec<&[f32]> = starts.iter().map(|&i| d.frame(i)).collect();
+    let mut ca = Characters::new(a, &poses, vec![Root::default(); poses.len()])?;
+    let mut cb = Characters::new(b, &poses, vec![Root::default(); poses.len()])?;
+    let mut rng = SmallRng::seed_from_u64(seed);
+    let mut out = serde_json::Map::new();
+    let last = checkpoints.iter().copied().max().unwrap_or(0);
+    for t in 1..=last {
+        let z = mvae::controller::random_latents(&mut rng, poses.len() * a.latent_size());
+        ca.step(a, &z)?;
+        cb.step(b, &z)?;
+        if checkpoints.contains(&t) {
+            // Walks that diverged (non-finite) in either model are left out and counted.
+            let (mut sum, mut n, mut diverged) = (0.0, 0, 0);
+            for i in 0..poses.len() {
+                let ja = ca.roots[i].world_joints(&d.layout, ca.pose(i));
+                let jb = cb.roots[i].world_joints(&d.layout, cb.pose(i));
+                if ja.iter().chain(&jb).any(|p| !p.is_finite()) {
+                    diverged += 1;
+                    continue;
+                }
+                for (p, q) in ja.iter().zip(&jb) {
+                    sum += (*p - *q).length();
+                    n += 1;
+                }
+            }
+            out.insert(format!("after_{t}_frames"), json!({ "mean_joint_distance_m": sum / n.max(1) as f32, "diverged_walks": diverged }));
+        }
+    }
+    Ok(json!({ "walks": walks, "same_latents": out }))
 }

@@ -96,6 +96,19 @@ enum Command {
         walks: usize,
         #[arg(long, default_value_t = 1000)]
         frames: usize,
+        /// Also compare against this model (e.g. its f16 export): same latents, joint drift.
+        #[arg(long)]
+        against: Option<PathBuf>,
+    },
+    /// Write the page's decoder file from a training checkpoint.
+    ExportModel {
+        #[arg(long)]
+        checkpoint: PathBuf,
+        #[arg(long, default_value = "assets/mvae.safetensors")]
+        out: PathBuf,
+        /// Store weights in f16 (half the download).
+        #[arg(long)]
+        f16: bool,
     },
     /// Write a few clips of a dataset for the page (start poses, playback, reference trajectories).
     ExportClips {
@@ -156,17 +169,29 @@ fn main() -> Result<()> {
             };
             train_loop(&mut trainer, &out, export.as_deref(), f16)?;
         }
-        Command::EvalMvae { model, dataset, json, walks, frames } => {
+        Command::EvalMvae { model, dataset, json, walks, frames, against } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
             let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
             let m = mvae::weights::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
             let t = Instant::now();
             let opts = trainer::eval::EvalOptions { starts: walks, frames, ..Default::default() };
-            let report = trainer::eval::evaluate(&m, &data, &opts)?;
+            let mut report = trainer::eval::evaluate(&m, &data, &opts)?;
+            if let Some(other) = against {
+                let bytes = std::fs::read(&other).with_context(|| format!("reading {}", other.display()))?;
+                let o = mvae::weights::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", other.display()))?;
+                report["against"] = trainer::eval::compare(&m, &o, &data, walks, &[30, 100, 300], 11)?;
+                report["against"]["model"] = serde_json::json!(other.display().to_string());
+            }
             println!("{}", serde_json::to_string_pretty(&report)?);
             if !json {
                 eprintln!("evaluated in {:.1} s", t.elapsed().as_secs_f32());
             }
+        }
+        Command::ExportModel { checkpoint, out, f16 } => {
+            let bytes = std::fs::read(&checkpoint).with_context(|| format!("reading {}", checkpoint.display()))?;
+            let model = trainer::train::export_checkpoint(&bytes, f16)?;
+            write_atomic(&out, &model)?;
+            println!("wrote {} ({:.1} MB)", out.display(), model.len() as f64 / 1e6);
         }
         Command::ExportClips { dataset, out, per_content } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;

@@ -246,17 +246,32 @@ impl Trainer {
 
     /// The page's model file: decoder weights only (f16 halves the download).
     pub fn export_decoder(&self, half: bool) -> Result<Vec<u8>> {
-        let mut w = TensorFileWriter::default();
-        self.info.write(&mut w, MODEL_FORMAT);
-        for (name, shape, data) in self.parameters()?.into_iter().filter(|(n, _, _)| n.starts_with("decoder.")) {
-            if half {
-                w.f16(&name, &shape, &data);
-            } else {
-                w.f32(&name, &shape, &data);
-            }
-        }
-        Ok(w.to_bytes())
+        let params = self.parameters()?;
+        Ok(decoder_file(&self.info, params.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())), half))
     }
+}
+
+/// A model file (`mvae-model/1`) from a model description and named parameters; keeps `decoder.*`.
+pub fn decoder_file<'a>(info: &ModelInfo, params: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>, half: bool) -> Vec<u8> {
+    let mut w = TensorFileWriter::default();
+    info.write(&mut w, MODEL_FORMAT);
+    for (name, shape, data) in params.filter(|(n, _, _)| n.starts_with("decoder.")) {
+        if half {
+            w.f16(name, shape, data);
+        } else {
+            w.f32(name, shape, data);
+        }
+    }
+    w.to_bytes()
+}
+
+/// The page's model file from a training checkpoint.
+pub fn export_checkpoint(bytes: &[u8], half: bool) -> Result<Vec<u8>> {
+    let f = TensorFile::from_bytes(bytes)?;
+    let info = ModelInfo::read(&f, &[CHECKPOINT_FORMAT])?;
+    let mut names: Vec<&String> = f.f32s.keys().collect();
+    names.sort();
+    Ok(decoder_file(&info, names.into_iter().map(|n| (n.as_str(), f.f32s[n].shape.as_slice(), f.f32s[n].data.as_slice())), half))
 }
 
 /// PyTorch `nn.Linear` initialisation, U(−1/√fan_in, 1/√fan_in), from a seeded generator
