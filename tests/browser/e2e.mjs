@@ -65,6 +65,8 @@ try {
   await check('clicking the ground in the MPC cell moves the target and the character follows', async () => {
     const canvas = page.locator('#mpc-canvas');
     await canvas.scrollIntoViewIfNeeded();
+    // Cells off screen are idle: wait until this one runs (and has drawn its view) before aiming.
+    await page.waitForFunction(() => window.mvae.status().cells.mpc.controlSteps > 2, null, { timeout: 20000 });
     const before = await page.evaluate(() => window.mvae.status().cells.mpc);
     // Aim 4 m ahead of the character and 1.5 m to its left, where the paper's planner can steer to.
     await page.keyboard.press(' '); // pause while aiming
