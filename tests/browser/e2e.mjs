@@ -72,10 +72,16 @@ try {
     await page.keyboard.press(' '); // pause while aiming
     const aim = await page.evaluate(() => {
       const [x, z, h] = window.mvae.mpc.root();
-      const p = [x + 4 * Math.sin(h) + 1.5 * Math.cos(h), z + 4 * Math.cos(h) - 1.5 * Math.sin(h)];
-      return { p, px: Array.from(window.mvae.mpc.screen_position(p[0], p[1])), w: document.getElementById('mpc-canvas').width };
+      const c = document.getElementById('mpc-canvas');
+      // The first of a few points ahead-left of the character that is on the canvas.
+      for (const [ahead, left] of [[4, 1.5], [3, 1], [2.5, 0.8], [2, 0.5]]) {
+        const p = [x + ahead * Math.sin(h) + left * Math.cos(h), z + ahead * Math.cos(h) - left * Math.sin(h)];
+        const px = Array.from(window.mvae.mpc.screen_position(p[0], p[1]));
+        if (px.length === 2 && px[0] > 20 && px[0] < c.width - 20 && px[1] > 20 && px[1] < c.height - 20) return { p, px, w: c.width };
+      }
+      return { p: null, px: [], w: c.width };
     });
-    assert.equal(aim.px.length, 2, 'aim point is behind the camera');
+    assert.equal(aim.px.length, 2, 'no point ahead of the character is on the canvas');
     const box = await canvas.boundingBox();
     const k = box.width / aim.w;
     await page.mouse.click(box.x + aim.px[0] * k, box.y + aim.px[1] * k);
