@@ -34,13 +34,6 @@ impl Root {
         Vec2::new(c * v.x + s * v.y, -s * v.x + c * v.y)
     }
 
-    /// World (x, z) point into root space (x = left, y = forward).
-    pub fn world_to_local_2d(&self, p: Vec2) -> Vec2 {
-        let v = p - self.position;
-        let (s, c) = self.heading.sin_cos();
-        Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
-    }
-
     /// World positions of all joints of `pose` for this root.
     pub fn world_joints(&self, layout: &PoseLayout, pose: &[f32]) -> Vec<Vec3> {
         let rot = Quat::from_rotation_y(self.heading);
@@ -54,13 +47,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn local_world_round_trip_and_facing() {
+    fn local_forward_is_the_facing_direction() {
         let r = Root::new(Vec2::new(1.0, -2.0), 0.7);
-        let p = Vec2::new(3.0, 4.0);
-        let back = r.local_to_world_2d(r.world_to_local_2d(p)) + r.position;
-        assert!((back - p).length() < 1e-5);
-        // Forward in root space (0, 1) is the facing direction in the world.
+        // Forward in root space (0, 1) is the facing direction in the world; left (1, 0) is 90° counter-clockwise.
         assert!((r.local_to_world_2d(Vec2::new(0.0, 1.0)) - r.facing()).length() < 1e-6);
+        let left = r.local_to_world_2d(Vec2::new(1.0, 0.0));
+        assert!(left.dot(r.facing()).abs() < 1e-6 && (left - Vec2::new(0.7f32.cos(), -(0.7f32.sin()))).length() < 1e-6);
     }
 
     #[test]

@@ -91,7 +91,7 @@ impl Normalisation {
     pub fn read(f: &TensorFile, dim: usize) -> Result<Self> {
         let mean = f.f32_shaped("mean", &[dim])?.data.clone();
         let std = f.f32_shaped("std", &[dim])?.data.clone();
-        if std.iter().any(|s| !(*s > 0.0)) {
+        if std.iter().any(|s| !s.is_finite() || *s <= 0.0) {
             return Err(FileError::Invalid("std must be positive".into()));
         }
         Ok(Self { mean, std })
@@ -184,11 +184,6 @@ impl Dataset {
     /// Frames `i` that can start a rollout of `steps` predictions without leaving their clip.
     pub fn rollout_starts(&self, steps: usize) -> Vec<usize> {
         self.clips.iter().flat_map(|c| c.start..c.end.saturating_sub(steps).max(c.start)).collect()
-    }
-
-    /// Which clip holds frame `i`.
-    pub fn clip_of(&self, i: usize) -> Option<usize> {
-        self.clips.iter().position(|c| c.start <= i && i < c.end)
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
@@ -285,7 +280,6 @@ mod tests {
         assert_eq!((back.clips[1].start, back.clips[1].end), (5, 8));
         // Two steps from frame i need frames i+1, i+2 in the same clip.
         assert_eq!(d.rollout_starts(2), vec![0, 1, 2, 5]);
-        assert_eq!(d.clip_of(6), Some(1));
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! one stacked matmul over all experts followed by a gate-weighted sum: batched, no per-sample
 //! weight matrices.
 
-use candle_core::{DType, Device, Module, Result, Tensor, D};
+use candle_core::{Module, Result, Tensor, D};
 use candle_nn::{Init, VarBuilder};
 use serde::{Deserialize, Serialize};
 
@@ -216,10 +216,3 @@ pub fn losses(out: &MvaeOutput, target: &Tensor) -> Result<(Tensor, Tensor)> {
     let kl = (((1.0 + &out.logvar)? - out.mu.sqr()? - out.logvar.exp()?)?.sum_all()? * (-0.5 / b))?;
     Ok((recon, kl))
 }
-
-/// Build a tensor on the CPU from a slice.
-pub fn tensor2(data: &[f32], rows: usize, cols: usize) -> Result<Tensor> {
-    Tensor::from_slice(data, (rows, cols), &Device::Cpu)
-}
-
-pub const DTYPE: DType = DType::F32;

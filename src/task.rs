@@ -1,4 +1,4 @@
-//! Tasks (paper, Section 6): what the character is asked to do, its observation and reward.
+//! Tasks (paper, Section 6): what the character is asked to do and its reward.
 
 use crate::character::Root;
 use glam::Vec2;
@@ -39,11 +39,6 @@ impl Target {
         progress + if self.reached(after) { self.bonus } else { 0.0 }
     }
 
-    /// The policy's observation: the target in root space (x = left, y = forward).
-    pub fn observation(&self, root: &Root) -> Vec2 {
-        root.world_to_local_2d(self.target)
-    }
-
     /// A new target uniformly in the arena.
     pub fn respawn(&mut self, rng: &mut impl Rng) {
         let h = self.half_extent;
@@ -69,7 +64,5 @@ mod tests {
         assert!((t.reward(&b, &a) + 1.0).abs() < 1e-6);
         let near = Root::new(Vec2::new(0.0, 2.8), 0.0);
         assert!((t.reward(&b, &near) - (1.8 + t.bonus)).abs() < 1e-5);
-        // Target straight ahead is at local (0, 3).
-        assert!((t.observation(&a) - Vec2::new(0.0, 3.0)).length() < 1e-6);
     }
 }

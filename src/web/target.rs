@@ -194,7 +194,7 @@ impl TargetCell {
             .iter()
             .map(|a| unpack(&Float32Array::new(&a).to_vec(), zdim).ok_or_else(|| JsError::new("malformed rollout share")))
             .collect::<Result<_, _>>()?;
-        self.apply(shares)
+        self.apply(shares).map_err(|e| JsError::new(&e))
     }
 
     /// One control step planned on this thread.
@@ -202,15 +202,14 @@ impl TargetCell {
         let seed = self.rng.random();
         let mut rng = SmallRng::seed_from_u64(seed);
         let r = rollouts(&self.model, self.chars.pose(0), self.chars.roots[0], &self.task, self.samples, self.horizon, &mut rng);
-        match r.map_err(js_err).and_then(|r| self.apply(vec![r])) {
-            Ok(()) => {}
-            Err(_) => self.error = Some("planning failed".into()),
+        if let Err(e) = r.map_err(|e| e.to_string()).and_then(|r| self.apply(vec![r])) {
+            self.error = Some(e);
         }
     }
 
-    fn apply(&mut self, shares: Vec<Rollouts>) -> Result<(), JsError> {
-        let (_, z) = best(&shares, self.model.latent_size()).ok_or_else(|| JsError::new("every rollout diverged"))?;
-        self.chars.step(&self.model, &z).map_err(js_err)?;
+    fn apply(&mut self, shares: Vec<Rollouts>) -> Result<(), String> {
+        let (_, z) = best(&shares, self.model.latent_size()).ok_or("every rollout diverged")?;
+        self.chars.step(&self.model, &z).map_err(|e| e.to_string())?;
         let root = self.chars.roots[0];
         if self.task.reached(&root) {
             // As in the paper's task: a new target once this one is reached.

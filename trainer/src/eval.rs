@@ -74,6 +74,14 @@ pub fn foot_skate(a: Vec3, b: Vec3, stance: f32) -> f32 {
     d * (2.0 - 2f32.powf(h / SKATE_HEIGHT))
 }
 
+/// What every track is measured against.
+struct Context<'a> {
+    sk: &'a Skeleton,
+    feet: &'a [usize],
+    stance: f32,
+    fps: f32,
+}
+
 /// A motion followed frame by frame.
 struct Track {
     m: Measures,
@@ -86,14 +94,15 @@ impl Track {
         Self { m: Measures::default(), prev: None, headings: Vec::new() }
     }
 
-    fn push(&mut self, sk: &Skeleton, feet: &[usize], stance: f32, fps: f32, pose: &[f32], root: &Root, joints: Vec<Vec3>) {
+    fn push(&mut self, cx: &Context, pose: &[f32], root: &Root, joints: Vec<Vec3>) {
+        let fps = cx.fps;
         if let Some(prev) = &self.prev {
-            for &f in feet {
-                self.m.skate_sum += foot_skate(prev[f], joints[f], stance) as f64;
+            for &f in cx.feet {
+                self.m.skate_sum += foot_skate(prev[f], joints[f], cx.stance) as f64;
                 self.m.skate_n += 1;
             }
         }
-        self.m.bone_err_sum += bone_error(sk, &joints) as f64;
+        self.m.bone_err_sum += bone_error(cx.sk, &joints) as f64;
         self.m.bone_err_n += 1;
         self.m.speeds.push(Vec2::new(pose[0], pose[1]).length() * fps);
         // Unwrapped heading, for 1 s turning windows.
@@ -185,7 +194,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
     let sk = &d.skeleton;
     let feet = foot_joints(sk);
     let stance = stance_height(d, &feet);
-    let fps = d.fps;
+    let cx = Context { sk, feet: &feet, stance, fps: d.fps };
 
     // Mocap.
     let mocap = merge(d.clips.iter().map(|c| {
@@ -193,7 +202,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
         let mut root = Root::default();
         for i in c.start..c.end {
             root.integrate(d.frame(i));
-            t.push(sk, &feet, stance, fps, d.frame(i), &root, root.world_joints(&d.layout, d.frame(i)));
+            t.push(&cx, d.frame(i), &root, root.world_joints(&d.layout, d.frame(i)));
         }
         t.m
     }));
@@ -217,7 +226,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
                 diverged[i] = true;
                 continue;
             }
-            t.push(sk, &feet, stance, fps, pose, &chars.roots[i], joints);
+            t.push(&cx, pose, &chars.roots[i], joints);
         }
     }
     let walks = merge(tracks.into_iter().map(|t| t.m));

@@ -48,6 +48,9 @@ impl TrainConfig {
     }
 }
 
+/// A named parameter: name, shape, values.
+pub type Param = (String, Vec<usize>, Vec<f32>);
+
 /// Mean losses of one epoch.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EpochStats {
@@ -200,7 +203,7 @@ impl Trainer {
     }
 
     /// Parameter values by name.
-    pub fn parameters(&self) -> Result<Vec<(String, Vec<usize>, Vec<f32>)>> {
+    pub fn parameters(&self) -> Result<Vec<Param>> {
         self.names
             .iter()
             .zip(self.opt.params())
