@@ -63,28 +63,23 @@ pub fn ground_path(ctx: &Ctx, proj: &Projector, pts: &[Vec2], colour: &str, widt
     ctx.stroke();
 }
 
-/// Soft elliptical shadow under the character: joints flattened onto the ground.
+/// Soft shadow under the character: stacked translucent discs below the joints' centre.
 pub fn shadow(ctx: &Ctx, proj: &Projector, joints: &[Vec3]) {
     let centre = joints.iter().fold(Vec3::ZERO, |a, b| a + *b) / joints.len().max(1) as f32;
-    let c = Vec3::new(centre.x, 0.0, centre.z);
     for (r, alpha) in [(0.45f32, 0.06), (0.32, 0.08), (0.2, 0.1)] {
-        let pts: Vec<_> = (0..24)
-            .filter_map(|k| {
-                let a = k as f32 / 24.0 * std::f32::consts::TAU;
-                proj.project(c + Vec3::new(r * a.cos(), 0.0, r * a.sin()))
-            })
-            .collect();
-        if pts.len() < 3 {
-            continue;
+        ground_marker(ctx, proj, Vec2::new(centre.x, centre.z), r, &format!("rgba(0,0,0,{alpha})"));
+    }
+}
+
+/// Start a path through canvas points (the caller strokes or fills it).
+fn polyline(ctx: &Ctx, pts: impl IntoIterator<Item = (f64, f64)>) {
+    ctx.begin_path();
+    for (i, (x, y)) in pts.into_iter().enumerate() {
+        if i == 0 {
+            ctx.move_to(x, y);
+        } else {
+            ctx.line_to(x, y);
         }
-        ctx.set_fill_style_str(&format!("rgba(0,0,0,{alpha})"));
-        ctx.begin_path();
-        ctx.move_to(pts[0].x as f64, pts[0].y as f64);
-        for p in &pts[1..] {
-            ctx.line_to(p.x as f64, p.y as f64);
-        }
-        ctx.close_path();
-        ctx.fill();
     }
 }
 
@@ -107,7 +102,7 @@ pub fn skeleton(ctx: &Ctx, proj: &Projector, sk: &Skeleton, joints: &[Vec3], col
     }
 }
 
-/// A marker disc on the ground (targets).
+/// A filled disc on the ground (targets, shadows).
 pub fn ground_marker(ctx: &Ctx, proj: &Projector, at: Vec2, radius: f32, colour: &str) {
     let pts: Vec<_> = (0..32)
         .filter_map(|k| {
@@ -119,11 +114,7 @@ pub fn ground_marker(ctx: &Ctx, proj: &Projector, at: Vec2, radius: f32, colour:
         return;
     }
     ctx.set_fill_style_str(colour);
-    ctx.begin_path();
-    ctx.move_to(pts[0].x as f64, pts[0].y as f64);
-    for p in &pts[1..] {
-        ctx.line_to(p.x as f64, p.y as f64);
-    }
+    polyline(ctx, pts.iter().map(|p| (p.x as f64, p.y as f64)));
     ctx.close_path();
     ctx.fill();
 }
@@ -173,15 +164,7 @@ pub fn top_down(ctx: &Ctx, w: f64, h: f64, series: &[(&[Vec2], &str, f64)]) {
     for (pts, colour, width) in series {
         ctx.set_stroke_style_str(colour);
         ctx.set_line_width(*width);
-        ctx.begin_path();
-        for (i, p) in pts.iter().filter(|p| p.is_finite()).enumerate() {
-            let (x, y) = map(*p);
-            if i == 0 {
-                ctx.move_to(x, y);
-            } else {
-                ctx.line_to(x, y);
-            }
-        }
+        polyline(ctx, pts.iter().filter(|p| p.is_finite()).map(|p| map(*p)));
         ctx.stroke();
     }
     ctx.set_fill_style_str("#666");
@@ -206,16 +189,7 @@ pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&s
     for (s, colour) in series.iter().zip(colours.iter().cycle()) {
         ctx.set_stroke_style_str(colour);
         ctx.set_line_width(2.0);
-        ctx.begin_path();
-        for (i, v) in s.iter().enumerate() {
-            let x = 30.0 + (w - 30.0) * i as f64 / (n - 1) as f64;
-            let y = h - 20.0 - (h - 30.0) * v.clamp(0.0, 1.0) as f64;
-            if i == 0 {
-                ctx.move_to(x, y);
-            } else {
-                ctx.line_to(x, y);
-            }
-        }
+        polyline(ctx, s.iter().enumerate().map(|(i, v)| (30.0 + (w - 30.0) * i as f64 / (n - 1) as f64, h - 20.0 - (h - 30.0) * v.clamp(0.0, 1.0) as f64)));
         ctx.stroke();
     }
     ctx.set_fill_style_str("#666");
