@@ -61,12 +61,35 @@ async function fetchBytes(url) {
 }
 
 /**
+ * A 2D context for a canvas that the drawing code paints edge to edge: opaque, so that the
+ * compositor (in software without a GPU, on the cores the MPC workers use) copies the canvas
+ * instead of blending it over the page.
+ */
+const context2d = (canvas) => canvas.getContext('2d', { alpha: false });
+
+/** `fn` at most every `ms`, the latest call always run (late if need be). */
+function throttle(ms, fn) {
+  let last = -Infinity, timer = null;
+  const run = () => {
+    timer = null;
+    last = performance.now();
+    fn();
+  };
+  return () => {
+    if (timer) return;
+    const wait = last + ms - performance.now();
+    if (wait <= 0) run();
+    else timer = setTimeout(run, wait);
+  };
+}
+
+/**
  * One notebook cell: a canvas with a simulation object from wasm that has
  * step(), draw(ctx, w, h), orbit(dx, dy), zoom(steps) and optional reset().
  * Adding a cell is one call to addCell.
  */
 function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
-  const ctx = canvas.getContext('2d');
+  const ctx = context2d(canvas);
   const cell = { sim, canvas, ctx, acc: 0, steps: 0, status: () => ({ steps: cell.steps, ...extraStatus() }) };
   let drag = null;
   canvas.addEventListener('pointerdown', (e) => {
@@ -258,8 +281,8 @@ async function start(wasm) {
       $('walk-plot'),
       $('gating-canvas'),
     ]);
-    const plot = $('walk-plot').getContext('2d');
-    const gating = $('gating-canvas').getContext('2d');
+    const plot = context2d($('walk-plot'));
+    const gating = context2d($('gating-canvas'));
     walkCell.afterDraw = (shown) => {
       if (shown(plot.canvas)) walk.draw_trajectories(plot, plot.canvas.width, plot.canvas.height);
       if (shown(gating.canvas)) walk.draw_gating(gating, gating.canvas.width, gating.canvas.height);
@@ -326,11 +349,13 @@ async function start(wasm) {
       pool?.sync(mpc);
     };
     window.mvae.mpc = mpc; // for tests and the console
-    mpcCell.afterDraw = () => {
+    // New text lays the page out and paints it again: a readout changes a few times a second
+    // rather than at every control step.
+    mpcCell.afterDraw = throttle(200, () => {
       $('mpc-readout').textContent =
         `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
         ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}`;
-    };
+    });
 
     // 4. Mocap playback.
     const player = new wasm.ClipPlayer(clips);
