@@ -26,6 +26,6 @@ try {
 const mean = (v) => v.reduce((s, x) => s + x, 0) / v.length;
 for (const [k, w] of Object.entries(runs)) {
   const cores = Object.fromEntries(Object.keys(w[0].cores).map((c) => [c, mean(w.map((x) => x.cores[c]))]));
-  console.log(`mean ${k} at ${speed}×: ${describe({ rate: mean(w.map((x) => x.rate)), cores })}`);
+  console.log(`mean ${k} at ${speed}×: ${describe({ rate: mean(w.map((x) => x.rate)), asked: mean(w.map((x) => x.asked)), cores })}`);
 }
 console.log(`B faster in ${runs.B.filter((x, i) => x.rate > runs.A[i].rate).length} of ${runs.A.length} rounds`);

@@ -46,18 +46,23 @@ function chromiumCpu() {
 
 /**
  * Control steps/s of the MPC cell over `seconds`, after 4 s for the workers to start and V8 to
- * optimise their wasm (baseline tier first), and the cores each kind of thread used meanwhile.
+ * optimise their wasm (baseline tier first); the steps/s its simulation asked for (one per tick,
+ * the page's speed × 30 Hz); and the cores each kind of thread used meanwhile.
  */
 export async function measureMpc(page, seconds) {
   await page.waitForTimeout(4000);
-  const steps = () => page.evaluate(() => window.mvae.status().cells.mpc.controlSteps);
-  const [s0, t0, c0] = [await steps(), Date.now(), chromiumCpu()];
+  const counts = () => page.evaluate(() => {
+    const c = window.mvae.status().cells.mpc;
+    return [c.controlSteps, c.steps];
+  });
+  const [[s0, a0], t0, c0] = [await counts(), Date.now(), chromiumCpu()];
   await page.waitForTimeout(seconds * 1000);
-  const [s1, t1, c1] = [await steps(), Date.now(), chromiumCpu()];
+  const [[s1, a1], t1, c1] = [await counts(), Date.now(), chromiumCpu()];
   const secs = (t1 - t0) / 1000;
-  return { rate: (s1 - s0) / secs, cores: Object.fromEntries(Object.keys(c1).map((k) => [k, (c1[k] - c0[k]) / secs])) };
+  const cores = Object.fromEntries(Object.keys(c1).map((k) => [k, (c1[k] - c0[k]) / secs]));
+  return { rate: (s1 - s0) / secs, asked: (a1 - a0) / secs, cores };
 }
 
-/** `rate` and `cores` as one line. */
-export const describe = ({ rate, cores }) =>
-  `${rate.toFixed(1)} control steps/s (cores: ${Object.entries(cores).map(([k, v]) => `${k} ${v.toFixed(2)}`).join(', ')})`;
+/** A measurement as one line. */
+export const describe = ({ rate, asked, cores }) =>
+  `${rate.toFixed(1)} control steps/s of ${asked.toFixed(1)} asked (cores: ${Object.entries(cores).map(([k, v]) => `${k} ${v.toFixed(2)}`).join(', ')})`;
