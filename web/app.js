@@ -63,9 +63,15 @@ async function fetchBytes(url) {
 /**
  * A 2D context for a canvas that the drawing code paints edge to edge: opaque, so that the
  * compositor (in software without a GPU, on the cores the MPC workers use) copies the canvas
- * instead of blending it over the page.
+ * instead of blending it over the page. An opaque canvas starts black; until its cell first
+ * draws it shows its CSS background, as a transparent one would.
  */
-const context2d = (canvas) => canvas.getContext('2d', { alpha: false });
+function context2d(canvas) {
+  const ctx = canvas.getContext('2d', { alpha: false });
+  ctx.fillStyle = getComputedStyle(canvas).backgroundColor;
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+  return ctx;
+}
 
 /** `fn` at most every `ms`, the latest call always run (late if need be). */
 function throttle(ms, fn) {
