@@ -190,9 +190,10 @@ impl Dataset {
         &self.frames[i * d..(i + 1) * d]
     }
 
-    /// Frames `i` that can start a rollout of `steps` predictions without leaving their clip.
-    pub fn rollout_starts(&self, steps: usize) -> Vec<usize> {
-        self.clips.iter().flat_map(|c| c.start..c.end.saturating_sub(steps).max(c.start)).collect()
+    /// Frames `i` of the clips `keep` accepts that can start a rollout of `steps` predictions
+    /// without leaving their clip.
+    pub fn rollout_starts(&self, steps: usize, keep: impl Fn(&Clip) -> bool) -> Vec<usize> {
+        self.clips.iter().filter(|c| keep(c)).flat_map(|c| c.start..c.end.saturating_sub(steps).max(c.start)).collect()
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
@@ -288,7 +289,8 @@ mod tests {
         assert_eq!(back.clips, d.clips);
         assert_eq!((back.clips[1].start, back.clips[1].end), (5, 8));
         // Two steps from frame i need frames i+1, i+2 in the same clip.
-        assert_eq!(d.rollout_starts(2), vec![0, 1, 2, 5]);
+        assert_eq!(d.rollout_starts(2, |_| true), vec![0, 1, 2, 5]);
+        assert_eq!(d.rollout_starts(2, |c| c.start > 0), vec![5]);
     }
 
     #[test]

@@ -1,16 +1,15 @@
-//! Adam (Kingma & Ba) as one fused in-place loop per parameter.
+//! Adam (Kingma & Ba) as one fused in-place loop over a flat parameter buffer.
 //!
-//! `candle_nn::AdamW` builds a dozen temporary tensors per parameter per step, which measured about
-//! half of a small MVAE step; this updates the parameter storage directly with `m` and `v` kept as
-//! plain vectors.
+//! The gradient arrives in parts (one per shard of the batch, see `backprop`); they are added in
+//! order inside the update loop, so summing them costs no extra pass over memory. The loop is
+//! split over rayon's threads in fixed chunks: every element is updated on its own, so the result
+//! does not depend on the split.
 
-use candle_core::{CpuStorage, InplaceOp2, Layout, Result, Var};
-use candle_core::backprop::GradStore;
-use std::sync::Mutex;
+use rayon::prelude::*;
 
 pub struct Adam {
-    params: Vec<Var>,
-    state: Vec<Moments>,
+    pub m: Vec<f32>,
+    pub v: Vec<f32>,
     pub beta1: f32,
     pub beta2: f32,
     pub eps: f32,
@@ -18,107 +17,70 @@ pub struct Adam {
     pub step: u64,
 }
 
-struct Moments {
-    m: Mutex<Vec<f32>>,
-    v: Mutex<Vec<f32>>,
-}
-
-struct Update<'a> {
-    moments: &'a Moments,
-    lr: f32,
-    beta1: f32,
-    beta2: f32,
-    eps: f32,
-    /// Bias corrections 1 − βᵗ.
-    c1: f32,
-    c2: f32,
-}
-
-impl InplaceOp2 for Update<'_> {
-    fn name(&self) -> &'static str {
-        "adam-update"
-    }
-
-    fn cpu_fwd(&self, param: &mut CpuStorage, pl: &Layout, grad: &CpuStorage, gl: &Layout) -> Result<()> {
-        let (CpuStorage::F32(p), CpuStorage::F32(g)) = (param, grad) else {
-            candle_core::bail!("adam: only f32 parameters are supported")
-        };
-        let (Some((p0, p1)), Some((g0, g1))) = (pl.contiguous_offsets(), gl.contiguous_offsets()) else {
-            candle_core::bail!("adam: parameters and gradients must be contiguous")
-        };
-        let (p, g) = (&mut p[p0..p1], &g[g0..g1]);
-        let mut m = self.moments.m.lock().unwrap();
-        let mut v = self.moments.v.lock().unwrap();
-        let step = self.lr / self.c1;
-        let inv_c2 = 1.0 / self.c2;
-        for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-            *m = self.beta1 * *m + (1.0 - self.beta1) * g;
-            *v = self.beta2 * *v + (1.0 - self.beta2) * g * g;
-            *p -= step * *m / ((*v * inv_c2).sqrt() + self.eps);
-        }
-        Ok(())
-    }
-}
+/// Elements per parallel chunk: large enough to amortise scheduling, small enough to balance.
+const CHUNK: usize = 1 << 15;
+/// Elements whose summed gradient is kept on the stack at once.
+const BLOCK: usize = 512;
 
 impl Adam {
-    pub fn new(params: Vec<Var>) -> Self {
-        let state = params
-            .iter()
-            .map(|p| Moments { m: Mutex::new(vec![0.0; p.elem_count()]), v: Mutex::new(vec![0.0; p.elem_count()]) })
-            .collect();
-        Self { params, state, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+    pub fn new(num_params: usize) -> Self {
+        Self { m: vec![0.0; num_params], v: vec![0.0; num_params], beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
     }
 
-    pub fn params(&self) -> &[Var] {
-        &self.params
-    }
-
-    /// One update with learning rate `lr`; parameters without a gradient are left alone.
-    pub fn step(&mut self, grads: &GradStore, lr: f32) -> Result<()> {
+    /// One update of `params` with learning rate `lr` and the gradient `Σ grads[k]`.
+    pub fn step(&mut self, params: &mut [f32], grads: &[&[f32]], lr: f32) {
+        assert!(params.len() == self.m.len() && grads.iter().all(|g| g.len() == params.len()), "adam: sizes");
         self.step += 1;
         let t = self.step as i32;
-        for (p, s) in self.params.iter().zip(&self.state) {
-            if let Some(g) = grads.get(p) {
-                let op = Update {
-                    moments: s,
-                    lr,
-                    beta1: self.beta1,
-                    beta2: self.beta2,
-                    eps: self.eps,
-                    c1: 1.0 - self.beta1.powi(t),
-                    c2: 1.0 - self.beta2.powi(t),
-                };
-                p.as_tensor().inplace_op2(&g.contiguous()?, &op)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// First and second moments of parameter `i`, for checkpoints.
-    pub fn moments(&self, i: usize) -> (Vec<f32>, Vec<f32>) {
-        (self.state[i].m.lock().unwrap().clone(), self.state[i].v.lock().unwrap().clone())
-    }
-
-    pub fn set_moments(&mut self, i: usize, m: Vec<f32>, v: Vec<f32>) {
-        *self.state[i].m.lock().unwrap() = m;
-        *self.state[i].v.lock().unwrap() = v;
+        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        let step = lr / (1.0 - b1.powi(t));
+        let inv_c2 = 1.0 / (1.0 - b2.powi(t));
+        params.par_chunks_mut(CHUNK).zip(self.m.par_chunks_mut(CHUNK)).zip(self.v.par_chunks_mut(CHUNK)).enumerate().for_each(
+            |(c, ((p, m), v))| {
+                // The summed gradient of a block, then the update: both loops vectorise.
+                let mut g = [0f32; BLOCK];
+                for (b, ((p, m), v)) in p.chunks_mut(BLOCK).zip(m.chunks_mut(BLOCK)).zip(v.chunks_mut(BLOCK)).enumerate() {
+                    let at = c * CHUNK + b * BLOCK;
+                    let g = &mut g[..p.len()];
+                    g.copy_from_slice(&grads[0][at..at + p.len()]);
+                    for part in &grads[1..] {
+                        g.iter_mut().zip(&part[at..at + p.len()]).for_each(|(g, x)| *g += x);
+                    }
+                    for (((p, m), v), g) in p.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g.iter()) {
+                        *m = b1 * *m + (1.0 - b1) * g;
+                        *v = b2 * *v + (1.0 - b2) * g * g;
+                        *p -= step * *m / ((*v * inv_c2).sqrt() + eps);
+                    }
+                }
+            },
+        );
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::{Device, Tensor};
 
     #[test]
     fn minimises_a_quadratic() {
-        let x = Var::from_tensor(&Tensor::new(&[3.0f32, -2.0], &Device::Cpu).unwrap()).unwrap();
-        let mut opt = Adam::new(vec![x.clone()]);
+        let mut x = vec![3.0f32, -2.0];
+        let mut opt = Adam::new(2);
         for _ in 0..2000 {
-            let loss = x.as_tensor().sqr().unwrap().sum_all().unwrap();
-            opt.step(&loss.backward().unwrap(), 0.01).unwrap();
+            // Gradient of Σ x² in two parts that must be added.
+            let g = x.clone();
+            opt.step(&mut x, &[&g, &g], 0.01);
         }
-        let v: Vec<f32> = x.as_tensor().to_vec1().unwrap();
-        assert!(v.iter().all(|a| a.abs() < 1e-2), "{v:?}");
+        assert!(x.iter().all(|a| a.abs() < 1e-2), "{x:?}");
+    }
+
+    #[test]
+    fn one_step_matches_the_formula() {
+        let mut x = vec![1.0f32; 70_000];
+        let g = vec![0.5f32; 70_000];
+        let mut opt = Adam::new(x.len());
+        opt.step(&mut x, &[&g], 0.1);
+        // First step: m̂ = g, v̂ = g², so the update is lr · g / (|g| + eps) = lr.
+        assert!(x.iter().all(|v| (v - 0.9).abs() < 1e-6), "{}", x[69_999]);
+        assert_eq!(opt.step, 1);
     }
 }

@@ -1,6 +1,7 @@
 //! The native half: BVH import, MVAE training and evaluation. Shared math lives in the `mvae` crate.
 
 pub mod adam;
+pub mod backprop;
 pub mod bvh;
 pub mod eval;
 pub mod import;

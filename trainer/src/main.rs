@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use trainer::import::{collect_files, import, parse_axis, summary, ImportOptions};
 use trainer::io::write_atomic;
-use trainer::train::{TrainConfig, Trainer};
+use trainer::train::{default_shards, TrainConfig, Trainer};
 use mvae::dataset::Dataset;
 use mvae::model::MvaeConfig;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -72,9 +72,12 @@ enum Command {
         beta: f32,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Rollouts per epoch (default: one per valid start frame).
-        #[arg(long)]
-        rollouts_per_epoch: Option<usize>,
+        /// Rollouts per epoch: the paper's data gave 30,000 (its frame count); 0 takes one per valid start frame.
+        #[arg(long, default_value_t = 30_000)]
+        rollouts_per_epoch: usize,
+        /// Hold out one source clip in this many, with its mirror, for the evaluation (0: none).
+        #[arg(long, default_value_t = 25)]
+        hold_out_every: usize,
         /// Store the exported decoder in f16.
         #[arg(long)]
         f16: bool,
@@ -156,7 +159,7 @@ fn main() -> Result<()> {
             }
             println!("wrote {} in {:.1} s", out.display(), t.elapsed().as_secs_f32());
         }
-        Command::TrainMvae { dataset, out, export, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, f16, resume } => {
+        Command::TrainMvae { dataset, out, export, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, hold_out_every, f16, resume } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
             let mut trainer = if resume {
                 let t = Trainer::resume(&data, &out)?;
@@ -164,9 +167,13 @@ fn main() -> Result<()> {
                 t
             } else {
                 let [sup, ramp, auto] = epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
-                let cfg = TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch };
+                let shards = default_shards(batch_size);
+                let rollouts_per_epoch = (rollouts_per_epoch > 0).then_some(rollouts_per_epoch);
+                let cfg = TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch, shards, hold_out_every };
                 Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
             };
+            let held: Vec<&mvae::dataset::Clip> = data.clips.iter().filter(|c| trainer::train::held_out(c, trainer.cfg.hold_out_every)).collect();
+            println!("holding out {} of {} clips ({} frames) for evaluation", held.len(), data.clips.len(), held.iter().map(|c| c.len()).sum::<usize>());
             train_loop(&mut trainer, &out, export.as_deref(), f16)?;
         }
         Command::EvalMvae { model, dataset, json, walks, frames, against } => {
@@ -242,15 +249,14 @@ fn main() -> Result<()> {
         Command::BenchTrain { dataset, batch_sizes, batches } => {
             let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
             for b in batch_sizes {
-                let cfg = TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * batches), ..TrainConfig::default() };
-                let mut t = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?;
-                let warm = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * 2), ..TrainConfig::default() });
-                warm?.run_epoch(|_, _, _, _| {})?;
+                let cfg = |n: usize| TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * n), shards: default_shards(b), ..TrainConfig::default() };
+                Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg(2))?.run_epoch(|_, _, _, _| {})?;
+                let mut t = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg(batches))?;
                 let s = t.run_epoch(|_, _, _, _| {})?;
-                let [f, bw, a] = t.profile_step(10)?;
+                let [fb, a] = t.profile_step(10)?;
                 println!(
-                    "batch {b:>4}: {:>8.0} frames/s ({} rollouts of {} steps); per step: forward {f:.2} ms, backward {bw:.2} ms, adam {a:.2} ms",
-                    s.frames_per_s, batches, t.cfg.rollout
+                    "batch {b:>4}: {:>8.0} frames/s ({} rollouts of {} steps, {} shards); per step: forward+backward {fb:.2} ms, adam {a:.2} ms",
+                    s.frames_per_s, batches, t.cfg.rollout, t.cfg.shards
                 );
             }
         }
@@ -285,7 +291,7 @@ fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path:
         write_atomic(&csv, log.as_bytes())?;
         t.save_checkpoint(out)?;
         if let Some(e) = export {
-            write_atomic(e, &t.export_decoder(f16)?)?;
+            write_atomic(e, &t.export_decoder(f16))?;
         }
         let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
         trainer::plot::loss_curves(&svg, "MVAE training", &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())])

@@ -7,18 +7,20 @@
 //! iteration (scheduled sampling), then 0 (autoregressive).
 
 use crate::adam::Adam;
+use crate::backprop::{forward_backward, Batch, Net, ParamEntry, Shard};
 use crate::io::write_atomic;
 use anyhow::{bail, Context, Result};
-use candle_core::{DType, Device, Tensor, Var};
+use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use mvae::dataset::Dataset;
-use mvae::model::{losses, Mvae, MvaeConfig};
+use mvae::model::{Mvae, MvaeConfig};
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use mvae::weights::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
 use rand::rngs::SmallRng;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal, Uniform};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -30,15 +32,44 @@ pub struct TrainConfig {
     /// Rollout length L.
     pub rollout: usize,
     pub lr: f32,
+    /// Weight of the KL term, both terms summed over their elements (see [`mvae::model::losses`]).
     pub beta: f32,
     pub seed: u64,
     /// Use only this many rollouts per epoch (all valid start frames when `None`).
     pub rollouts_per_epoch: Option<usize>,
+    /// Parts the batch is split into for the threads. Results depend on it (the order in which
+    /// gradients are added), so a checkpoint keeps it; checkpoints written before it existed were
+    /// trained unsplit.
+    #[serde(default = "one")]
+    pub shards: usize,
+    /// Hold out one source clip in this many (with its mirror; 0: none) for the evaluation's
+    /// reconstruction error on unseen motion. Which clips is decided by [`held_out`].
+    #[serde(default)]
+    pub hold_out_every: usize,
+}
+
+/// Whether `clip` is held out of training with `hold_out_every = every`: decided by a hash of its
+/// name, so a clip and its mirrored copy go together and the choice does not depend on file order.
+pub fn held_out(clip: &mvae::dataset::Clip, every: usize) -> bool {
+    // FNV-1a: stable across Rust versions, unlike `DefaultHasher`.
+    let source = if clip.mirrored { clip.name.strip_suffix("_mirror").unwrap_or(&clip.name) } else { &clip.name };
+    let h = source.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    every > 0 && h % every as u64 == 0
+}
+
+fn one() -> usize {
+    1
+}
+
+/// Shards for a batch on this machine: one per core, each of at least 16 rows.
+pub fn default_shards(batch_size: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.min(batch_size / 16).max(1)
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { epochs: [20, 20, 140], batch_size: 64, rollout: 8, lr: 1e-4, beta: 0.2, seed: 1, rollouts_per_epoch: None }
+        Self { epochs: [20, 20, 140], batch_size: 64, rollout: 8, lr: 1e-4, beta: 0.2, seed: 1, rollouts_per_epoch: None, shards: default_shards(64), hold_out_every: 25 }
     }
 }
 
@@ -63,26 +94,54 @@ pub struct EpochStats {
     pub frames_per_s: f32,
 }
 
-/// Training state: model, optimizer and schedule position.
+/// Training state: parameters, optimizer and schedule position.
 pub struct Trainer {
     pub cfg: TrainConfig,
     pub info: ModelInfo,
-    pub varmap: VarMap,
-    pub model: Mvae,
+    entries: Vec<ParamEntry>,
+    params: Vec<f32>,
     pub opt: Adam,
-    names: Vec<String>,
+    net: Net,
+    shards: Vec<Shard>,
+    pool: rayon::ThreadPool,
     /// Next epoch to run.
     pub epoch: usize,
-    frames: Tensor,
+    /// Normalised frames, `[N, F]` row-major.
+    frames: Vec<f32>,
     starts: Vec<usize>,
 }
 
-fn sorted_vars(varmap: &VarMap) -> (Vec<String>, Vec<Var>) {
+/// The MVAE's parameters (names and shapes as `Mvae::new` declares them, sorted by name) in one
+/// flat buffer, initialised like PyTorch's `nn.Linear`, U(−1/√fan_in, 1/√fan_in), from a seeded
+/// generator. Weights are `[in, ...]`, so fan_in is dimension 0 of the layer's weight.
+pub fn init_params(config: &MvaeConfig, seed: u64) -> Result<(Vec<ParamEntry>, Vec<f32>)> {
+    let varmap = VarMap::new();
+    Mvae::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
     let data = varmap.data().lock().unwrap();
-    let mut names: Vec<String> = data.keys().cloned().collect();
+    let mut names: Vec<&String> = data.keys().collect();
     names.sort();
-    let vars = names.iter().map(|n| data[n].clone()).collect();
-    (names, vars)
+    let mut entries = Vec::new();
+    let mut offset = 0;
+    for name in names {
+        let shape = data[name].dims().to_vec();
+        entries.push(ParamEntry { name: name.clone(), shape, offset });
+        offset += entries.last().unwrap().len();
+    }
+    let mut rng = SmallRng::seed_from_u64(seed);
+    let mut params = vec![0f32; offset];
+    for e in &entries {
+        let layer = e.name.rsplit_once('.').map(|(l, _)| l).unwrap_or("");
+        let weight = entries.iter().find(|w| w.name == format!("{layer}.weight")).context("weight of layer")?;
+        let k = 1.0 / (weight.shape[0] as f32).sqrt();
+        let dist = Uniform::new_inclusive(-k, k)?;
+        params[e.range()].iter_mut().for_each(|v| *v = dist.sample(&mut rng));
+    }
+    Ok((entries, params))
+}
+
+/// Row counts of `shards` near-equal parts of `batch` rows.
+fn shard_rows(batch: usize, shards: usize) -> Vec<usize> {
+    (0..shards).map(|k| batch / shards + usize::from(k < batch % shards)).collect()
 }
 
 impl Trainer {
@@ -90,20 +149,26 @@ impl Trainer {
         if model_cfg.frame_size != dataset.layout.dim() {
             bail!("model frame size {} does not match the dataset's {}", model_cfg.frame_size, dataset.layout.dim());
         }
-        let device = Device::Cpu;
-        let varmap = VarMap::new();
-        let model = Mvae::new(&model_cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device))?;
-        let (names, vars) = sorted_vars(&varmap);
-        init_uniform(&names, &vars, cfg.seed)?;
-        let mut normalised = dataset.frames.clone();
-        dataset.norm.normalise(&mut normalised);
-        let frames = Tensor::from_vec(normalised, (dataset.num_frames(), dataset.layout.dim()), &device)?;
-        let starts = dataset.rollout_starts(cfg.rollout);
+        if cfg.batch_size == 0 || cfg.rollout == 0 {
+            bail!("batch size and rollout length must be at least 1");
+        }
+        if cfg.shards == 0 || cfg.shards > cfg.batch_size {
+            bail!("shards must be between 1 and the batch size {}, got {}", cfg.batch_size, cfg.shards);
+        }
+        let (entries, params) = init_params(&model_cfg, cfg.seed)?;
+        let net = Net::new(&model_cfg, &entries)?;
+        let shards = shard_rows(cfg.batch_size, cfg.shards).into_iter().map(|r| Shard::new(&net, r, params.len())).collect();
+        let threads = cfg.shards.min(std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+        let mut frames = dataset.frames.clone();
+        dataset.norm.normalise(&mut frames);
+        let starts = dataset.rollout_starts(cfg.rollout, |c| !held_out(c, cfg.hold_out_every));
         if starts.len() < cfg.batch_size {
             bail!("only {} rollout start frames, fewer than one batch of {}", starts.len(), cfg.batch_size);
         }
         let info = ModelInfo { config: model_cfg, layout: dataset.layout, skeleton: dataset.skeleton.clone(), norm: dataset.norm.clone() };
-        Ok(Self { cfg, info, varmap, model, opt: Adam::new(vars), names, epoch: 0, frames, starts })
+        let opt = Adam::new(params.len());
+        Ok(Self { cfg, info, entries, params, opt, net, shards, pool, epoch: 0, frames, starts })
     }
 
     pub fn batches_per_epoch(&self) -> usize {
@@ -128,6 +193,60 @@ impl Trainer {
         }
     }
 
+    /// Learning rate at iteration `it` of the whole run: linear decay to zero (paper, Section 3.4).
+    pub fn learning_rate(&self, it: usize) -> f32 {
+        self.cfg.lr * (1.0 - it as f32 / self.total_iterations() as f32)
+    }
+
+    /// Gradient of the loss for `prev` → `cur` with noise `eps` (`[B, ·]` rows) into the shards,
+    /// which also keep the predictions. Returns the batch means of the reconstruction and KL terms.
+    pub fn compute_gradients(&mut self, prev: &[f32], cur: &[f32], eps: &[f32]) -> (f32, f32) {
+        let (f, z, b, beta) = (self.info.config.frame_size, self.info.config.latent_size, self.cfg.batch_size, self.cfg.beta);
+        let (net, params) = (&self.net, &self.params);
+        let mut row = 0;
+        let parts: Vec<(usize, &mut Shard)> = self
+            .shards
+            .iter_mut()
+            .map(|s| {
+                row += s.rows();
+                (row - s.rows(), s)
+            })
+            .collect();
+        self.pool.install(|| {
+            parts.into_par_iter().for_each(|(at, s)| {
+                let n = s.rows();
+                let batch = Batch { prev: &prev[at * f..(at + n) * f], cur: &cur[at * f..(at + n) * f], eps: &eps[at * z..(at + n) * z] };
+                forward_backward(net, params, s, &batch, b, beta);
+            })
+        });
+        let recon: f64 = self.shards.iter().map(|s| s.recon_sum).sum();
+        let kl: f64 = self.shards.iter().map(|s| s.kl_sum).sum();
+        ((recon / b as f64) as f32, (kl / b as f64) as f32)
+    }
+
+    /// One Adam update with the gradients [`Trainer::compute_gradients`] left in the shards.
+    pub fn apply_gradients(&mut self, lr: f32) {
+        let grads: Vec<&[f32]> = self.shards.iter().map(|s| s.grad.as_slice()).collect();
+        let (opt, params) = (&mut self.opt, &mut self.params);
+        self.pool.install(|| opt.step(params, &grads, lr));
+    }
+
+    /// The predictions of the last [`Trainer::compute_gradients`], `[B, F]`.
+    fn copy_predictions(&self, out: &mut [f32]) {
+        let mut at = 0;
+        for s in &self.shards {
+            out[at..at + s.prediction.len()].copy_from_slice(&s.prediction);
+            at += s.prediction.len();
+        }
+    }
+
+    fn gather(&self, idx: &[usize], k: usize, out: &mut [f32]) {
+        let f = self.info.config.frame_size;
+        for (o, &s) in out.chunks_exact_mut(f).zip(idx) {
+            o.copy_from_slice(&self.frames[(s + k) * f..(s + k + 1) * f]);
+        }
+    }
+
     /// Run one epoch; `on_batch(batch, batches, recon, kl)` reports progress.
     pub fn run_epoch(&mut self, mut on_batch: impl FnMut(usize, usize, f32, f32)) -> Result<EpochStats> {
         let t0 = std::time::Instant::now();
@@ -136,35 +255,31 @@ impl Trainer {
         let mut rng = SmallRng::seed_from_u64(self.cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ epoch as u64);
         let mut order = self.starts.clone();
         order.shuffle(&mut rng);
-        let (b, l, z) = (self.cfg.batch_size, self.cfg.rollout, self.info.config.latent_size);
+        let (b, l, z, f) = (self.cfg.batch_size, self.cfg.rollout, self.info.config.latent_size, self.info.config.frame_size);
         let batches = self.batches_per_epoch();
-        let total = self.total_iterations() as f32;
         let (mut recon_sum, mut kl_sum, mut p, mut lr) = (0f64, 0f64, 1.0, self.cfg.lr);
+        let (mut cond, mut target, mut eps) = (vec![0f32; b * f], vec![0f32; b * f], vec![0f32; b * z]);
         for bi in 0..batches {
             let idx = &order[bi * b..(bi + 1) * b];
-            let rows = |k: usize| -> Result<Tensor> {
-                let i: Vec<u32> = idx.iter().map(|&s| (s + k) as u32).collect();
-                Ok(self.frames.index_select(&Tensor::new(i.as_slice(), &Device::Cpu)?, 0)?)
-            };
-            let mut cond = rows(0)?;
+            self.gather(idx, 0, &mut cond);
             for k in 0..l {
                 let it = (epoch * batches + bi) * l + k;
-                lr = self.cfg.lr * (1.0 - it as f32 / total);
+                lr = self.learning_rate(it);
                 p = self.ground_truth_probability(epoch, bi * l + k);
-                let target = rows(k + 1)?;
-                let eps: Vec<f32> = (0..b * z).map(|_| StandardNormal.sample(&mut rng)).collect();
-                let eps = Tensor::from_vec(eps, (b, z), &Device::Cpu)?;
-                let out = self.model.forward(&cond, &target, &eps)?;
-                let (recon, kl) = losses(&out, &target)?;
-                let loss = (&recon + (&kl * self.cfg.beta as f64)?)?;
-                self.opt.step(&loss.backward()?, lr)?;
-                let (r, k) = (recon.to_scalar::<f32>()?, kl.to_scalar::<f32>()?);
-                if !r.is_finite() {
-                    bail!("training diverged at epoch {epoch}, batch {bi}: reconstruction loss {r}");
+                self.gather(idx, k + 1, &mut target);
+                eps.iter_mut().for_each(|e| *e = StandardNormal.sample(&mut rng));
+                let (r, kl) = self.compute_gradients(&cond, &target, &eps);
+                if !r.is_finite() || !kl.is_finite() {
+                    bail!("training diverged at epoch {epoch}, batch {bi}: reconstruction loss {r}, KL {kl}");
                 }
+                self.apply_gradients(lr);
                 recon_sum += r as f64;
-                kl_sum += k as f64;
-                cond = if rng.random::<f32>() < p { target } else { out.prediction.detach() };
+                kl_sum += kl as f64;
+                if rng.random::<f32>() < p {
+                    std::mem::swap(&mut cond, &mut target);
+                } else {
+                    self.copy_predictions(&mut cond);
+                }
             }
             on_batch(bi + 1, batches, (recon_sum / ((bi + 1) * l) as f64) as f32, (kl_sum / ((bi + 1) * l) as f64) as f32);
         }
@@ -174,57 +289,57 @@ impl Trainer {
         Ok(EpochStats { epoch, recon: (recon_sum / n) as f32, kl: (kl_sum / n) as f32, p, lr, frames_per_s })
     }
 
-    /// Milliseconds per training step split into forward, backward and Adam update, averaged over
-    /// `iters` steps on one batch (profiling for `bench-train`).
-    pub fn profile_step(&mut self, iters: usize) -> Result<[f64; 3]> {
-        let (b, z) = (self.cfg.batch_size, self.info.config.latent_size);
-        let idx: Vec<u32> = self.starts[..b].iter().map(|&s| s as u32).collect();
-        let idx = Tensor::new(idx.as_slice(), &Device::Cpu)?;
-        let cond = self.frames.index_select(&idx, 0)?;
-        let target = self.frames.index_select(&(idx + 1.0)?, 0)?;
-        let eps = Tensor::zeros((b, z), DType::F32, &Device::Cpu)?;
-        let mut t = [0f64; 3];
+    /// Milliseconds per training step split into forward + backward (all shards in parallel) and
+    /// the Adam update, averaged over `iters` steps on one batch (profiling for `bench-train`).
+    pub fn profile_step(&mut self, iters: usize) -> Result<[f64; 2]> {
+        let (b, z, f) = (self.cfg.batch_size, self.info.config.latent_size, self.info.config.frame_size);
+        let idx = self.starts[..b].to_vec();
+        let (mut cond, mut target) = (vec![0f32; b * f], vec![0f32; b * f]);
+        self.gather(&idx, 0, &mut cond);
+        self.gather(&idx, 1, &mut target);
+        let eps = vec![0f32; b * z];
+        let mut t = [0f64; 2];
         for _ in 0..iters {
             let t0 = std::time::Instant::now();
-            let out = self.model.forward(&cond, &target, &eps)?;
-            let (recon, kl) = losses(&out, &target)?;
-            let loss = (&recon + (&kl * self.cfg.beta as f64)?)?;
-            loss.to_scalar::<f32>()?;
+            self.compute_gradients(&cond, &target, &eps);
             let t1 = std::time::Instant::now();
-            let grads = loss.backward()?;
-            let t2 = std::time::Instant::now();
-            self.opt.step(&grads, 0.0)?;
-            let t3 = std::time::Instant::now();
+            self.apply_gradients(0.0);
             t[0] += (t1 - t0).as_secs_f64();
-            t[1] += (t2 - t1).as_secs_f64();
-            t[2] += (t3 - t2).as_secs_f64();
+            t[1] += t1.elapsed().as_secs_f64();
         }
         Ok(t.map(|x| 1e3 * x / iters as f64))
     }
 
-    /// Parameter values by name.
-    pub fn parameters(&self) -> Result<Vec<Param>> {
-        self.names
+    /// Parameter values by name, and the summed gradient of the last [`Trainer::compute_gradients`].
+    pub fn parameters(&self) -> Vec<Param> {
+        self.entries.iter().map(|e| (e.name.clone(), e.shape.clone(), self.params[e.range()].to_vec())).collect()
+    }
+
+    pub fn gradients(&self) -> Vec<Param> {
+        self.entries
             .iter()
-            .zip(self.opt.params())
-            .map(|(n, v)| Ok((n.clone(), v.dims().to_vec(), v.as_tensor().flatten_all()?.to_vec1::<f32>()?)))
+            .map(|e| (e.name.clone(), e.shape.clone(), e.range().map(|i| self.shards.iter().map(|s| s.grad[i]).sum()).collect()))
             .collect()
     }
 
     /// Full checkpoint: model description, all weights, Adam moments and schedule position.
-    pub fn checkpoint_bytes(&self) -> Result<Vec<u8>> {
+    pub fn checkpoint_bytes(&self) -> Vec<u8> {
         let mut w = TensorFileWriter::default();
         self.info.write(&mut w, CHECKPOINT_FORMAT);
         w.meta_json("train", &self.cfg).meta("epoch", self.epoch.to_string()).meta("adam_step", self.opt.step.to_string());
-        for (i, (name, shape, data)) in self.parameters()?.into_iter().enumerate() {
-            let (m, v) = self.opt.moments(i);
-            w.f32(&name, &shape, &data).f32(&format!("adam.m.{name}"), &shape, &m).f32(&format!("adam.v.{name}"), &shape, &v);
+        for e in &self.entries {
+            let (name, shape, r) = (&e.name, &e.shape, e.range());
+            w.f32(name, shape, &self.params[r.clone()]).f32(&format!("adam.m.{name}"), shape, &self.opt.m[r.clone()]).f32(
+                &format!("adam.v.{name}"),
+                shape,
+                &self.opt.v[r],
+            );
         }
-        Ok(w.to_bytes())
+        w.to_bytes()
     }
 
     pub fn save_checkpoint(&self, path: &Path) -> Result<()> {
-        write_atomic(path, &self.checkpoint_bytes()?)
+        write_atomic(path, &self.checkpoint_bytes())
     }
 
     /// Continue from a checkpoint written by [`Trainer::save_checkpoint`] with the same dataset.
@@ -236,21 +351,19 @@ impl Trainer {
         let mut t = Self::new(dataset, info.config.clone(), cfg)?;
         t.epoch = f.meta("epoch")?.parse().context("checkpoint epoch")?;
         t.opt.step = f.meta("adam_step")?.parse().context("checkpoint adam_step")?;
-        for (i, name) in t.names.clone().iter().enumerate() {
-            let var = &t.opt.params()[i];
-            let p = f.f32_shaped(name, var.dims())?;
-            var.set(&Tensor::from_slice(&p.data, var.dims(), &Device::Cpu)?)?;
-            let m = f.f32_shaped(&format!("adam.m.{name}"), var.dims())?.data.clone();
-            let v = f.f32_shaped(&format!("adam.v.{name}"), var.dims())?.data.clone();
-            t.opt.set_moments(i, m, v);
+        for e in t.entries.clone() {
+            let r = e.range();
+            t.params[r.clone()].copy_from_slice(&f.f32_shaped(&e.name, &e.shape)?.data);
+            t.opt.m[r.clone()].copy_from_slice(&f.f32_shaped(&format!("adam.m.{}", e.name), &e.shape)?.data);
+            t.opt.v[r].copy_from_slice(&f.f32_shaped(&format!("adam.v.{}", e.name), &e.shape)?.data);
         }
         Ok(t)
     }
 
     /// The page's model file: decoder weights only (f16 halves the download).
-    pub fn export_decoder(&self, half: bool) -> Result<Vec<u8>> {
-        let params = self.parameters()?;
-        Ok(decoder_file(&self.info, params.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())), half))
+    pub fn export_decoder(&self, half: bool) -> Vec<u8> {
+        let params = self.parameters();
+        decoder_file(&self.info, params.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())), half)
     }
 }
 
@@ -275,21 +388,4 @@ pub fn export_checkpoint(bytes: &[u8], half: bool) -> Result<Vec<u8>> {
     let mut names: Vec<&String> = f.f32s.keys().collect();
     names.sort();
     Ok(decoder_file(&info, names.into_iter().map(|n| (n.as_str(), f.f32s[n].shape.as_slice(), f.f32s[n].data.as_slice())), half))
-}
-
-/// PyTorch `nn.Linear` initialisation, U(−1/√fan_in, 1/√fan_in), from a seeded generator
-/// (candle's own initialiser cannot be seeded on the CPU). Weights are `[in, ...]`, so fan_in is
-/// dimension 0 of the layer's weight.
-fn init_uniform(names: &[String], vars: &[Var], seed: u64) -> Result<()> {
-    let mut rng = SmallRng::seed_from_u64(seed);
-    for (name, var) in names.iter().zip(vars) {
-        let layer = name.rsplit_once('.').map(|(l, _)| l).unwrap_or("");
-        let wi = names.iter().position(|n| *n == format!("{layer}.weight")).context("weight of layer")?;
-        let fan_in = vars[wi].dims()[0];
-        let k = 1.0 / (fan_in as f32).sqrt();
-        let dist = Uniform::new_inclusive(-k, k)?;
-        let data: Vec<f32> = (0..var.elem_count()).map(|_| dist.sample(&mut rng)).collect();
-        var.set(&Tensor::from_vec(data, var.dims(), &Device::Cpu)?)?;
-    }
-    Ok(())
 }

@@ -85,6 +85,59 @@ fn gradients_match_finite_differences() {
     assert_eq!(checked, 15);
 }
 
+/// The written-out backward pass against candle's autograd on the same model and batch, whole and
+/// split into two shards.
+#[test]
+fn backprop_matches_candle_autograd() {
+    use trainer::backprop::{forward_backward, Batch, Net, Shard};
+    let cfg = tiny_config(15);
+    let (entries, params) = trainer::train::init_params(&cfg, 7).unwrap();
+    let (rows, beta) = (5, 0.7);
+    let randn = |n: usize, seed: u64| -> Vec<f32> {
+        use rand::{Rng, SeedableRng};
+        let mut r = rand::rngs::SmallRng::seed_from_u64(seed);
+        (0..n).map(|_| r.random::<f32>() * 2.0 - 1.0).collect()
+    };
+    let (prev, cur, eps) = (randn(rows * 15, 1), randn(rows * 15, 2), randn(rows * 4, 3));
+    // candle: the same parameters in a VarMap.
+    let vm = VarMap::new();
+    let m = Mvae::new(&cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
+    let vars = vm.data().lock().unwrap().clone();
+    assert_eq!(vars.len(), entries.len());
+    for e in &entries {
+        vars[&e.name].set(&Tensor::from_slice(&params[e.range()], e.shape.as_slice(), &Device::Cpu).unwrap()).unwrap();
+    }
+    let t = |v: &[f32], w: usize| Tensor::from_slice(v, (rows, w), &Device::Cpu).unwrap();
+    let out = m.forward(&t(&prev, 15), &t(&cur, 15), &t(&eps, 4)).unwrap();
+    let (recon, kl) = losses(&out, &t(&cur, 15)).unwrap();
+    let grads = (&recon + (&kl * beta as f64).unwrap()).unwrap().backward().unwrap();
+    let net = Net::new(&cfg, &entries).unwrap();
+    for split in [vec![5], vec![3, 2]] {
+        let mut at = 0;
+        let mut shards = Vec::new();
+        for &n in &split {
+            let mut s = Shard::new(&net, n, params.len());
+            let batch = Batch { prev: &prev[at * 15..(at + n) * 15], cur: &cur[at * 15..(at + n) * 15], eps: &eps[at * 4..(at + n) * 4] };
+            forward_backward(&net, &params, &mut s, &batch, rows, beta);
+            at += n;
+            shards.push(s);
+        }
+        let sum = |f: &dyn Fn(&Shard) -> f64| shards.iter().map(f).sum::<f64>() / rows as f64;
+        let (r, k) = (recon.to_scalar::<f32>().unwrap() as f64, kl.to_scalar::<f32>().unwrap() as f64);
+        assert!((sum(&|s| s.recon_sum) - r).abs() < 1e-5 * r.abs().max(1.0), "recon {} vs {r}", sum(&|s| s.recon_sum));
+        assert!((sum(&|s| s.kl_sum) - k).abs() < 1e-5 * k.abs().max(1.0), "kl {} vs {k}", sum(&|s| s.kl_sum));
+        for e in &entries {
+            let want: Vec<f32> = grads.get(&vars[&e.name]).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+            let scale = want.iter().fold(0f32, |a, b| a.max(b.abs()));
+            assert!(scale > 0.0, "{} has no gradient in candle", e.name);
+            for (i, w) in want.iter().enumerate() {
+                let got: f32 = shards.iter().map(|s| s.grad[e.offset + i]).sum();
+                assert!((got - w).abs() <= 1e-4 * scale, "{}[{i}] split {split:?}: {got} vs candle {w}", e.name);
+            }
+        }
+    }
+}
+
 #[test]
 fn training_lowers_the_loss() {
     let d = synthetic();
@@ -123,7 +176,7 @@ fn resume_after_a_kill_matches_an_uninterrupted_run() {
     while resumed.epoch < 4 {
         resumed.run_epoch(|_, _, _, _| {}).unwrap();
     }
-    let (a, b) = (straight.parameters().unwrap(), resumed.parameters().unwrap());
+    let (a, b) = (straight.parameters(), resumed.parameters());
     assert_eq!(a.len(), b.len());
     for ((na, _, va), (nb, _, vb)) in a.iter().zip(&b) {
         assert_eq!(na, nb);
@@ -135,7 +188,7 @@ fn resume_after_a_kill_matches_an_uninterrupted_run() {
 fn bad_weight_files_are_errors() {
     let d = synthetic();
     let t = Trainer::new(&d, tiny_config(15), train_cfg([1, 0, 0])).unwrap();
-    let bytes = t.export_decoder(false).unwrap();
+    let bytes = t.export_decoder(false);
     let model = MotionModel::from_bytes(&bytes).unwrap();
     assert_eq!(model.info.config, tiny_config(15));
     for cut in [0, 10, bytes.len() / 2, bytes.len() - 3] {
@@ -157,7 +210,7 @@ fn bad_weight_files_are_errors() {
     let err = MotionModel::from_bytes(&w.to_bytes()).err().expect("mismatched shapes must fail").to_string();
     assert!(err.contains("decoder weights"), "{err}");
     // f16 export loads and stays close to f32.
-    let half = MotionModel::from_bytes(&t.export_decoder(true).unwrap()).unwrap();
+    let half = MotionModel::from_bytes(&t.export_decoder(true)).unwrap();
     let prev = Tensor::randn(0f32, 1.0, (4, 15), &Device::Cpu).unwrap();
     let z = Tensor::randn(0f32, 1.0, (4, 4), &Device::Cpu).unwrap();
     let a = model.decode(&prev, &z).unwrap().0;

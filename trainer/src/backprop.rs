@@ -1,0 +1,438 @@
+//! One MVAE training step with the backward pass written out, on flat `f32` buffers.
+//!
+//! The network is the one `mvae::model::Mvae` defines (same parameter names and shapes, checked
+//! when a [`Net`] is built); tests compare its loss and gradients with candle's autograd. Written
+//! out, the step needs no graph, no temporaries and only the input gradients that are used: the
+//! condition pose and the encoder's inputs are data, so of every layer that reads them only the
+//! latent's (or the hidden state's) columns are back-propagated. Every matrix product is one call
+//! of the `gemm` crate (AVX-512 where the CPU has it), single-threaded: a batch is split into
+//! shards that run on separate threads and whose gradients the optimizer adds in shard order, so
+//! the result depends on the number of shards, never on the threads that run them.
+
+use anyhow::{bail, Context, Result};
+use mvae::model::MvaeConfig;
+
+/// A parameter in the flat buffer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamEntry {
+    pub name: String,
+    pub shape: Vec<usize>,
+    pub offset: usize,
+}
+
+impl ParamEntry {
+    pub fn len(&self) -> usize {
+        self.shape.iter().product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn range(&self) -> std::ops::Range<usize> {
+        self.offset..self.offset + self.len()
+    }
+}
+
+/// Fully connected layer `y = x·W + b`, `W` `[inp, out]` at `w`, `b` `[out]` at `b`.
+#[derive(Clone, Copy, Debug)]
+struct Dense {
+    w: usize,
+    b: usize,
+    inp: usize,
+    out: usize,
+}
+
+/// All experts of one layer: `W` `[inp, E·out]`, `b` `[E·out]`.
+#[derive(Clone, Copy, Debug)]
+struct Experts {
+    w: usize,
+    b: usize,
+    inp: usize,
+    out: usize,
+}
+
+/// Parameter offsets of the whole MVAE.
+#[derive(Clone, Debug)]
+pub struct Net {
+    pub config: MvaeConfig,
+    fc1: Dense,
+    fc2: Dense,
+    mu: Dense,
+    logvar: Dense,
+    gate: [Dense; 3],
+    experts: [Experts; 3],
+}
+
+impl Net {
+    /// Locate every layer in `entries` (as `Mvae::new` names them) and check its shape.
+    pub fn new(config: &MvaeConfig, entries: &[ParamEntry]) -> Result<Self> {
+        let (f, z, h, g, e) = (config.frame_size, config.latent_size, config.hidden_size, config.gate_hidden_size, config.num_experts);
+        let find = |name: &str, shape: &[usize]| -> Result<usize> {
+            let p = entries.iter().find(|p| p.name == name).with_context(|| format!("no parameter {name}"))?;
+            if p.shape != shape {
+                bail!("parameter {name} has shape {:?}, expected {shape:?}", p.shape);
+            }
+            Ok(p.offset)
+        };
+        let dense = |name: &str, inp: usize, out: usize| -> Result<Dense> {
+            Ok(Dense { w: find(&format!("{name}.weight"), &[inp, out])?, b: find(&format!("{name}.bias"), &[out])?, inp, out })
+        };
+        let experts = |name: &str, inp: usize, out: usize| -> Result<Experts> {
+            Ok(Experts { w: find(&format!("{name}.weight"), &[inp, e, out])?, b: find(&format!("{name}.bias"), &[e, out])?, inp, out })
+        };
+        Ok(Self {
+            config: config.clone(),
+            fc1: dense("encoder.fc1", 2 * f, h)?,
+            fc2: dense("encoder.fc2", f + h, h)?,
+            mu: dense("encoder.mu", f + h, z)?,
+            logvar: dense("encoder.logvar", f + h, z)?,
+            gate: [dense("decoder.gate.0", z + f, g)?, dense("decoder.gate.1", g, g)?, dense("decoder.gate.2", g, e)?],
+            experts: [experts("decoder.experts.0", z + f, h)?, experts("decoder.experts.1", z + h, h)?, experts("decoder.experts.2", z + h, f)?],
+        })
+    }
+}
+
+/// One shard's activations, gradient buffer and loss sums. Buffers are sized once for `rows`.
+pub struct Shard {
+    rows: usize,
+    /// `[prev | cur]`, `[cur | h1]`, `[cur | h2]`: the encoder layers' inputs.
+    enc: [Vec<f32>; 3],
+    mu: Vec<f32>,
+    logvar: Vec<f32>,
+    /// `[z | prev]`, `[z | h0]`, `[z | h1]`: the expert layers' inputs (the first is also the gate's).
+    x: [Vec<f32>; 3],
+    g1: Vec<f32>,
+    g2: Vec<f32>,
+    coef: Vec<f32>,
+    /// Every expert's output of each layer, bias included, before blending: `[rows, E·out]`.
+    y: [Vec<f32>; 3],
+    /// The predicted next pose `[rows, F]` (normalised).
+    pub prediction: Vec<f32>,
+    // Backward scratch.
+    dy: Vec<f32>,
+    dx: Vec<f32>,
+    da: Vec<f32>,
+    dz: Vec<f32>,
+    dcoef: Vec<f32>,
+    dg: Vec<f32>,
+    dlogvar: Vec<f32>,
+    /// Gradient of the loss (over the whole batch) with respect to every parameter, from this shard's rows.
+    pub grad: Vec<f32>,
+    /// Σ squared error and Σ KL over this shard's rows.
+    pub recon_sum: f64,
+    pub kl_sum: f64,
+}
+
+impl Shard {
+    pub fn new(net: &Net, rows: usize, num_params: usize) -> Self {
+        let c = &net.config;
+        let (f, z, h, g, e) = (c.frame_size, c.latent_size, c.hidden_size, c.gate_hidden_size, c.num_experts);
+        let v = |n: usize| vec![0f32; rows * n];
+        let widest = (z + f).max(z + h);
+        Self {
+            rows,
+            enc: [v(2 * f), v(f + h), v(f + h)],
+            mu: v(z),
+            logvar: v(z),
+            x: [v(z + f), v(z + h), v(z + h)],
+            g1: v(g),
+            g2: v(g),
+            coef: v(e),
+            y: [v(e * h), v(e * h), v(e * f)],
+            prediction: v(f),
+            dy: v(e * f.max(h)),
+            dx: v(widest),
+            da: v(f.max(h).max(g)),
+            dz: v(z),
+            dcoef: v(e),
+            dg: v(g),
+            dlogvar: v(z),
+            grad: vec![0f32; num_params],
+            recon_sum: 0.0,
+            kl_sum: 0.0,
+        }
+    }
+
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+}
+
+/// The rows a shard trains on: condition, target and reparameterisation noise, all row-major.
+pub struct Batch<'a> {
+    pub prev: &'a [f32],
+    pub cur: &'a [f32],
+    pub eps: &'a [f32],
+}
+
+/// Forward and backward over one shard: fills `s.prediction`, the loss sums and `s.grad`, the
+/// gradient of `recon + β·KL` with both terms summed over features and averaged over `batch_size`
+/// rows (the whole batch, of which this shard is a part).
+pub fn forward_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, batch_size: usize, beta: f32) {
+    forward(net, p, s, batch);
+    backward(net, p, s, batch, 1.0 / batch_size as f32, beta);
+}
+
+fn forward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch) {
+    let c = &net.config;
+    let (r, f, z, h, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
+    assert!(batch.prev.len() == r * f && batch.cur.len() == r * f && batch.eps.len() == r * z, "shard rows");
+    // Encoder.
+    put_columns(&mut s.enc[0], 2 * f, 0, batch.prev, f);
+    put_columns(&mut s.enc[0], 2 * f, f, batch.cur, f);
+    put_columns(&mut s.enc[1], f + h, 0, batch.cur, f);
+    put_columns(&mut s.enc[2], f + h, 0, batch.cur, f);
+    let [e0, e1, e2] = &mut s.enc;
+    dense_forward(p, &net.fc1, r, e0, 2 * f, e1, f + h, f, true);
+    dense_forward(p, &net.fc2, r, e1, f + h, e2, f + h, f, true);
+    dense_forward(p, &net.mu, r, e2, f + h, &mut s.mu, z, 0, false);
+    dense_forward(p, &net.logvar, r, e2, f + h, &mut s.logvar, z, 0, false);
+    let mut kl = 0f64;
+    for i in 0..r * z {
+        let (mu, lv) = (s.mu[i], s.logvar[i]);
+        kl += -0.5 * (1.0 + lv - mu * mu - lv.exp()) as f64;
+    }
+    // Reparameterisation into the first Z columns of every expert input.
+    for i in 0..r {
+        for j in 0..z {
+            let k = i * z + j;
+            let zk = s.mu[k] + (0.5 * s.logvar[k]).exp() * batch.eps[k];
+            s.x[0][i * (z + f) + j] = zk;
+            s.x[1][i * (z + h) + j] = zk;
+            s.x[2][i * (z + h) + j] = zk;
+        }
+    }
+    put_columns(&mut s.x[0], z + f, z, batch.prev, f);
+    // Gate.
+    let [gd0, gd1, gd2] = &net.gate;
+    dense_forward(p, gd0, r, &s.x[0], z + f, &mut s.g1, gd0.out, 0, true);
+    dense_forward(p, gd1, r, &s.g1, gd1.inp, &mut s.g2, gd1.out, 0, true);
+    dense_forward(p, gd2, r, &s.g2, gd2.inp, &mut s.coef, e, 0, false);
+    for row in s.coef.chunks_exact_mut(e) {
+        let m = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+        let mut sum = 0.0;
+        for v in row.iter_mut() {
+            *v = (*v - m).exp();
+            sum += *v;
+        }
+        row.iter_mut().for_each(|v| *v /= sum);
+    }
+    // Experts: every expert's output, then the blend into the next layer's input.
+    for l in 0..3 {
+        let ex = &net.experts[l];
+        let n = e * ex.out;
+        let (xs, next) = s.x.split_at_mut(l + 1);
+        let x = &xs[l];
+        matmul(r, n, ex.inp, &mut s.y[l], n, false, x, ex.inp, false, &p[ex.w..ex.w + ex.inp * n], n, false);
+        add_bias(&mut s.y[l], n, &p[ex.b..ex.b + n]);
+        let (out, stride, col) = if l < 2 { (&mut next[0], z + h, z) } else { (&mut s.prediction, f, 0) };
+        for i in 0..r {
+            let y = &s.y[l][i * n..(i + 1) * n];
+            let o = &mut out[i * stride + col..i * stride + col + ex.out];
+            o.fill(0.0);
+            for (k, yk) in y.chunks_exact(ex.out).enumerate() {
+                let g = s.coef[i * e + k];
+                o.iter_mut().zip(yk).for_each(|(o, y)| *o += g * y);
+            }
+            if l < 2 {
+                o.iter_mut().for_each(|v| *v = elu(*v));
+            }
+        }
+    }
+    s.recon_sum = s.prediction.iter().zip(batch.cur).map(|(a, b)| ((a - b) * (a - b)) as f64).sum();
+    s.kl_sum = kl;
+}
+
+fn backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta: f32) {
+    let c = &net.config;
+    let (r, f, z, h, g, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.gate_hidden_size, c.num_experts);
+    let grad = &mut s.grad;
+    // d loss / d prediction.
+    for ((d, a), b) in s.da[..r * f].iter_mut().zip(&s.prediction).zip(batch.cur) {
+        *d = 2.0 * scale * (a - b);
+    }
+    s.dz.fill(0.0);
+    s.dcoef.fill(0.0);
+    // Experts, last layer first. `s.da` holds the gradient of the layer's blended output.
+    for l in (0..3).rev() {
+        let ex = &net.experts[l];
+        let n = e * ex.out;
+        let (w, x) = (&p[ex.w..ex.w + ex.inp * n], &s.x[l]);
+        for i in 0..r {
+            let da = &s.da[i * ex.out..(i + 1) * ex.out];
+            let y = &s.y[l][i * n..(i + 1) * n];
+            let dy = &mut s.dy[i * n..(i + 1) * n];
+            for k in 0..e {
+                let gk = s.coef[i * e + k];
+                let (yk, dyk) = (&y[k * ex.out..(k + 1) * ex.out], &mut dy[k * ex.out..(k + 1) * ex.out]);
+                let mut dot = 0.0;
+                for ((dyk, yk), da) in dyk.iter_mut().zip(yk).zip(da) {
+                    *dyk = gk * da;
+                    dot += yk * da;
+                }
+                s.dcoef[i * e + k] += dot;
+            }
+        }
+        let dy = &s.dy[..r * n];
+        matmul(ex.inp, n, r, &mut grad[ex.w..ex.w + ex.inp * n], n, false, x, ex.inp, true, dy, n, false);
+        column_sums(&mut grad[ex.b..ex.b + n], dy, n);
+        // Input gradient: all columns above the first layer, only z's in the first (its pose is data).
+        let cols = if l == 0 { z } else { ex.inp };
+        matmul(r, cols, n, &mut s.dx, cols, false, dy, n, false, w, n, true);
+        for i in 0..r {
+            let dx = &s.dx[i * cols..(i + 1) * cols];
+            s.dz[i * z..(i + 1) * z].iter_mut().zip(&dx[..z]).for_each(|(a, b)| *a += b);
+            if l > 0 {
+                // Into the gradient of the previous layer's pre-activation (through its ELU).
+                let hs = &s.x[l][i * ex.inp + z..(i + 1) * ex.inp];
+                let da = &mut s.da[i * h..(i + 1) * h];
+                da.iter_mut().zip(&dx[z..]).zip(hs).for_each(|((d, dx), y)| *d = dx * elu_grad(*y));
+            }
+        }
+    }
+    // Gate: softmax, then three dense layers back to z.
+    for i in 0..r {
+        let (cf, dc) = (&s.coef[i * e..(i + 1) * e], &mut s.dcoef[i * e..(i + 1) * e]);
+        let dot: f32 = cf.iter().zip(dc.iter()).map(|(a, b)| a * b).sum();
+        dc.iter_mut().zip(cf).for_each(|(d, c)| *d = c * (*d - dot));
+    }
+    let [gd0, gd1, gd2] = &net.gate;
+    dense_backward(p, grad, gd2, r, &s.g2, &s.dcoef, &mut s.dg, gd2.inp, 0, false);
+    elu_backward(&mut s.dg, &s.g2);
+    dense_backward(p, grad, gd1, r, &s.g1, &s.dg, &mut s.da[..r * g], gd1.inp, 0, false);
+    elu_backward(&mut s.da[..r * g], &s.g1);
+    dense_backward(p, grad, gd0, r, &s.x[0], &s.da[..r * g], &mut s.dx[..r * z], z, 0, false);
+    s.dz.iter_mut().zip(&s.dx[..r * z]).for_each(|(a, b)| *a += b);
+    // Reparameterisation and KL: d/dμ and d/d log σ².
+    for k in 0..r * z {
+        let (mu, lv) = (s.mu[k], s.logvar[k]);
+        let dz = s.dz[k];
+        s.dlogvar[k] = dz * 0.5 * (0.5 * lv).exp() * batch.eps[k] + beta * scale * 0.5 * (lv.exp() - 1.0);
+        s.dz[k] = dz + beta * scale * mu;
+    }
+    // Encoder heads, then its two hidden layers; only the hidden columns of each input need a gradient.
+    let (dmu, dlv) = (&s.dz, &s.dlogvar);
+    let dh = &mut s.da[..r * h];
+    dense_backward(p, grad, &net.mu, r, &s.enc[2], dmu, dh, h, f, false);
+    dense_backward(p, grad, &net.logvar, r, &s.enc[2], dlv, dh, h, f, true);
+    elu_backward_strided(dh, &s.enc[2], f + h, f);
+    let dh1 = &mut s.dy[..r * h];
+    dense_backward(p, grad, &net.fc2, r, &s.enc[1], dh, dh1, h, f, false);
+    elu_backward_strided(dh1, &s.enc[1], f + h, f);
+    dense_backward(p, grad, &net.fc1, r, &s.enc[0], dh1, &mut [], 0, 0, false);
+}
+
+/// `y[:, col..col+out] = act(x·W + b)` for a dense layer; `x` has row stride `ldx`, `y` `ldy`.
+#[allow(clippy::too_many_arguments)]
+fn dense_forward(p: &[f32], d: &Dense, r: usize, x: &[f32], ldx: usize, y: &mut [f32], ldy: usize, col: usize, act: bool) {
+    matmul(r, d.out, d.inp, &mut y[col..], ldy, false, x, ldx, false, &p[d.w..d.w + d.inp * d.out], d.out, false);
+    let b = &p[d.b..d.b + d.out];
+    for i in 0..r {
+        let o = &mut y[i * ldy + col..i * ldy + col + d.out];
+        o.iter_mut().zip(b).for_each(|(o, b)| *o = if act { elu(*o + b) } else { *o + b });
+    }
+}
+
+/// Parameter gradients of a dense layer from its input `x` and output gradient `dy` (`[r, out]`),
+/// and the input gradient of the `cols` input columns from `from` on into `dx` (`[r, cols]`;
+/// added to it with `acc`).
+#[allow(clippy::too_many_arguments)]
+fn dense_backward(p: &[f32], grad: &mut [f32], d: &Dense, r: usize, x: &[f32], dy: &[f32], dx: &mut [f32], cols: usize, from: usize, acc: bool) {
+    let (inp, out) = (d.inp, d.out);
+    matmul(inp, out, r, &mut grad[d.w..d.w + inp * out], out, false, x, inp, true, dy, out, false);
+    column_sums(&mut grad[d.b..d.b + out], dy, out);
+    let w = &p[d.w + from * out..d.w + (from + cols) * out];
+    matmul(r, cols, out, dx, cols, acc, dy, out, false, w, out, true);
+}
+
+fn elu(x: f32) -> f32 {
+    if x > 0.0 {
+        x
+    } else {
+        x.exp_m1()
+    }
+}
+
+/// ELU's derivative from its output `y`: 1 above zero, `exp(x) = y + 1` below.
+fn elu_grad(y: f32) -> f32 {
+    if y > 0.0 {
+        1.0
+    } else {
+        y + 1.0
+    }
+}
+
+fn elu_backward(d: &mut [f32], y: &[f32]) {
+    d.iter_mut().zip(y).for_each(|(d, y)| *d *= elu_grad(*y));
+}
+
+/// As [`elu_backward`], with the outputs at column `col` of rows of width `ld`.
+fn elu_backward_strided(d: &mut [f32], y: &[f32], ld: usize, col: usize) {
+    let w = d.len() / (y.len() / ld);
+    for (d, y) in d.chunks_exact_mut(w).zip(y.chunks_exact(ld)) {
+        elu_backward(d, &y[col..col + w]);
+    }
+}
+
+fn put_columns(dst: &mut [f32], ld: usize, col: usize, src: &[f32], w: usize) {
+    for (d, s) in dst.chunks_exact_mut(ld).zip(src.chunks_exact(w)) {
+        d[col..col + w].copy_from_slice(s);
+    }
+}
+
+fn add_bias(y: &mut [f32], n: usize, b: &[f32]) {
+    for row in y.chunks_exact_mut(n) {
+        row.iter_mut().zip(b).for_each(|(y, b)| *y += b);
+    }
+}
+
+/// `out[j] = Σ_i x[i, j]` (overwrites).
+fn column_sums(out: &mut [f32], x: &[f32], n: usize) {
+    out.fill(0.0);
+    for row in x.chunks_exact(n) {
+        out.iter_mut().zip(row).for_each(|(o, x)| *o += x);
+    }
+}
+
+/// `c = a·b` with row-major operands of row strides `lda`, `ldb`, `ldc`; `a_t` / `b_t` read the
+/// stored matrix transposed (`a` stored `[k, m]`, `b` stored `[n, k]`).
+#[allow(clippy::too_many_arguments)]
+fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], ldc: usize, acc: bool, a: &[f32], lda: usize, a_t: bool, b: &[f32], ldb: usize, b_t: bool) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    let need = |rows: usize, cols: usize, ld: usize| if rows == 0 { 0 } else { (rows - 1) * ld + cols };
+    assert!(c.len() >= need(m, n, ldc) && ldc >= n, "matmul: output too small");
+    let (ar, ac) = if a_t { (k, m) } else { (m, k) };
+    let (br, bc) = if b_t { (n, k) } else { (k, n) };
+    assert!(a.len() >= need(ar, ac, lda) && lda >= ac, "matmul: left operand too small");
+    assert!(b.len() >= need(br, bc, ldb) && ldb >= bc, "matmul: right operand too small");
+    // Element (i, j) of an operand sits at i·rs + j·cs.
+    let (a_rs, a_cs) = if a_t { (1, lda as isize) } else { (lda as isize, 1) };
+    let (b_rs, b_cs) = if b_t { (1, ldb as isize) } else { (ldb as isize, 1) };
+    // SAFETY: the asserts above keep every element gemm reads or writes inside the slices.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            c.as_mut_ptr(),
+            1,
+            ldc as isize,
+            acc,
+            a.as_ptr(),
+            a_cs,
+            a_rs,
+            b.as_ptr(),
+            b_cs,
+            b_rs,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        )
+    }
+}
