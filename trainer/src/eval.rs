@@ -1,20 +1,38 @@
-//! `trainer eval-mvae`: random walks from start frames over all clips, compared with the mocap.
+//! `trainer eval-mvae`: random walks from start frames over all clips, measured as the mocap is.
+//!
+//! The measures answer the paper's questions about an MVAE: does it skate (Table 1's foot skate),
+//! stay stable over long sequences, keep the data's speeds and gaits, turn both ways alike, move
+//! its body rather than glide, and reconstruct motion it was not trained on.
 
 use anyhow::{bail, Result};
-use glam::{Vec2, Vec3};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarBuilder;
+use glam::{Quat, Vec2, Vec3};
 use mvae::character::Root;
 use mvae::controller::Characters;
 use mvae::dataset::Dataset;
+use mvae::model::Encoder;
+use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
-use mvae::weights::MotionModel;
+use mvae::tensor_file::TensorFile;
+use mvae::weights::{tensors_with_prefix, MotionModel};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use serde_json::{json, Value};
 
 /// The paper's foot-skate height threshold H (MANN's measure), metres.
 pub const SKATE_HEIGHT: f32 = 0.033;
-/// A walk whose mean bone-length error exceeds this has diverged.
+/// The paper's mocap foot skate (Table 1, cm/frame): the threshold H* for which this data's mocap
+/// gives the same is reported too, as the paper calibrated H on its own data.
+pub const PAPER_MOCAP_SKATE_CM: f64 = 0.10;
+/// Root speed above which a frame counts as running (the data's walks stay below it).
+pub const RUNNING_SPEED: f32 = 2.0;
+/// A walk has diverged when its pose is non-finite, its mean bone-length error exceeds this
+/// (metres), or a joint is farther than [`DIVERGED_JOINT_DISTANCE`] from the root.
 pub const DIVERGED_BONE_ERROR: f32 = 0.10;
+pub const DIVERGED_JOINT_DISTANCE: f32 = 3.0;
+/// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding).
+const SPEED_BIN: f32 = 0.25;
 
 pub struct EvalOptions {
     pub starts: usize,
@@ -27,7 +45,7 @@ pub struct EvalOptions {
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        Self { starts: 64, frames: 1000, diversity_starts: 8, diversity_walks: 8, diversity_frames: 300, seed: 7 }
+        Self { starts: 64, frames: 10_000, diversity_starts: 8, diversity_walks: 8, diversity_frames: 300, seed: 7 }
     }
 }
 
@@ -42,16 +60,46 @@ pub fn foot_joints(sk: &Skeleton) -> Vec<usize> {
     }
 }
 
-/// Accumulates per-frame measures of one motion (mocap clip or random walk).
-#[derive(Default, Clone)]
-struct Measures {
-    skate_sum: f64,
-    skate_n: usize,
-    bone_err_sum: f64,
-    bone_err_n: usize,
-    speeds: Vec<f32>,
-    /// Heading change over 1 s windows (deg/s): the raw per-frame rate is mostly pelvis sway.
-    turns: Vec<f32>,
+/// One foot between two frames: horizontal displacement and mean height above the stance height (metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FootStep {
+    pub displacement: f32,
+    pub height: f32,
+}
+
+impl FootStep {
+    pub fn new(a: Vec3, b: Vec3, stance: f32) -> Self {
+        Self { displacement: Vec2::new(b.x - a.x, b.z - a.z).length(), height: (0.5 * (a.y + b.y) - stance).max(0.0) }
+    }
+
+    /// Foot skate with threshold `h_max`: the displacement weighted by `2 − 2^{h/H}` while `h < H`.
+    pub fn skate(&self, h_max: f32) -> f32 {
+        if self.height >= h_max {
+            0.0
+        } else {
+            self.displacement * (2.0 - 2f32.powf(self.height / h_max))
+        }
+    }
+}
+
+/// Mean foot skate in cm per foot and frame.
+pub fn mean_skate_cm(steps: &[FootStep], h_max: f32) -> f64 {
+    100.0 * steps.iter().map(|s| s.skate(h_max) as f64).sum::<f64>() / steps.len().max(1) as f64
+}
+
+/// The threshold H for which `steps` skate `target_cm` on average (bisection: skate grows with H),
+/// clamped to [1 mm, 1 m].
+pub fn calibrated_threshold(steps: &[FootStep], target_cm: f64) -> f32 {
+    let (mut lo, mut hi) = (0.001f32, 1.0f32);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if mean_skate_cm(steps, mid) < target_cm {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Mean |bone length − skeleton bone length| over the bones of one frame (metres).
@@ -63,20 +111,41 @@ fn bone_error(sk: &Skeleton, joints: &[Vec3]) -> f32 {
     bones.iter().sum::<f32>() / bones.len().max(1) as f32
 }
 
-/// Foot skate of one foot between two frames: horizontal displacement weighted by
-/// `2 − 2^{h/H}` while the height `h` above the stance height is below `H`.
-pub fn foot_skate(a: Vec3, b: Vec3, stance: f32) -> f32 {
-    let h = (0.5 * (a.y + b.y) - stance).max(0.0);
-    if h >= SKATE_HEIGHT {
-        return 0.0;
+/// Why a pose counts as diverged, if it does (see [`DIVERGED_BONE_ERROR`]).
+pub fn divergence(sk: &Skeleton, layout: &PoseLayout, pose: &[f32], joints: &[Vec3]) -> Option<&'static str> {
+    if pose.iter().any(|v| !v.is_finite()) {
+        Some("non-finite pose")
+    } else if bone_error(sk, joints) > DIVERGED_BONE_ERROR {
+        Some("bone-length error")
+    } else if (0..layout.joints).any(|j| layout.position(pose, j).length() > DIVERGED_JOINT_DISTANCE) {
+        Some("joint far from the root")
+    } else {
+        None
     }
-    let d = Vec2::new(b.x - a.x, b.z - a.z).length();
-    d * (2.0 - 2f32.powf(h / SKATE_HEIGHT))
+}
+
+/// Per-frame measures of one set of motions (the mocap's clips or the model's walks).
+#[derive(Default, Clone)]
+struct Measures {
+    feet: Vec<FootStep>,
+    bone_err_sum: f64,
+    bone_err_n: usize,
+    speeds: Vec<f32>,
+    /// Heading change over 1 s windows (deg/s): the raw per-frame rate is mostly pelvis sway.
+    turns: Vec<f32>,
+    /// Mean signed turning rate of each motion (deg/s).
+    track_turn_rates: Vec<f64>,
+    /// (root speed, mean joint displacement relative to the root) per frame, m/s and m/frame.
+    body: Vec<(f32, f32)>,
+    /// Σ |predicted joint velocity − change of joint position| (metres) and its count.
+    velocity_gap_sum: f64,
+    velocity_gap_n: usize,
 }
 
 /// What every track is measured against.
 struct Context<'a> {
     sk: &'a Skeleton,
+    layout: PoseLayout,
     feet: &'a [usize],
     stance: f32,
     fps: f32,
@@ -85,7 +154,7 @@ struct Context<'a> {
 /// A motion followed frame by frame.
 struct Track {
     m: Measures,
-    prev: Option<Vec<Vec3>>,
+    prev: Option<(Vec<Vec3>, Vec<f32>)>,
     headings: Vec<f32>,
 }
 
@@ -95,12 +164,21 @@ impl Track {
     }
 
     fn push(&mut self, cx: &Context, pose: &[f32], root: &Root, joints: Vec<Vec3>) {
-        let fps = cx.fps;
-        if let Some(prev) = &self.prev {
+        let (fps, l) = (cx.fps, &cx.layout);
+        if let Some((prev, prev_pose)) = &self.prev {
             for &f in cx.feet {
-                self.m.skate_sum += foot_skate(prev[f], joints[f], cx.stance) as f64;
-                self.m.skate_n += 1;
+                self.m.feet.push(FootStep::new(prev[f], joints[f], cx.stance));
             }
+            // Joint velocities are world displacements in the current root space.
+            let to_root = Quat::from_rotation_y(-root.heading);
+            let (mut body, mut gap) = (0.0, 0.0);
+            for j in 0..l.joints {
+                body += (l.position(pose, j) - l.position(prev_pose, j)).length();
+                gap += (to_root * (joints[j] - prev[j]) - l.velocity(pose, j)).length() as f64;
+            }
+            self.m.body.push((Vec2::new(pose[0], pose[1]).length() * fps, body / l.joints as f32));
+            self.m.velocity_gap_sum += gap;
+            self.m.velocity_gap_n += l.joints;
         }
         self.m.bone_err_sum += bone_error(cx.sk, &joints) as f64;
         self.m.bone_err_n += 1;
@@ -113,21 +191,38 @@ impl Track {
             let n = self.headings.len();
             self.m.turns.push((self.headings[n - 1] - self.headings[n - 1 - w]).to_degrees());
         }
-        self.prev = Some(joints);
+        self.prev = Some((joints, pose.to_vec()));
+    }
+
+    fn finish(mut self, fps: f32) -> Measures {
+        if self.headings.len() > 1 {
+            let n = self.headings.len();
+            let secs = (n - 1) as f64 / fps as f64;
+            self.m.track_turn_rates.push((self.headings[n - 1] - self.headings[0]).to_degrees() as f64 / secs);
+        }
+        self.m
     }
 }
 
 fn merge(tracks: impl IntoIterator<Item = Measures>) -> Measures {
     let mut out = Measures::default();
     for m in tracks {
-        out.skate_sum += m.skate_sum;
-        out.skate_n += m.skate_n;
+        out.feet.extend(m.feet);
         out.bone_err_sum += m.bone_err_sum;
         out.bone_err_n += m.bone_err_n;
         out.speeds.extend(m.speeds);
         out.turns.extend(m.turns);
+        out.track_turn_rates.extend(m.track_turn_rates);
+        out.body.extend(m.body);
+        out.velocity_gap_sum += m.velocity_gap_sum;
+        out.velocity_gap_n += m.velocity_gap_n;
     }
     out
+}
+
+/// Quantile `p` of sorted values.
+fn quantile(s: &[f32], p: f32) -> f32 {
+    s[((s.len() - 1) as f32 * p).round() as usize]
 }
 
 fn distribution(v: &[f32]) -> Value {
@@ -136,18 +231,61 @@ fn distribution(v: &[f32]) -> Value {
         return json!(null);
     }
     s.sort_by(f32::total_cmp);
-    let q = |p: f32| s[((s.len() - 1) as f32 * p).round() as usize];
-    json!({ "mean": s.iter().sum::<f32>() / s.len() as f32, "p5": q(0.05), "p95": q(0.95) })
+    json!({ "mean": s.iter().sum::<f32>() / s.len() as f32, "p5": quantile(&s, 0.05), "p50": quantile(&s, 0.5), "p95": quantile(&s, 0.95) })
 }
 
-fn summary(m: &Measures) -> Value {
+/// Mean and standard error of the mean.
+fn mean_and_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// The mocap's 5th percentile of body motion in each root-speed bin (bins with too few frames: none).
+fn body_motion_floor(mocap: &Measures) -> Vec<Option<f32>> {
+    let bins = (mocap.body.iter().map(|b| b.0).fold(0f32, f32::max) / SPEED_BIN) as usize + 1;
+    let mut per: Vec<Vec<f32>> = vec![Vec::new(); bins];
+    for &(v, b) in &mocap.body {
+        per[(v / SPEED_BIN) as usize].push(b);
+    }
+    per.into_iter()
+        .map(|mut b| {
+            (b.len() >= 20).then(|| {
+                b.sort_by(f32::total_cmp);
+                quantile(&b, 0.05)
+            })
+        })
+        .collect()
+}
+
+/// Fraction of frames whose body moves less than the mocap's 5th percentile at the same root speed
+/// (the mocap itself scores about 0.05); frames at speeds the mocap has too few of are skipped.
+fn gliding_fraction(m: &Measures, floor: &[Option<f32>]) -> f64 {
+    let (mut below, mut n) = (0usize, 0usize);
+    for &(v, b) in &m.body {
+        if let Some(Some(f)) = floor.get((v / SPEED_BIN) as usize) {
+            n += 1;
+            below += usize::from(b < *f);
+        }
+    }
+    below as f64 / n.max(1) as f64
+}
+
+fn summary(m: &Measures, calibrated: f32, floor: &[Option<f32>]) -> Value {
     let abs_turns: Vec<f32> = m.turns.iter().map(|t| t.abs()).collect();
+    let (turn, turn_se) = mean_and_se(&m.track_turn_rates);
     json!({
-        "foot_skate_cm_per_frame": 100.0 * m.skate_sum / m.skate_n.max(1) as f64,
+        "foot_skate_cm_per_frame": mean_skate_cm(&m.feet, SKATE_HEIGHT),
+        "foot_skate_cm_per_frame_at_calibrated_threshold": mean_skate_cm(&m.feet, calibrated),
         "bone_error_cm": 100.0 * m.bone_err_sum / m.bone_err_n.max(1) as f64,
         "root_speed_m_per_s": distribution(&m.speeds),
+        "running_fraction": m.speeds.iter().filter(|&&v| v > RUNNING_SPEED).count() as f64 / m.speeds.len().max(1) as f64,
         "turning_rate_deg_per_s_1s_window": distribution(&m.turns),
         "abs_turning_rate_deg_per_s_1s_window": distribution(&abs_turns),
+        "signed_turning_rate_deg_per_s": { "mean": turn, "standard_error": turn_se, "tracks": m.track_turn_rates.len() },
+        "gliding_fraction": gliding_fraction(m, floor),
+        "velocity_position_gap_cm_per_frame": 100.0 * m.velocity_gap_sum / m.velocity_gap_n.max(1) as f64,
     })
 }
 
@@ -177,21 +315,23 @@ fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
     hs[hs.len() / 2]
 }
 
-/// Start frames spread over all clips: clip `k·C/n`, a third of the way in.
+/// Start frames spread over all non-empty clips: clip `k·C/n`, a third of the way in.
 pub fn spread_starts(d: &Dataset, n: usize) -> Vec<usize> {
-    (0..n)
-        .map(|k| d.clips[k * d.clips.len() / n].mid_motion())
-        .collect()
+    let clips: Vec<_> = d.clips.iter().filter(|c| !c.is_empty()).collect();
+    (0..n).map(|k| clips[k * clips.len() / n].mid_motion()).collect()
 }
 
 pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Value> {
     if model.info.layout != d.layout {
         bail!("the model's pose layout ({} joints) does not match the dataset's ({})", model.info.layout.joints, d.layout.joints);
     }
+    if d.clips.iter().all(|c| c.len() < 2) {
+        bail!("the dataset has no clip of two frames or more to evaluate against");
+    }
     let sk = &d.skeleton;
     let feet = foot_joints(sk);
     let stance = stance_height(d, &feet);
-    let cx = Context { sk, feet: &feet, stance, fps: d.fps };
+    let cx = Context { sk, layout: d.layout, feet: &feet, stance, fps: d.fps };
 
     // Mocap.
     let mocap = merge(d.clips.iter().map(|c| {
@@ -201,32 +341,34 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             root.integrate(d.frame(i));
             t.push(&cx, d.frame(i), &root, root.world_joints(&d.layout, d.frame(i)));
         }
-        t.m
+        t.finish(d.fps)
     }));
+    let calibrated = calibrated_threshold(&mocap.feet, PAPER_MOCAP_SKATE_CM);
+    let floor = body_motion_floor(&mocap);
 
-    // Random walks.
+    // Random walks; a walk stops being measured at its first diverged frame.
     let starts = spread_starts(d, o.starts);
     let poses: Vec<&[f32]> = starts.iter().map(|&i| d.frame(i)).collect();
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()]);
     let mut rng = SmallRng::seed_from_u64(o.seed);
     let mut tracks: Vec<Track> = (0..poses.len()).map(|_| Track::new()).collect();
-    let mut diverged = vec![false; poses.len()];
-    for _ in 0..o.frames {
+    let mut diverged: Vec<Option<(usize, &str)>> = vec![None; poses.len()];
+    for frame in 0..o.frames {
         chars.random_walk_step(model, &mut rng);
         for (i, t) in tracks.iter_mut().enumerate() {
-            if diverged[i] {
+            if diverged[i].is_some() {
                 continue;
             }
             let pose = chars.pose(i);
             let joints = chars.roots[i].world_joints(&d.layout, pose);
-            if pose.iter().any(|v| !v.is_finite()) || bone_error(sk, &joints) > DIVERGED_BONE_ERROR {
-                diverged[i] = true;
+            if let Some(why) = divergence(sk, &d.layout, pose, &joints) {
+                diverged[i] = Some((frame + 1, why));
                 continue;
             }
             t.push(&cx, pose, &chars.roots[i], joints);
         }
     }
-    let walks = merge(tracks.into_iter().map(|t| t.m));
+    let walks = merge(tracks.into_iter().map(|t| t.finish(d.fps)));
 
     // Diversity: several walks from one start frame, spread of their roots after some frames.
     let div_starts = spread_starts(d, o.diversity_starts);
@@ -237,7 +379,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
         chars.random_walk_step(model, &mut rng);
         for (i, ok) in alive.iter_mut().enumerate() {
             let pose = chars.pose(i);
-            *ok &= pose.iter().all(|v| v.is_finite()) && bone_error(sk, &chars.roots[i].world_joints(&d.layout, pose)) <= DIVERGED_BONE_ERROR;
+            *ok &= divergence(sk, &d.layout, pose, &chars.roots[i].world_joints(&d.layout, pose)).is_none();
         }
     }
     // Mean pairwise root distance among the walks of each start that did not diverge.
@@ -259,15 +401,34 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
     let div_mean = spreads.iter().sum::<f32>() / spreads.len().max(1) as f32;
     let div_diverged = alive.iter().filter(|a| !**a).count() as f32 / alive.len() as f32;
 
+    let (ms, ws) = (summary(&mocap, calibrated, &floor), summary(&walks, calibrated, &floor));
+    let ratio = |key: &str| ws[key].as_f64().unwrap_or(f64::NAN) / ms[key].as_f64().unwrap_or(f64::NAN);
+    let turn = &ws["signed_turning_rate_deg_per_s"];
+    let (turn_mean, turn_se) = (turn["mean"].as_f64().unwrap_or(f64::NAN), turn["standard_error"].as_f64().unwrap_or(f64::NAN));
+    let n_diverged = diverged.iter().flatten().count();
     Ok(json!({
         "walks": o.starts,
         "frames_per_walk": o.frames,
         "stance_toe_height_cm": 100.0 * stance,
         "skate_height_threshold_cm": 100.0 * SKATE_HEIGHT,
+        "calibrated_skate_threshold_cm": 100.0 * calibrated,
+        "calibrated_for_mocap_skate_cm_per_frame": PAPER_MOCAP_SKATE_CM,
         "foot_joints": feet.iter().map(|&f| sk.names[f].clone()).collect::<Vec<_>>(),
-        "mocap": summary(&mocap),
-        "model": summary(&walks),
-        "diverged_fraction": diverged.iter().filter(|x| **x).count() as f32 / diverged.len() as f32,
+        "mocap": ms,
+        "model": ws,
+        "diverged_walks": n_diverged,
+        "diverged_definition": format!(
+            "non-finite pose, mean bone-length error above {} cm, or a joint farther than {} m from the root",
+            100.0 * DIVERGED_BONE_ERROR, DIVERGED_JOINT_DISTANCE
+        ),
+        "diverged": diverged.iter().enumerate().filter_map(|(i, d)| d.map(|(f, why)| json!({ "walk": i, "frame": f, "reason": why }))).collect::<Vec<_>>(),
+        "model_over_mocap": {
+            "foot_skate": ratio("foot_skate_cm_per_frame"),
+            "foot_skate_at_calibrated_threshold": ratio("foot_skate_cm_per_frame_at_calibrated_threshold"),
+            "root_speed_p95": ws["root_speed_m_per_s"]["p95"].as_f64().unwrap_or(f64::NAN) / ms["root_speed_m_per_s"]["p95"].as_f64().unwrap_or(f64::NAN),
+            "running_fraction": ratio("running_fraction"),
+            "signed_turning_rate_in_standard_errors": turn_mean / turn_se,
+        },
         "diversity": {
             "start_frames": o.diversity_starts,
             "walks_per_start": o.diversity_walks,
@@ -276,6 +437,36 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             "diverged_fraction": div_diverged,
             "per_start_m": spreads,
         },
+    }))
+}
+
+/// Teacher-forced next-frame reconstruction of a training checkpoint (encoder's mean latent, then
+/// the decoder), mean squared error per feature in normalised units, over the clips `held_out`
+/// accepts and over the others.
+pub fn reconstruction(checkpoint: &TensorFile, model: &MotionModel, d: &Dataset, held_out: impl Fn(&mvae::dataset::Clip) -> bool) -> Result<Value> {
+    let device = Device::Cpu;
+    let vb = VarBuilder::from_tensors(tensors_with_prefix(checkpoint, "encoder.", &device)?, DType::F32, &device);
+    let encoder = Encoder::new(&model.info.config, vb)?;
+    let f = d.layout.dim();
+    let mut frames = d.frames.clone();
+    model.info.norm.normalise(&mut frames);
+    let mut errors = [(0f64, 0usize), (0f64, 0usize)];
+    for c in d.clips.iter().filter(|c| c.len() >= 2) {
+        let n = c.len() - 1;
+        let prev = Tensor::from_slice(&frames[c.start * f..(c.end - 1) * f], (n, f), &device)?;
+        let cur = Tensor::from_slice(&frames[(c.start + 1) * f..c.end * f], (n, f), &device)?;
+        let (mu, _) = encoder.forward(&prev, &cur)?;
+        let (pred, _) = model.decoder.forward(&mu, &prev)?;
+        let se = (pred - &cur)?.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
+        let e = &mut errors[usize::from(held_out(c))];
+        e.0 += se;
+        e.1 += n * f;
+    }
+    let mse = |(s, n): (f64, usize)| if n == 0 { json!(null) } else { json!(s / n as f64) };
+    Ok(json!({
+        "training_clips_mse": mse(errors[0]),
+        "held_out_clips_mse": mse(errors[1]),
+        "held_out_frames": errors[1].1 / f,
     }))
 }
 
@@ -312,4 +503,78 @@ pub fn compare(a: &MotionModel, b: &MotionModel, d: &Dataset, walks: usize, chec
         }
     }
     Ok(json!({ "walks": walks, "same_latents": out }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A foot sliding 1 cm per frame on the ground, then lifted to 5 cm and sliding as fast.
+    fn sliding_foot() -> Vec<FootStep> {
+        let at = |t: usize, h: f32| Vec3::new(0.01 * t as f32, h, 0.0);
+        let mut steps: Vec<FootStep> = (0..10).map(|t| FootStep::new(at(t, 0.02), at(t + 1, 0.02), 0.02)).collect();
+        steps.extend((10..20).map(|t| FootStep::new(at(t, 0.07), at(t + 1, 0.07), 0.02)));
+        steps
+    }
+
+    #[test]
+    fn skate_counts_planted_sliding_only() {
+        let steps = sliding_foot();
+        // Planted half: full weight 2 − 2⁰ = 1, so 1 cm per frame; lifted half (5 cm ≥ H): nothing.
+        assert!((mean_skate_cm(&steps, SKATE_HEIGHT) - 0.5).abs() < 1e-6);
+        // Half way up the threshold the weight is 2 − √2.
+        let half = FootStep::new(Vec3::ZERO, Vec3::new(0.01, 0.0, 0.0), -0.5 * SKATE_HEIGHT);
+        assert!((half.skate(SKATE_HEIGHT) - 0.01 * (2.0 - 2f32.sqrt())).abs() < 1e-7);
+        // Vertical motion is not skating.
+        assert_eq!(FootStep::new(Vec3::ZERO, Vec3::new(0.0, 0.01, 0.0), 0.0).skate(SKATE_HEIGHT), 0.0);
+    }
+
+    #[test]
+    fn calibrated_threshold_reproduces_the_target_skate() {
+        let steps = sliding_foot();
+        // The lifted frames start counting above 5 cm: a target between 0.5 and 1 cm needs H > 5 cm.
+        let h = calibrated_threshold(&steps, 0.6);
+        assert!(h > 0.05, "{h}");
+        assert!((mean_skate_cm(&steps, h) - 0.6).abs() < 1e-4);
+        assert!(calibrated_threshold(&steps, 0.3) < 0.05);
+    }
+
+    #[test]
+    fn gliding_is_body_motion_below_the_mocap_floor() {
+        let mocap = Measures { body: (0..100).map(|i| (1.1, 0.01 + 0.0001 * i as f32)).collect(), ..Default::default() };
+        let floor = body_motion_floor(&mocap);
+        assert!((floor[4].unwrap() - 0.0105).abs() < 1e-4, "{:?}", floor[4]);
+        assert_eq!(floor[0], None);
+        // Half the frames frozen at the same speed, one at a speed the mocap lacks (skipped).
+        let mut walk = Measures { body: vec![(1.2, 0.0001); 5], ..Default::default() };
+        walk.body.extend(vec![(1.2, 0.02); 5]);
+        walk.body.push((0.1, 0.0));
+        assert!((gliding_fraction(&walk, &floor) - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn divergence_names_its_reason() {
+        let layout = PoseLayout::new(2);
+        let sk = Skeleton { names: vec!["Hips".into(), "Head".into()], parents: vec![-1, 0], bone_lengths: vec![0.0, 0.5] };
+        let mut pose = vec![0.0; layout.dim()];
+        pose[layout.positions().start + 4] = 0.5; // head 0.5 m above the hips
+        let joints = |p: &[f32]| (0..2).map(|j| layout.position(p, j)).collect::<Vec<_>>();
+        assert_eq!(divergence(&sk, &layout, &pose, &joints(&pose)), None);
+        let mut long = pose.clone();
+        long[layout.positions().start + 4] = 0.7;
+        assert_eq!(divergence(&sk, &layout, &long, &joints(&long)), Some("bone-length error"));
+        let mut far = pose.clone();
+        far[layout.positions().start] = 3.5;
+        far[layout.positions().start + 3] = 3.5;
+        assert_eq!(divergence(&sk, &layout, &far, &joints(&far)), Some("joint far from the root"));
+        pose[0] = f32::NAN;
+        assert_eq!(divergence(&sk, &layout, &pose, &joints(&pose)), Some("non-finite pose"));
+    }
+
+    #[test]
+    fn signed_turn_standard_error() {
+        let (m, se) = mean_and_se(&[1.0, -1.0, 1.0, -1.0]);
+        assert_eq!(m, 0.0);
+        assert!((se - (4.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-12);
+    }
 }

@@ -97,7 +97,7 @@ enum Command {
         json: bool,
         #[arg(long, default_value_t = 64)]
         walks: usize,
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = 10_000)]
         frames: usize,
         /// Also compare against this model (e.g. its f16 export): same latents, joint drift.
         #[arg(long)]
@@ -183,6 +183,17 @@ fn main() -> Result<()> {
             let t = Instant::now();
             let opts = trainer::eval::EvalOptions { starts: walks, frames, ..Default::default() };
             let mut report = trainer::eval::evaluate(&m, &data, &opts)?;
+            let file = mvae::tensor_file::TensorFile::from_bytes(&bytes)?;
+            let record: Option<trainer::train::TrainingRecord> = file.meta_json("training").ok();
+            report["training"] = serde_json::to_value(&record)?;
+            // Held-out reconstruction needs the encoder, which only checkpoints keep.
+            let cfg = record.as_ref().map(|r| r.config.clone()).or_else(|| file.meta_json::<trainer::train::TrainConfig>("train").ok());
+            report["reconstruction"] = match cfg {
+                Some(c) if file.f32s.contains_key("encoder.fc1.weight") => {
+                    trainer::eval::reconstruction(&file, &m, &data, |clip| trainer::train::held_out(clip, c.hold_out_every))?
+                }
+                _ => serde_json::json!("needs a training checkpoint (it keeps the encoder and the held-out clips)"),
+            };
             if let Some(other) = against {
                 let bytes = std::fs::read(&other).with_context(|| format!("reading {}", other.display()))?;
                 let o = mvae::weights::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", other.display()))?;

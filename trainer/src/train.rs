@@ -79,6 +79,44 @@ impl TrainConfig {
     }
 }
 
+/// How a model was trained, kept in its checkpoint and its exported model file (meta `training`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainingRecord {
+    pub config: TrainConfig,
+    pub loss: String,
+    pub epochs_done: usize,
+    /// Frame-steps trained on: epochs × rollouts × rollout length.
+    pub frame_steps: u64,
+    /// Mean losses of the last epoch.
+    pub final_recon: f32,
+    pub final_kl: f32,
+    pub dataset: DatasetId,
+    /// The trainer's source (`git describe --always --dirty` when it was built).
+    pub commit: String,
+}
+
+/// Which data a model was trained on: clip count, frame count and a hash of the clip names and frames.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatasetId {
+    pub clips: usize,
+    pub frames: usize,
+    pub hash: String,
+}
+
+impl DatasetId {
+    pub fn of(d: &Dataset) -> Self {
+        // FNV-1a over the clip names and the feature bits.
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |b: u8| h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        d.clips.iter().flat_map(|c| c.name.bytes().chain([0])).for_each(&mut eat);
+        d.frames.iter().flat_map(|v| v.to_le_bytes()).for_each(&mut eat);
+        Self { clips: d.clips.len(), frames: d.num_frames(), hash: format!("{h:016x}") }
+    }
+}
+
+/// The loss, in words, for the record.
+const LOSS: &str = "squared error summed over pose features + beta * KL summed over latent dimensions, both batch means";
+
 /// A named parameter: name, shape, values.
 pub type Param = (String, Vec<usize>, Vec<f32>);
 
@@ -109,6 +147,9 @@ pub struct Trainer {
     /// Normalised frames, `[N, F]` row-major.
     frames: Vec<f32>,
     starts: Vec<usize>,
+    dataset: DatasetId,
+    /// Losses of the last epoch run.
+    last: Option<EpochStats>,
 }
 
 /// The MVAE's parameters (names and shapes as `Mvae::new` declares them, sorted by name) in one
@@ -168,7 +209,7 @@ impl Trainer {
         }
         let info = ModelInfo { config: model_cfg, layout: dataset.layout, skeleton: dataset.skeleton.clone(), norm: dataset.norm.clone() };
         let opt = Adam::new(params.len());
-        Ok(Self { cfg, info, entries, params, opt, net, shards, pool, epoch: 0, frames, starts })
+        Ok(Self { cfg, info, entries, params, opt, net, shards, pool, epoch: 0, frames, starts, dataset: DatasetId::of(dataset), last: None })
     }
 
     pub fn batches_per_epoch(&self) -> usize {
@@ -286,7 +327,9 @@ impl Trainer {
         self.epoch += 1;
         let n = (batches * l).max(1) as f64;
         let frames_per_s = (batches * l * b) as f32 / t0.elapsed().as_secs_f32();
-        Ok(EpochStats { epoch, recon: (recon_sum / n) as f32, kl: (kl_sum / n) as f32, p, lr, frames_per_s })
+        let stats = EpochStats { epoch, recon: (recon_sum / n) as f32, kl: (kl_sum / n) as f32, p, lr, frames_per_s };
+        self.last = Some(stats);
+        Ok(stats)
     }
 
     /// Milliseconds per training step split into forward + backward (all shards in parallel) and
@@ -322,10 +365,25 @@ impl Trainer {
             .collect()
     }
 
+    pub fn record(&self) -> TrainingRecord {
+        let last = self.last.unwrap_or_default();
+        TrainingRecord {
+            config: self.cfg.clone(),
+            loss: LOSS.into(),
+            epochs_done: self.epoch,
+            frame_steps: (self.epoch * self.batches_per_epoch() * self.cfg.batch_size * self.cfg.rollout) as u64,
+            final_recon: last.recon,
+            final_kl: last.kl,
+            dataset: self.dataset.clone(),
+            commit: env!("TRAINER_COMMIT").into(),
+        }
+    }
+
     /// Full checkpoint: model description, all weights, Adam moments and schedule position.
     pub fn checkpoint_bytes(&self) -> Vec<u8> {
         let mut w = TensorFileWriter::default();
         self.info.write(&mut w, CHECKPOINT_FORMAT);
+        w.meta_json("training", &self.record());
         w.meta_json("train", &self.cfg).meta("epoch", self.epoch.to_string()).meta("adam_step", self.opt.step.to_string());
         for e in &self.entries {
             let (name, shape, r) = (&e.name, &e.shape, e.range());
@@ -351,6 +409,12 @@ impl Trainer {
         let mut t = Self::new(dataset, info.config.clone(), cfg)?;
         t.epoch = f.meta("epoch")?.parse().context("checkpoint epoch")?;
         t.opt.step = f.meta("adam_step")?.parse().context("checkpoint adam_step")?;
+        if let Ok(r) = f.meta_json::<TrainingRecord>("training") {
+            if r.dataset != t.dataset {
+                bail!("checkpoint {} was trained on another dataset ({:?}), not this one ({:?})", path.display(), r.dataset, t.dataset);
+            }
+            t.last = Some(EpochStats { epoch: r.epochs_done.saturating_sub(1), recon: r.final_recon, kl: r.final_kl, ..Default::default() });
+        }
         for e in t.entries.clone() {
             let r = e.range();
             t.params[r.clone()].copy_from_slice(&f.f32_shaped(&e.name, &e.shape)?.data);
@@ -363,14 +427,18 @@ impl Trainer {
     /// The page's model file: decoder weights only (f16 halves the download).
     pub fn export_decoder(&self, half: bool) -> Vec<u8> {
         let params = self.parameters();
-        decoder_file(&self.info, params.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())), half)
+        let record = serde_json::to_string(&self.record()).expect("record serialises");
+        decoder_file(&self.info, Some(record), params.iter().map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice())), half)
     }
 }
 
 /// A model file (`mvae-model/1`) from a model description and named parameters; keeps `decoder.*`.
-pub fn decoder_file<'a>(info: &ModelInfo, params: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>, half: bool) -> Vec<u8> {
+pub fn decoder_file<'a>(info: &ModelInfo, record: Option<String>, params: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>, half: bool) -> Vec<u8> {
     let mut w = TensorFileWriter::default();
     info.write(&mut w, MODEL_FORMAT);
+    if let Some(r) = record {
+        w.meta("training", r);
+    }
     for (name, shape, data) in params.filter(|(n, _, _)| n.starts_with("decoder.")) {
         if half {
             w.f16(name, shape, data);
@@ -387,5 +455,6 @@ pub fn export_checkpoint(bytes: &[u8], half: bool) -> Result<Vec<u8>> {
     let info = ModelInfo::read(&f, &[CHECKPOINT_FORMAT])?;
     let mut names: Vec<&String> = f.f32s.keys().collect();
     names.sort();
-    Ok(decoder_file(&info, names.into_iter().map(|n| (n.as_str(), f.f32s[n].shape.as_slice(), f.f32s[n].data.as_slice())), half))
+    let record = f.meta("training").ok().map(str::to_string);
+    Ok(decoder_file(&info, record, names.into_iter().map(|n| (n.as_str(), f.f32s[n].shape.as_slice(), f.f32s[n].data.as_slice())), half))
 }
