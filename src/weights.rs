@@ -70,6 +70,8 @@ pub struct MotionModel {
     pub info: ModelInfo,
     pub decoder: Decoder,
     kernel: FastDecoder,
+    /// How the model was trained (the trainer's record, JSON), when the file says.
+    pub training: Option<serde_json::Value>,
 }
 
 impl MotionModel {
@@ -82,7 +84,28 @@ impl MotionModel {
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
         let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
         let kernel = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
-        Ok(Self { info, decoder, kernel })
+        let training = f.meta("training").ok().and_then(|t| serde_json::from_str(t).ok());
+        Ok(Self { info, decoder, kernel, training })
+    }
+
+    /// One line on how the model was trained, from its record (empty when the file has none).
+    pub fn training_summary(&self) -> String {
+        let Some(t) = &self.training else { return String::new() };
+        let c = &t["config"];
+        let epochs: Vec<String> = c["epochs"].as_array().map(|a| a.iter().map(|e| e.to_string()).collect()).unwrap_or_default();
+        format!(
+            "trained {} epochs ({}) of {} rollouts, {:.1} M frame-steps, β = {}, final recon {:.3} / KL {:.3}, data {} clips {} frames, trainer {}",
+            t["epochs_done"],
+            epochs.join("/"),
+            c["rollouts_per_epoch"],
+            t["frame_steps"].as_f64().unwrap_or(0.0) / 1e6,
+            c["beta"],
+            t["final_recon"].as_f64().unwrap_or(f64::NAN),
+            t["final_kl"].as_f64().unwrap_or(f64::NAN),
+            t["dataset"]["clips"],
+            t["dataset"]["frames"],
+            t["commit"].as_str().unwrap_or("?"),
+        )
     }
 
     pub fn frame_size(&self) -> usize {

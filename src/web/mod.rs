@@ -52,7 +52,11 @@ impl Model {
     /// A one-line description for the page.
     pub fn describe(&self) -> String {
         let c = &self.0.info.config;
-        format!("latent {}, {} experts, hidden {}, {} joints, F = {}", c.latent_size, c.num_experts, c.hidden_size, self.0.info.layout.joints, c.frame_size)
+        let shape = format!("latent {}, {} experts, hidden {}, {} joints, F = {}", c.latent_size, c.num_experts, c.hidden_size, self.0.info.layout.joints, c.frame_size);
+        match self.0.training_summary() {
+            t if t.is_empty() => shape,
+            t => format!("{shape}; {t}"),
+        }
     }
 }
 

@@ -191,6 +191,10 @@ fn bad_weight_files_are_errors() {
     let bytes = t.export_decoder(false);
     let model = MotionModel::from_bytes(&bytes).unwrap();
     assert_eq!(model.info.config, tiny_config(15));
+    // The file says how it was trained.
+    let summary = model.training_summary();
+    assert!(summary.starts_with("trained 0 epochs (1/0/0) of 64 rollouts"), "{summary}");
+    assert!(summary.contains(&format!("data 2 clips 240 frames, trainer {}", model.training.as_ref().unwrap()["commit"].as_str().unwrap())), "{summary}");
     for cut in [0, 10, bytes.len() / 2, bytes.len() - 3] {
         assert!(MotionModel::from_bytes(&bytes[..cut]).is_err(), "truncated at {cut}");
     }
