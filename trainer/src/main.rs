@@ -68,7 +68,8 @@ enum Command {
         rollout: usize,
         #[arg(long, default_value_t = 1e-4)]
         lr: f32,
-        #[arg(long, default_value_t = 0.2)]
+        /// Weight of the KL term, both terms summed over their elements (docs/mvae-training.md: 0.5 measured best).
+        #[arg(long, default_value_t = 0.5)]
         beta: f32,
         #[arg(long, default_value_t = 1)]
         seed: u64,

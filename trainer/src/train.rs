@@ -69,7 +69,7 @@ pub fn default_shards(batch_size: usize) -> usize {
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { epochs: [20, 20, 140], batch_size: 64, rollout: 8, lr: 1e-4, beta: 0.2, seed: 1, rollouts_per_epoch: None, shards: default_shards(64), hold_out_every: 25 }
+        Self { epochs: [20, 20, 140], batch_size: 64, rollout: 8, lr: 1e-4, beta: 0.5, seed: 1, rollouts_per_epoch: Some(30_000), shards: default_shards(64), hold_out_every: 25 }
     }
 }
 
