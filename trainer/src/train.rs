@@ -51,10 +51,17 @@ pub struct TrainConfig {
 /// Whether `clip` is held out of training with `hold_out_every = every`: decided by a hash of its
 /// name, so a clip and its mirrored copy go together and the choice does not depend on file order.
 pub fn held_out(clip: &mvae::dataset::Clip, every: usize) -> bool {
-    // FNV-1a: stable across Rust versions, unlike `DefaultHasher`.
     let source = if clip.mirrored { clip.name.strip_suffix("_mirror").unwrap_or(&clip.name) } else { &clip.name };
-    let h = source.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
-    every > 0 && h % every as u64 == 0
+    every > 0 && fnv1a(source.bytes()) % every as u64 == 0
+}
+
+/// FNV-1a (64 bit): stable across Rust versions and machines, unlike `DefaultHasher`.
+fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 fn one() -> usize {
@@ -63,8 +70,7 @@ fn one() -> usize {
 
 /// Shards for a batch on this machine: one per core, each of at least 16 rows.
 pub fn default_shards(batch_size: usize) -> usize {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    cores.min(batch_size / 16).max(1)
+    cores().min(batch_size / 16).max(1)
 }
 
 impl Default for TrainConfig {
@@ -105,11 +111,8 @@ pub struct DatasetId {
 
 impl DatasetId {
     pub fn of(d: &Dataset) -> Self {
-        // FNV-1a over the clip names and the feature bits.
-        let mut h = 0xcbf2_9ce4_8422_2325u64;
-        let mut eat = |b: u8| h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
-        d.clips.iter().flat_map(|c| c.name.bytes().chain([0])).for_each(&mut eat);
-        d.frames.iter().flat_map(|v| v.to_le_bytes()).for_each(&mut eat);
+        let names = d.clips.iter().flat_map(|c| c.name.bytes().chain([0]));
+        let h = fnv1a(names.chain(d.frames.iter().flat_map(|v| v.to_le_bytes())));
         Self { clips: d.clips.len(), frames: d.num_frames(), hash: format!("{h:016x}") }
     }
 }
@@ -199,7 +202,7 @@ impl Trainer {
         let (entries, params) = init_params(&model_cfg, cfg.seed)?;
         let net = Net::new(&model_cfg, &entries)?;
         let shards = shard_rows(cfg.batch_size, cfg.shards).into_iter().map(|r| Shard::new(&net, r, params.len())).collect();
-        let threads = cfg.shards.min(std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let threads = cfg.shards.min(cores());
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let mut frames = dataset.frames.clone();
         dataset.norm.normalise(&mut frames);
@@ -353,16 +356,9 @@ impl Trainer {
         Ok(t.map(|x| 1e3 * x / iters as f64))
     }
 
-    /// Parameter values by name, and the summed gradient of the last [`Trainer::compute_gradients`].
+    /// Parameter values by name.
     pub fn parameters(&self) -> Vec<Param> {
         self.entries.iter().map(|e| (e.name.clone(), e.shape.clone(), self.params[e.range()].to_vec())).collect()
-    }
-
-    pub fn gradients(&self) -> Vec<Param> {
-        self.entries
-            .iter()
-            .map(|e| (e.name.clone(), e.shape.clone(), e.range().map(|i| self.shards.iter().map(|s| s.grad[i]).sum()).collect()))
-            .collect()
     }
 
     pub fn record(&self) -> TrainingRecord {
