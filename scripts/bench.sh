@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-tools.sh wasm browser
-export PATH="$HOME/.cargo/bin:$PWD/node_modules/.bin:$PATH"
+export PATH="$HOME/.cargo/bin:$PATH"
 cargo build --release -p trainer
 target/release/trainer bench-decoder --model assets/mvae.safetensors --clips assets/clips.safetensors
 trunk build --release

@@ -2,7 +2,7 @@
 # Build the page with trunk, serve dist/ on 127.0.0.1 and run the headless-Chromium test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export PATH="$HOME/.cargo/bin:$PWD/node_modules/.bin:$PATH"
+export PATH="$HOME/.cargo/bin:$PATH"
 trunk build --release
 source scripts/lib/serve-dist.sh
 node tests/browser/e2e.mjs "$url"

@@ -41,10 +41,12 @@ if [ "$want_wasm" = 1 ]; then
     log "installing trunk $TRUNK_VERSION"
     cargo install --locked trunk --version "$TRUNK_VERSION" --force
   fi
-  # Debian's binaryen (v108) emits broken modules; use the npm build pinned in package.json.
-  if ! [ -x node_modules/.bin/wasm-opt ] || ! node_modules/.bin/wasm-opt --version | grep -q 'version_123'; then
-    log "installing npm dev tools (binaryen $BINARYEN_VERSION)"
-    npm install --no-audit --no-fund
+  # trunk (offline) takes wasm-opt from PATH only, and Debian's binaryen (v108) emits broken
+  # modules: the npm build of binaryen 123 goes to ~/.cargo/bin beside trunk, so a plain
+  # `trunk serve` finds it.
+  if ! "$HOME/.cargo/bin/wasm-opt" --version 2>/dev/null | grep -q 'version_123'; then
+    log "installing binaryen $BINARYEN_VERSION (wasm-opt) into ~/.cargo"
+    npm install --global --prefix "$HOME/.cargo" --no-audit --no-fund "binaryen@$BINARYEN_VERSION"
   fi
 fi
 

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Run every test: installs what is missing, then native tests, wasm tests under node (both
-# builds of the module), and the real-browser test of the built page.
+# builds of the module), the real-browser test of the built page, and scripts/serve.sh on a fresh copy.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-tools.sh wasm browser
-export PATH="$HOME/.cargo/bin:$PWD/node_modules/.bin:$PATH"
+export PATH="$HOME/.cargo/bin:$PATH"
 echo "== cargo test --workspace"
 cargo test --workspace
 echo "== wasm-pack test --node"
@@ -13,3 +13,5 @@ echo "== wasm-pack test --node, relaxed-simd build (the MPC workers' module)"
 (source scripts/lib/relaxed.sh && NODE_ARGS=--experimental-wasm-relaxed-simd wasm-pack test --node --release -- --config "$relaxed_config")
 echo "== browser test"
 bash scripts/browser-test.sh
+echo "== the README's first command (scripts/serve.sh) on a fresh copy of the tree"
+bash scripts/serve-test.sh

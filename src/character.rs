@@ -16,11 +16,6 @@ impl Root {
         Self { position, heading }
     }
 
-    /// The facing direction on the ground, as world (x, z).
-    pub fn facing(&self) -> Vec2 {
-        Vec2::new(self.heading.sin(), self.heading.cos())
-    }
-
     /// Advance by one pose: its root displacement is measured in the current (previous-frame) root space.
     pub fn integrate(&mut self, pose: &[f32]) {
         let d = Vec2::new(pose[0], pose[1]);
@@ -49,10 +44,12 @@ mod tests {
     #[test]
     fn local_forward_is_the_facing_direction() {
         let r = Root::new(Vec2::new(1.0, -2.0), 0.7);
-        // Forward in root space (0, 1) is the facing direction in the world; left (1, 0) is 90° counter-clockwise.
-        assert!((r.local_to_world_2d(Vec2::new(0.0, 1.0)) - r.facing()).length() < 1e-6);
+        // Forward in root space (0, 1) is the facing direction (sin h, cos h) in world (x, z); left
+        // (1, 0) is 90° counter-clockwise of it.
+        let facing = Vec2::new(0.7f32.sin(), 0.7f32.cos());
+        assert!((r.local_to_world_2d(Vec2::new(0.0, 1.0)) - facing).length() < 1e-6);
         let left = r.local_to_world_2d(Vec2::new(1.0, 0.0));
-        assert!(left.dot(r.facing()).abs() < 1e-6 && (left - Vec2::new(0.7f32.cos(), -(0.7f32.sin()))).length() < 1e-6);
+        assert!(left.dot(facing).abs() < 1e-6 && (left - Vec2::new(0.7f32.cos(), -(0.7f32.sin()))).length() < 1e-6);
     }
 
     #[test]

@@ -107,51 +107,6 @@ impl Normalisation {
     }
 }
 
-impl Skeleton {
-    pub fn write(&self, w: &mut TensorFileWriter) {
-        let parents: Vec<i64> = self.parents.iter().map(|p| *p as i64).collect();
-        w.i64("parents", &[parents.len()], &parents)
-            .f32("bone_lengths", &[self.bone_lengths.len()], &self.bone_lengths)
-            .meta_json("joint_names", &self.names);
-    }
-
-    pub fn read(f: &TensorFile) -> Result<Self> {
-        let names: Vec<String> = f.meta_json("joint_names")?;
-        let j = names.len();
-        let parents = f.i64("parents")?;
-        if parents.shape != [j] {
-            return Err(FileError::Shape { name: "parents".into(), got: parents.shape.clone(), expected: vec![j] });
-        }
-        let parents: Vec<i32> = parents.data.iter().map(|p| *p as i32).collect();
-        if parents.iter().enumerate().any(|(i, p)| *p >= i as i32 || *p < -1) {
-            return Err(FileError::Invalid("each joint's parent must come before it".into()));
-        }
-        let bone_lengths = f.f32_shaped("bone_lengths", &[j])?.data.clone();
-        Ok(Self { names, parents, bone_lengths })
-    }
-}
-
-#[derive(Serialize, Deserialize)]
-struct LayoutMeta {
-    dim: usize,
-    joints: usize,
-    blocks: Vec<(String, usize, usize)>,
-}
-
-pub fn write_layout(w: &mut TensorFileWriter, layout: &PoseLayout) {
-    let blocks = layout.blocks().into_iter().map(|(n, r)| (n.to_string(), r.start, r.end)).collect();
-    w.meta_json("layout", &LayoutMeta { dim: layout.dim(), joints: layout.joints, blocks });
-}
-
-pub fn read_layout(f: &TensorFile) -> Result<PoseLayout> {
-    let m: LayoutMeta = f.meta_json("layout")?;
-    let layout = PoseLayout::new(m.joints);
-    if layout.dim() != m.dim {
-        return Err(FileError::BadMeta { key: "layout".into(), msg: format!("dim {} != 3 + 12 * {}", m.dim, m.joints) });
-    }
-    Ok(layout)
-}
-
 #[derive(Clone, Debug)]
 pub struct Dataset {
     pub layout: PoseLayout,
@@ -207,7 +162,7 @@ impl Dataset {
         let ranges: Vec<i64> = self.clips.iter().flat_map(|c| [c.start as i64, c.end as i64]).collect();
         w.i64("clip_ranges", &[self.clips.len(), 2], &ranges);
         w.meta_json("clips", &self.clips);
-        write_layout(&mut w, &self.layout);
+        self.layout.write(&mut w);
         self.norm.write(&mut w);
         self.skeleton.write(&mut w);
         w.to_bytes()
@@ -219,7 +174,7 @@ impl Dataset {
         if format != FORMAT {
             return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{format}`, expected `{FORMAT}`") });
         }
-        let layout = read_layout(&f)?;
+        let layout = PoseLayout::read(&f)?;
         let d = layout.dim();
         let frames = f.f32("frames")?;
         if frames.shape.len() != 2 || frames.shape[1] != d {

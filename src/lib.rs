@@ -10,13 +10,11 @@ pub mod character;
 pub mod controller;
 pub mod task;
 pub mod dataset;
-pub mod fast_decoder;
 pub mod model;
 pub mod pose;
 pub mod render;
 pub mod skeleton;
 pub mod tensor_file;
-pub mod weights;
 
 #[cfg(target_arch = "wasm32")]
 pub mod web;

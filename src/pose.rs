@@ -15,6 +15,7 @@
 //! - A joint orientation is two columns of its world rotation (the `forward` and `up` local axes of
 //!   the import), expressed in root space: 6 numbers per joint.
 
+use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
 use glam::{Mat3, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -53,6 +54,7 @@ impl PoseLayout {
         Vec3::from_slice(&p[self.positions().start + 3 * j..])
     }
 
+    /// Joint `j`'s root-space velocity (per frame) in pose `p`.
     pub fn velocity(&self, p: &[f32], j: usize) -> Vec3 {
         Vec3::from_slice(&p[self.velocities().start + 3 * j..])
     }
@@ -65,6 +67,30 @@ impl PoseLayout {
             ("joint_velocities", self.velocities()),
             ("joint_orientations", self.orientations()),
         ]
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct LayoutMeta {
+    dim: usize,
+    joints: usize,
+    blocks: Vec<(String, usize, usize)>,
+}
+
+impl PoseLayout {
+    /// Its description in a model or dataset file (checked on read against the joint count).
+    pub fn write(&self, w: &mut TensorFileWriter) {
+        let blocks = self.blocks().into_iter().map(|(n, r)| (n.to_string(), r.start, r.end)).collect();
+        w.meta_json("layout", &LayoutMeta { dim: self.dim(), joints: self.joints, blocks });
+    }
+
+    pub fn read(f: &TensorFile) -> Result<Self> {
+        let m: LayoutMeta = f.meta_json("layout")?;
+        let layout = PoseLayout::new(m.joints);
+        if layout.dim() != m.dim {
+            return Err(FileError::BadMeta { key: "layout".into(), msg: format!("dim {} != 3 + 12 * {}", m.dim, m.joints) });
+        }
+        Ok(layout)
     }
 }
 

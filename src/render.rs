@@ -3,6 +3,16 @@
 use crate::skeleton::{Side, Skeleton};
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
+/// Height the camera looks at above the followed root: about the pelvis, so the body is centred.
+pub const LOOK_AT_HEIGHT: f32 = 0.9;
+/// Radians of orbit per pixel dragged.
+const ORBIT_PER_PIXEL: f32 = 0.008;
+/// Pitch limits: just above the ground to nearly straight down (π/2 would flip the view).
+const PITCH_RANGE: (f32, f32) = (0.03, 1.5);
+/// Distance factor per wheel step, and the distances (m) zoom stays between.
+const ZOOM_PER_STEP: f32 = 1.1;
+const DISTANCE_RANGE: (f32, f32) = (1.0, 200.0);
+
 /// Orbit camera around a target point (world Y up).
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
@@ -16,7 +26,8 @@ pub struct Camera {
 
 impl Default for Camera {
     fn default() -> Self {
-        Self { target: Vec3::new(0.0, 0.9, 0.0), yaw: 0.6, pitch: 0.3, distance: 4.5, fov_y: 0.8 }
+        // A three-quarter view from slightly above, a body height and a half away.
+        Self { target: Vec3::new(0.0, LOOK_AT_HEIGHT, 0.0), yaw: 0.6, pitch: 0.3, distance: 4.5, fov_y: 0.8 }
     }
 }
 
@@ -43,13 +54,13 @@ impl Camera {
 
     /// Drag to orbit: pixels → angles. Pitch stays between ground level and straight down.
     pub fn orbit(&mut self, dx: f32, dy: f32) {
-        self.yaw -= dx * 0.008;
-        self.pitch = (self.pitch + dy * 0.008).clamp(0.03, 1.5);
+        self.yaw -= dx * ORBIT_PER_PIXEL;
+        self.pitch = (self.pitch + dy * ORBIT_PER_PIXEL).clamp(PITCH_RANGE.0, PITCH_RANGE.1);
     }
 
     /// Wheel to zoom, multiplicatively.
     pub fn zoom(&mut self, steps: f32) {
-        self.distance = (self.distance * (1.1f32).powf(steps)).clamp(1.0, 200.0);
+        self.distance = (self.distance * ZOOM_PER_STEP.powf(steps)).clamp(DISTANCE_RANGE.0, DISTANCE_RANGE.1);
     }
 }
 

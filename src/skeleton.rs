@@ -1,5 +1,6 @@
 //! The skeleton: joint names, parent indices and bone lengths (metres).
 
+use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,5 +92,30 @@ mod tests {
         assert_eq!(side_of("Toes_R"), Side::Right);
         assert_eq!(side_of("LeftFoot"), Side::Left);
         assert_eq!(side_of("Head"), Side::Centre);
+    }
+}
+
+impl Skeleton {
+    /// Its tensors and metadata in a model or dataset file.
+    pub fn write(&self, w: &mut TensorFileWriter) {
+        let parents: Vec<i64> = self.parents.iter().map(|p| *p as i64).collect();
+        w.i64("parents", &[parents.len()], &parents)
+            .f32("bone_lengths", &[self.bone_lengths.len()], &self.bone_lengths)
+            .meta_json("joint_names", &self.names);
+    }
+
+    pub fn read(f: &TensorFile) -> Result<Self> {
+        let names: Vec<String> = f.meta_json("joint_names")?;
+        let j = names.len();
+        let parents = f.i64("parents")?;
+        if parents.shape != [j] {
+            return Err(FileError::Shape { name: "parents".into(), got: parents.shape.clone(), expected: vec![j] });
+        }
+        let parents: Vec<i32> = parents.data.iter().map(|p| *p as i32).collect();
+        if parents.iter().enumerate().any(|(i, p)| *p >= i as i32 || *p < -1) {
+            return Err(FileError::Invalid("each joint's parent must come before it".into()));
+        }
+        let bone_lengths = f.f32_shaped("bone_lengths", &[j])?.data.clone();
+        Ok(Self { names, parents, bone_lengths })
     }
 }

@@ -32,13 +32,6 @@ pub struct Array<T> {
     pub data: Vec<T>,
 }
 
-impl<T> Array<T> {
-    pub fn new(shape: Vec<usize>, data: Vec<T>) -> Self {
-        assert_eq!(shape.iter().product::<usize>(), data.len(), "shape does not match data");
-        Self { shape, data }
-    }
-}
-
 /// A parsed safetensors file.
 pub struct TensorFile {
     pub f32s: HashMap<String, Array<f32>>,

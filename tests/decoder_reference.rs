@@ -10,9 +10,9 @@ const REFERENCE_PATH: &str = "tests/fixtures/decoder_reference.safetensors";
 use candle_core::{Device, Tensor};
 use common::*;
 use mvae::dataset::Dataset;
-use mvae::fast_decoder::Condition;
+use mvae::model::Condition;
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
-use mvae::weights::MotionModel;
+use mvae::model::MotionModel;
 
 #[test]
 fn fixture_matches_the_native_decoder() {
@@ -27,9 +27,12 @@ fn fixture_matches_the_native_decoder() {
         let mut w = TensorFileWriter::default();
         w.f32("output", &[BATCH, f], &out);
         std::fs::write(REFERENCE_PATH, w.to_bytes()).unwrap();
+        // Comparing with what was just written would prove nothing.
+        eprintln!("UPDATE_FIXTURES: regenerated {REFERENCE_PATH}, not compared");
+        return;
     }
     let expected = TensorFile::from_bytes(&std::fs::read(REFERENCE_PATH).unwrap()).unwrap().f32("output").unwrap().data.clone();
-    let worst = out.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    let worst = max_abs_diff(&out, &expected);
     assert!(worst < 1e-5, "the fixture is stale (max diff {worst}); rerun with UPDATE_FIXTURES=1");
 }
 
@@ -37,18 +40,18 @@ fn fixture_matches_the_native_decoder() {
 fn fast_decoder_matches_candle() {
     let model = MotionModel::from_bytes(MODEL).unwrap();
     let clips = Dataset::from_bytes(CLIPS).unwrap();
-    let fast = mvae::fast_decoder::FastDecoder::new(&model.decoder).unwrap();
+    let fast = mvae::model::FastDecoder::new(&model.decoder).unwrap();
     let (mut prev, mut z) = reference_inputs(&model, &clips);
     // An odd batch exercises the kernel's edge rows.
     prev.extend_from_within(..model.frame_size());
     z.extend((0..model.latent_size()).map(|k| k as f32 * 0.1 - 1.0));
     let b = BATCH + 1;
-    let (out, gates) = fast.forward(&z, Condition::Rows(&prev), b);
+    let (out, gates) = fast.forward(Condition::Rows(&prev), &z, b);
     let t = |v: Vec<f32>, c| Tensor::from_vec(v, (b, c), &Device::Cpu).unwrap();
     let (want, want_g) = model.decode(&t(prev, model.frame_size()), &t(z, model.latent_size())).unwrap();
     let want: Vec<f32> = want.flatten_all().unwrap().to_vec1().unwrap();
     let want_g: Vec<f32> = want_g.flatten_all().unwrap().to_vec1().unwrap();
-    let worst = out.iter().zip(&want).chain(gates.iter().zip(&want_g)).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    let worst = max_abs_diff(&out, &want).max(max_abs_diff(&gates, &want_g));
     assert!(worst < 1e-4, "fast decoder differs from candle by {worst}");
 }
 

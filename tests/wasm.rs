@@ -10,11 +10,11 @@ use mvae::character::Root;
 use mvae::controller::mpc::control_step;
 use mvae::controller::Characters;
 use mvae::dataset::Dataset;
-use mvae::fast_decoder::Condition;
+use mvae::model::Condition;
 use mvae::pose::PoseLayout;
 use mvae::task::Target;
 use mvae::tensor_file::TensorFile;
-use mvae::weights::MotionModel;
+use mvae::model::MotionModel;
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use wasm_bindgen_test::*;
@@ -37,7 +37,7 @@ fn decoder_matches_native_on_fixed_weights() {
     let zt = Tensor::from_vec(z, (BATCH, model.latent_size()), &Device::Cpu).unwrap();
     let candle: Vec<f32> = model.decode(&pt, &zt).unwrap().0.flatten_all().unwrap().to_vec1().unwrap();
     for (name, out) in [("kernel", kernel), ("candle", candle)] {
-        let worst = out.iter().zip(expected).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+        let worst = max_abs_diff(&out, expected);
         assert!(worst < 1e-4, "wasm {name} differs from native by {worst}");
     }
 }
@@ -67,25 +67,46 @@ fn random_walk_is_deterministic_for_a_seed() {
     assert_ne!(a[0..3], a[3..6]);
 }
 
+/// The closest approach to `task`'s target over 8 s (240 steps) of each character, steered by
+/// the MPC (N = 200, H = 4) or walking at random.
+fn closest_approaches(model: &MotionModel, start: &[f32], task: &Target, n: usize, mpc: bool, seed: u64) -> Vec<f32> {
+    let mut chars = Characters::new(model, &vec![start; n], vec![Root::default(); n]);
+    let mut rng = SmallRng::seed_from_u64(seed);
+    let mut closest = vec![f32::INFINITY; n];
+    for _ in 0..240 {
+        if mpc {
+            control_step(model, &mut chars, task, 200, 4, &mut rng).unwrap();
+        } else {
+            chars.random_walk_step(model, &mut rng);
+        }
+        for (c, r) in closest.iter_mut().zip(&chars.roots) {
+            *c = c.min(task.distance(r));
+        }
+    }
+    closest
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(f32::total_cmp);
+    let n = v.len();
+    0.5 * (v[(n - 1) / 2] + v[n / 2])
+}
+
 #[wasm_bindgen_test]
-fn mpc_moves_the_character_closer_to_the_target() {
+fn mpc_gets_closer_to_a_target_than_random_walks() {
     let (model, clips) = load();
     let c = &clips.clips[0];
-    let mut chars = Characters::new(&model, &[clips.frame(c.start + c.len() / 3)], vec![Root::default()]);
-    // Target ahead and to the left: the character has to turn towards it.
+    let start = clips.frame(c.start + c.len() / 3);
+    // Target 6.4 m ahead and to the left: the character has to turn towards it.
     let task = Target { target: Vec2::new(4.0, 5.0), ..Target::default() };
-    let d0 = task.distance(&chars.roots[0]);
-    let mut free = chars.clone();
-    let mut rng = SmallRng::seed_from_u64(5);
-    let (mut closest, mut closest_free) = (d0, d0);
-    for _ in 0..100 {
-        control_step(&model, &mut chars, &task, 200, 4, &mut rng).unwrap();
-        free.random_walk_step(&model, &mut rng);
-        closest = closest.min(task.distance(&chars.roots[0]));
-        closest_free = closest_free.min(task.distance(&free.roots[0]));
-    }
-    assert!(closest < 0.5 * d0, "closest {closest} m from {d0} m");
-    assert!(closest < closest_free, "MPC {closest} m is no closer than a random walk {closest_free} m");
+    let d0 = task.distance(&Root::default());
+    // The planner is chaotic (one seed came within 0.65 m, another 2.6 m): medians of 3 runs
+    // against 8 random walks (median 3.1 m).
+    let mpc: Vec<f32> = (5..8).map(|seed| closest_approaches(&model, start, &task, 1, true, seed)[0]).collect();
+    let free = closest_approaches(&model, start, &task, 8, false, 1);
+    let (m, f) = (median(mpc.clone()), median(free.clone()));
+    assert!(m <= d0 - 3.0, "MPC came within {m} m (median of {mpc:?}) of a target {d0} m away");
+    assert!(m < f, "MPC median {m} m ({mpc:?}) against random walks' {f} m ({free:?})");
 }
 
 #[wasm_bindgen_test]
@@ -96,7 +117,23 @@ fn bad_weights_are_errors() {
 }
 
 #[wasm_bindgen_test]
-fn decodes_a_pose_into_world_joint_positions() {
+fn decoded_poses_keep_the_skeletons_bone_lengths() {
+    let (model, clips) = load();
+    let start = clips.frame(40).to_vec();
+    let mut chars = Characters::new(&model, &[&start], vec![Root::default()]);
+    let (sk, layout) = (&model.info.skeleton, model.info.layout);
+    for step in 0..30 {
+        chars.step(&model, &vec![0.0; model.latent_size()]);
+        let joints = chars.roots[0].world_joints(&layout, chars.pose(0));
+        let bones: Vec<f32> = (1..joints.len()).filter(|&j| sk.parents[j] >= 0).map(|j| ((joints[j] - joints[sk.parents[j] as usize]).length() - sk.bone_lengths[j]).abs()).collect();
+        let mean = bones.iter().sum::<f32>() / bones.len() as f32;
+        assert!(mean < 0.02, "step {step}: mean bone length error {mean} m");
+    }
+    assert!(max_abs_diff(chars.pose(0), &start) > 0.01, "the decoded pose never changed");
+}
+
+#[wasm_bindgen_test]
+fn integrating_a_pose_places_its_joints_in_the_world() {
     let layout = PoseLayout::new(2);
     let mut pose = vec![0.0f32; layout.dim()];
     // Root moves 0.1 m forward and turns 0.5 rad; joint 1 sits 0.2 m to the root's left, 1 m up.

@@ -7,6 +7,12 @@ const MAX_CATCH_UP = 3;
 // Steps the MPC planner may owe (0.5 s): it runs in workers, so catching up does not freeze the
 // page, and a worker descheduled for a moment (two cores, shared with the page) loses no steps.
 const PLANNER_CATCH_UP = 15;
+// A frame longer than this (s) is a stall (a background tab, a debugger), not time to catch up.
+const MAX_FRAME_S = 0.25;
+// Readouts are rewritten at most this often (ms): new text lays out and paints the page again.
+const READOUT_MS = 200;
+// Fixed seeds: a reload shows the same walks and the same targets.
+const SEEDS = { walk: 1, mpc: 2 };
 
 const state = { loaded: [], lastError: null, paused: false, speed: 1, cells: {} };
 
@@ -155,7 +161,7 @@ for (const type of ['input', 'change', 'keydown', 'click']) {
 
 let last = performance.now();
 function frame(now) {
-  const dt = Math.min(0.25, (now - last) / 1000);
+  const dt = Math.min(MAX_FRAME_S, (now - last) / 1000);
   last = now;
   for (const cell of Object.values(state.cells)) {
     if (!cell.visible) continue;
@@ -208,6 +214,7 @@ class MpcWorkers {
         const m = e.data;
         if (m.type === 'ready') {
           this.kernel = m.kernel;
+          this.kernelFallback ??= m.fallback;
           resolve();
         } else if (m.type === 'step') {
           if (m.epoch === this.epoch) onStep(m); // else planned before the page's last change
@@ -247,9 +254,13 @@ class MpcWorkers {
   }
 }
 
-function slider(id, onChange, fmt = (v) => v) {
+/** Wire a range input to `onChange`; `range` ({ value, max }) comes from the cell, which clamps to the same. */
+function slider(id, onChange, range = {}, fmt = (v) => v) {
   const el = $(id);
   const out = $(id + '-value');
+  if (range.max !== undefined) el.max = range.max;
+  if (range.value !== undefined) el.value = range.value;
+  if (out) out.textContent = fmt(el.value);
   const update = () => {
     if (out) out.textContent = fmt(el.value);
     onChange(Number(el.value));
@@ -269,10 +280,11 @@ async function start(wasm) {
     const clipNames = clips.names();
 
     // 1. Random walk (and 3. gating of one of its characters).
-    const walk = new wasm.RandomWalkCell(model, clips, 1);
+    const walk = new wasm.RandomWalkCell(model, clips, SEEDS.walk);
     const walkClip = $('walk-clip');
     clipNames.forEach((n, i) => walkClip.add(new Option(n, i)));
     walkClip.value = '0';
+    $('walk-at').value = Math.round(wasm.RandomWalkCell.first_start_at() * 100);
     const restartWalk = () => walk.set_start(Number(walkClip.value), Number($('walk-at').value) / 100);
     walkClip.addEventListener('change', restartWalk);
     $('walk-at').addEventListener('change', restartWalk);
@@ -281,7 +293,8 @@ async function start(wasm) {
     slider('walk-count', (n) => {
       walk.set_count(n);
       $('gating-char').max = n;
-    });
+    }, { value: walk.count(), max: wasm.RandomWalkCell.max_count() });
+    $('gating-char').max = walk.count();
     slider('gating-char', (i) => walk.select(i - 1));
     const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps() }), [
       $('walk-plot'),
@@ -295,7 +308,7 @@ async function start(wasm) {
     };
 
     // 2. Sampling-based control on the Target task.
-    const mpc = new wasm.TargetCell(model, clips, 2);
+    const mpc = new wasm.MpcTargetCell(model, clips, SEEDS.mpc);
     const workersSel = $('mpc-workers');
     const maxWorkers = Math.max(1, Math.min(8, navigator.hardwareConcurrency || 2));
     workersSel.add(new Option('none (main thread)', 0));
@@ -323,11 +336,11 @@ async function start(wasm) {
     slider('mpc-n', (n) => {
       mpc.set_samples(n);
       pool?.sync(mpc);
-    });
+    }, { value: mpc.samples(), max: wasm.MpcTargetCell.max_samples() });
     slider('mpc-h', (h) => {
       mpc.set_horizon(h);
       pool?.sync(mpc);
-    });
+    }, { value: mpc.horizon(), max: wasm.MpcTargetCell.max_horizon() });
     const mpcSim = {
       step: () => (pool ? pool.tick() : mpc.step()),
       draw: (...a) => mpc.draw(...a),
@@ -348,6 +361,7 @@ async function start(wasm) {
       horizon: mpc.horizon(),
       workers: pool?.size ?? 0,
       workerKernel: pool?.kernel ?? null,
+      workerKernelFallback: pool?.kernelFallback ?? null,
       error: mpc.error() ?? null,
     }));
     mpcCell.onClick = (x, y) => {
@@ -355,9 +369,7 @@ async function start(wasm) {
       pool?.sync(mpc);
     };
     window.mvae.mpc = mpc; // for tests and the console
-    // New text lays the page out and paints it again: a readout changes a few times a second
-    // rather than at every control step.
-    mpcCell.afterDraw = throttle(200, () => {
+    mpcCell.afterDraw = throttle(READOUT_MS, () => {
       $('mpc-readout').textContent =
         `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
         ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}`;
@@ -370,9 +382,9 @@ async function start(wasm) {
     select.addEventListener('change', () => player.set_clip(Number(select.value)));
     $('playback-follow').addEventListener('change', (e) => player.set_follow(e.target.checked));
     player.reset = () => player.set_clip(Number(select.value));
-    addCell('playback', $('playback-canvas'), player, () => ({ frames: player.frames_played() }));
+    addCell('playback', $('playback-canvas'), player, () => ({ frames: player.steps() }));
 
-    slider('speed', (v) => (state.speed = v), (v) => `${v}×`);
+    slider('speed', (v) => (state.speed = v), {}, (v) => `${v}×`);
     setStatus('ready');
     requestAnimationFrame(frame);
   } catch (err) {

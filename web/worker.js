@@ -7,6 +7,13 @@
 // Where the browser has wasm relaxed SIMD it loads the relaxed-simd build of the module
 // (relaxed/, fused multiply-add: a faster decoder), otherwise the page's simd128 module.
 
+// Weight of the newest measurement in each planner's running speed (rollouts per ms): a few
+// steps adapt the split to a worker that slowed down, one slow step does not swing it.
+const SPEED_SMOOTHING = 0.3;
+// The leader's own MPC cell; its seed only decides the targets it respawns, which the page's
+// cell then takes over through `sync`.
+const LEADER_SEED = 3;
+
 /** Does this browser validate `f32x4.relaxed_madd`? (A one-function module that uses it.) */
 function hasRelaxedSimd() {
   const v128 = (x) => [0xfd, 0x0c, ...new Array(16).fill(x)]; // v128.const
@@ -20,15 +27,18 @@ function hasRelaxedSimd() {
   return WebAssembly.validate(new Uint8Array(bytes));
 }
 
+/** The module to plan with, its kernel, and why relaxed SIMD was not used where the browser has it. */
 async function loadModule() {
+  let fallback = null;
   if (hasRelaxedSimd()) {
     try {
-      return { wasm: await import('./relaxed/mvae.js'), kernel: 'relaxed-simd' };
+      return { wasm: await import('./relaxed/mvae.js'), kernel: 'relaxed-simd', fallback };
     } catch (err) {
-      console.warn(`relaxed-simd module unavailable (${err}); using simd128`);
+      fallback = `relaxed-simd module unavailable (${err}); using simd128`;
+      console.warn(fallback);
     }
   }
-  return { wasm: await import('./mvae.js'), kernel: 'simd128' };
+  return { wasm: await import('./mvae.js'), kernel: 'simd128', fallback };
 }
 
 /**
@@ -89,7 +99,7 @@ function lead(cell, ports, maxOwed) {
       const t0 = performance.now();
       const mine = { out: wasm.mpc_rollouts(model, request, counts[0], h, seed++), ms: performance.now() - t0 };
       const done = [mine, ...(await Promise.all(theirs))];
-      done.forEach((d, i) => (speeds[i] = 0.7 * speeds[i] + (0.3 * counts[i]) / Math.max(d.ms, 0.1)));
+      done.forEach((d, i) => (speeds[i] = (1 - SPEED_SMOOTHING) * speeds[i] + (SPEED_SMOOTHING * counts[i]) / Math.max(d.ms, 0.1)));
       const shares = done.map((d) => d.out);
       if (stale) {
         // Planned from a state the page has since replaced: plan again from the new one.
@@ -129,9 +139,9 @@ self.onmessage = async (e) => {
       wasm = loaded.wasm;
       await wasm.default();
       model = new wasm.Model(m.modelBytes);
-      if (m.role === 'leader') handle = lead(new wasm.TargetCell(model, new wasm.Clips(m.clipBytes), 3), m.ports, m.maxOwed);
+      if (m.role === 'leader') handle = lead(new wasm.MpcTargetCell(model, new wasm.Clips(m.clipBytes), LEADER_SEED), m.ports, m.maxOwed);
       else follow(m.port);
-      self.postMessage({ type: 'ready', kernel: loaded.kernel });
+      self.postMessage({ type: 'ready', kernel: loaded.kernel, fallback: loaded.fallback });
     } else {
       handle?.(m);
     }

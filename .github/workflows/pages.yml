@@ -26,7 +26,7 @@ jobs:
       - name: Install tools
         run: bash scripts/install-tools.sh wasm
       - name: Build
-        run: PATH="$HOME/.cargo/bin:$PWD/node_modules/.bin:$PATH" trunk build --release
+        run: PATH="$HOME/.cargo/bin:$PATH" trunk build --release
       - uses: actions/upload-pages-artifact@v3
         with:
           path: dist

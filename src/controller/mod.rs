@@ -5,8 +5,8 @@
 pub mod mpc;
 
 use crate::character::Root;
-use crate::fast_decoder::Condition;
-use crate::weights::MotionModel;
+use crate::model::Condition;
+use crate::model::MotionModel;
 use rand::rngs::SmallRng;
 use rand::Rng;
 use rand_distr::StandardNormal;

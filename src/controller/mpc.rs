@@ -6,10 +6,10 @@
 
 use super::{random_latents, Characters};
 use crate::character::Root;
-use crate::fast_decoder::Condition;
+use crate::model::Condition;
 use crate::pose::PoseLayout;
 use crate::task::Target;
-use crate::weights::MotionModel;
+use crate::model::MotionModel;
 use glam::Vec2;
 use rand::rngs::SmallRng;
 
@@ -23,6 +23,45 @@ pub struct Rollouts {
     /// Root positions along each rollout, `n × (H + 1)`, for drawing.
     pub paths: Vec<Vec2>,
     pub horizon: usize,
+}
+
+impl Rollouts {
+    /// The form sent between workers: `[n, horizon, scores(n), first_z(n·Z), paths(n·(H+1)·2)]`.
+    pub fn pack(&self) -> Vec<f32> {
+        let mut v = vec![self.scores.len() as f32, self.horizon as f32];
+        v.extend(&self.scores);
+        v.extend(&self.first_z);
+        v.extend(self.paths.iter().flat_map(|p| [p.x, p.y]));
+        v
+    }
+
+    /// The inverse of [`Rollouts::pack`]; `None` unless the length matches its header exactly.
+    pub fn unpack(v: &[f32], zdim: usize) -> Option<Self> {
+        let (n, h) = (*v.first()? as usize, *v.get(1)? as usize);
+        if v.len() != 2 + n + n * zdim + n * (h + 1) * 2 {
+            return None;
+        }
+        let (scores, rest) = v[2..].split_at(n);
+        let (first_z, paths) = rest.split_at(n * zdim);
+        let paths = paths.chunks_exact(2).map(|p| Vec2::new(p[0], p[1])).collect();
+        Some(Self { scores: scores.to_vec(), first_z: first_z.to_vec(), paths, horizon: h })
+    }
+}
+
+/// What planning starts from, sent to workers as `[pose(F), root x, z, heading, target x, z]`.
+pub fn pack_state(pose: &[f32], root: Root, target: Vec2) -> Vec<f32> {
+    let mut v = pose.to_vec();
+    v.extend([root.position.x, root.position.y, root.heading, target.x, target.y]);
+    v
+}
+
+/// The inverse of [`pack_state`] for poses of `frame_size` numbers.
+pub fn unpack_state(v: &[f32], frame_size: usize) -> Result<(&[f32], Root, Vec2), String> {
+    if v.len() != frame_size + 5 {
+        return Err(format!("MPC state has {} numbers, expected {}", v.len(), frame_size + 5));
+    }
+    let (pose, s) = v.split_at(frame_size);
+    Ok((pose, Root::new(Vec2::new(s[0], s[1]), s[2]), Vec2::new(s[3], s[4])))
 }
 
 /// `n` rollouts of `horizon` steps with `z ~ N(0, I)` from one character state. Only roots matter
@@ -93,4 +132,40 @@ pub fn control_step(model: &MotionModel, chars: &mut Characters, task: &Target, 
     let (_, z) = best([&r], model.latent_size()).ok_or(AllDiverged)?;
     chars.step(model, &z);
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rollouts_round_trip_and_reject_a_wrong_length() {
+        let (n, h, zdim) = (3, 2, 4);
+        let r = Rollouts {
+            scores: vec![1.0, -2.0, f32::NAN],
+            first_z: (0..n * zdim).map(|i| i as f32 * 0.5).collect(),
+            paths: (0..n * (h + 1)).map(|i| Vec2::new(i as f32, -(i as f32))).collect(),
+            horizon: h,
+        };
+        let v = r.pack();
+        assert_eq!(v.len(), 2 + n + n * zdim + n * (h + 1) * 2);
+        let back = Rollouts::unpack(&v, zdim).unwrap();
+        assert_eq!((back.horizon, &back.first_z, &back.paths), (h, &r.first_z, &r.paths));
+        assert_eq!(back.scores[..2], r.scores[..2]);
+        assert!(back.scores[2].is_nan());
+        assert!(Rollouts::unpack(&v[..v.len() - 1], zdim).is_none());
+        assert!(Rollouts::unpack(&v, zdim + 1).is_none());
+        assert!(Rollouts::unpack(&[], zdim).is_none());
+    }
+
+    #[test]
+    fn state_round_trips_and_a_wrong_length_is_an_error() {
+        let pose = [0.1, 0.2, 0.3, 0.4];
+        let root = Root::new(Vec2::new(1.5, -2.0), 0.7);
+        let v = pack_state(&pose, root, Vec2::new(3.0, 4.0));
+        let (p, r, t) = unpack_state(&v, 4).unwrap();
+        assert_eq!((p, r, t), (&pose[..], root, Vec2::new(3.0, 4.0)));
+        let e = unpack_state(&v, 5).unwrap_err();
+        assert!(e.contains("9 numbers, expected 10"), "{e}");
+    }
 }

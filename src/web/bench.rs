@@ -23,6 +23,6 @@ pub fn run_kernel_decoder(model: &Model, batch: usize, iters: usize) {
     let prev = vec![0.0; batch * m.frame_size()];
     let z = vec![0.5; batch * m.latent_size()];
     for _ in 0..iters {
-        m.decode_slices(crate::fast_decoder::Condition::Rows(&prev), &z, batch);
+        m.decode_slices(crate::model::Condition::Rows(&prev), &z, batch);
     }
 }

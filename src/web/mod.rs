@@ -2,18 +2,16 @@
 //! the core modules.
 
 mod bench;
+pub mod cells;
 mod draw;
-mod player;
-mod random_walk;
-mod target;
 mod view;
 
-pub use player::ClipPlayer;
-pub use random_walk::RandomWalkCell;
-pub use target::TargetCell;
+pub use cells::mocap_player::ClipPlayer;
+pub use cells::mpc_target::{mpc_rollouts, MpcTargetCell};
+pub use cells::random_walk::RandomWalkCell;
 
 use crate::dataset::Dataset;
-use crate::weights::MotionModel;
+use crate::model::MotionModel;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 
@@ -78,6 +76,14 @@ impl Clips {
     pub fn names(&self) -> Vec<String> {
         self.0.clips.iter().map(|c| c.name.clone()).collect()
     }
+}
+
+/// A cell's shared model and clips, which must describe poses the same way.
+pub(crate) fn model_and_clips(model: &Model, clips: &Clips) -> Result<(Rc<MotionModel>, Rc<Dataset>), JsError> {
+    if model.0.info.layout != clips.0.layout {
+        return Err(JsError::new("the clips and the model have different pose layouts"));
+    }
+    Ok((model.0.clone(), clips.0.clone()))
 }
 
 /// Milliseconds from the page's clock.

@@ -1,7 +1,7 @@
 //! The 3D view every cell shares: orbit camera, optional follow, ground and clicks on it.
 
 use super::draw;
-use crate::render::{Camera, Projected, Projector};
+use crate::render::{Camera, Projected, Projector, LOOK_AT_HEIGHT};
 use glam::{Vec2, Vec3};
 use web_sys::CanvasRenderingContext2d;
 
@@ -22,11 +22,12 @@ impl View {
     pub fn begin(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32, focus: Vec2) -> Projector {
         self.size = (width, height);
         if self.follow {
-            self.camera.target = Vec3::new(focus.x, 0.9, focus.y);
+            self.camera.target = Vec3::new(focus.x, LOOK_AT_HEIGHT, focus.y);
         }
         let proj = Projector::new(&self.camera, width, height);
         draw::clear(ctx, width as f64, height as f64);
         let c = Vec2::new(self.camera.target.x, self.camera.target.z);
+        // Grid lines out to about what the camera sees at its distance, within 6–40 m.
         draw::ground(ctx, &proj, c, (self.camera.distance * 1.5).clamp(6.0, 40.0) as i32);
         proj
     }
@@ -41,3 +42,31 @@ impl View {
         Projector::new(&self.camera, self.size.0, self.size.1).unproject_to_ground(x, y)
     }
 }
+
+/// The methods every cell exports for its view and step count, forwarded to its `view` and
+/// `steps` fields: `set_follow(on)`, `orbit(dx, dy)`, `zoom(steps)`, `steps()`.
+macro_rules! cell_view_methods {
+    ($cell:ty) => {
+        #[wasm_bindgen::prelude::wasm_bindgen]
+        impl $cell {
+            /// Keep the camera on the character, or leave it where the user put it.
+            pub fn set_follow(&mut self, on: bool) {
+                self.view.follow = on;
+            }
+
+            pub fn orbit(&mut self, dx: f32, dy: f32) {
+                self.view.camera.orbit(dx, dy);
+            }
+
+            pub fn zoom(&mut self, steps: f32) {
+                self.view.camera.zoom(steps);
+            }
+
+            /// Steps taken since the last reset.
+            pub fn steps(&self) -> f64 {
+                self.steps as f64
+            }
+        }
+    };
+}
+pub(crate) use cell_view_methods;

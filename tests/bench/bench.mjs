@@ -47,7 +47,7 @@ if (!isMainThread) {
   }
 
   const N = 200, H = 4, seconds = 4;
-  const mpc = new wasm.TargetCell(model, clips, 1);
+  const mpc = new wasm.MpcTargetCell(model, clips, 1);
   let t0 = performance.now(), steps = 0;
   while (performance.now() - t0 < seconds * 1000) {
     mpc.step();

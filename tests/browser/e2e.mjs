@@ -26,7 +26,11 @@ async function check(name, fn) {
 try {
   const page = await browser.newPage({ viewport: { width: 1100, height: 1400 } });
   const consoleErrors = [];
-  page.on('console', (m) => m.type() === 'error' && consoleErrors.push(m.text()));
+  const consoleWarnings = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') consoleErrors.push(m.text());
+    if (m.type() === 'warning') consoleWarnings.push(m.text());
+  });
   page.on('pageerror', (e) => consoleErrors.push(e.message));
   await page.goto(url);
   await page.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
@@ -112,8 +116,19 @@ try {
     assert.ok(best <= d0 - 1.0, `distance ${d0} → ${best}: not 1 m closer within 10 s`);
   });
 
-  await check('no console errors', async () => {
+  await check('MPC plans on the workers the page chose, with the relaxed-simd kernel', async () => {
+    const s = await page.evaluate(() => window.mvae.status().cells.mpc);
+    const chosen = await page.evaluate(() => Number(document.getElementById('mpc-workers').value));
+    assert.ok(chosen >= 1, `the page chose ${chosen} workers`);
+    assert.equal(s.workers, chosen, 'worker pool size');
+    // Chromium validates relaxed SIMD: a broken dist/relaxed falls back to simd128 with a reason.
+    assert.equal(s.workerKernelFallback, null);
+    assert.equal(s.workerKernel, 'relaxed-simd');
+  });
+
+  await check('no console errors or warnings', async () => {
     assert.deepEqual(consoleErrors, []);
+    assert.deepEqual(consoleWarnings, []);
   });
   await page.screenshot({ path: `${out}/page.png`, fullPage: true });
 } finally {

@@ -1,7 +1,8 @@
 //! Shared by the native and wasm tests: fixed inputs for the committed decoder.
+#![allow(dead_code)] // each test binary uses a part of it
 
 use mvae::dataset::Dataset;
-use mvae::weights::MotionModel;
+use mvae::model::MotionModel;
 
 pub const MODEL: &[u8] = include_bytes!("../../assets/mvae.safetensors");
 pub const CLIPS: &[u8] = include_bytes!("../../assets/clips.safetensors");
@@ -15,29 +16,32 @@ pub fn reference_inputs(model: &MotionModel, clips: &Dataset) -> (Vec<f32>, Vec<
     (prev, z)
 }
 
+/// Largest absolute difference of two outputs that must have the same, non-zero length.
+pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len(), "outputs of different lengths");
+    assert!(!a.is_empty(), "empty output");
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max)
+}
+
 /// The decoder's two MPC shortcuts give the full path's numbers: a shared previous pose equals
 /// that pose repeated per row, and the root-velocity-only output equals the full output's first
 /// columns (denormalised). An odd batch of 7 exercises the kernel's partial row block.
 pub fn assert_shortcuts_match(model: &MotionModel, clips: &Dataset) {
-    use mvae::fast_decoder::Condition;
+    use mvae::model::Condition;
     use mvae::pose::PoseLayout;
     let (f, zd, b) = (model.frame_size(), model.latent_size(), 7);
     let (prev, _) = reference_inputs(model, clips);
     let one = &prev[f..2 * f];
     let rows: Vec<f32> = one.repeat(b);
     let z: Vec<f32> = (0..b * zd).map(|k| (k as f32 * 1.3).cos()).collect();
-    let max_diff = |a: &[f32], b: &[f32]| {
-        assert_eq!(a.len(), b.len());
-        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max)
-    };
     let (full, gates) = model.decode_slices(Condition::Rows(&rows), &z, b);
     let (shared, shared_gates) = model.decode_slices(Condition::Shared(one), &z, b);
-    let d = max_diff(&full, &shared).max(max_diff(&gates, &shared_gates));
+    let d = max_abs_diff(&full, &shared).max(max_abs_diff(&gates, &shared_gates));
     assert!(d < 1e-5, "shared condition differs from repeated rows by {d}");
     let mut want: Vec<f32> = full.chunks_exact(f).flat_map(|p| &p[PoseLayout::ROOT_VELOCITY]).copied().collect();
     model.info.norm.denormalise_leading(&mut want, PoseLayout::ROOT_VELOCITY.len());
     for cond in [Condition::Rows(&rows), Condition::Shared(one)] {
-        let d = max_diff(&model.decode_root_velocities(cond, &z, b), &want);
+        let d = max_abs_diff(&model.decode_root_velocities(cond, &z, b), &want);
         assert!(d < 1e-5, "root velocities ({cond:?}) differ from the full decoder by {d}");
     }
 }

@@ -10,7 +10,7 @@ use mvae::character::Root;
 use mvae::controller::{mpc, Characters};
 use mvae::dataset::Dataset;
 use mvae::task::Target;
-use mvae::weights::MotionModel;
+use mvae::model::MotionModel;
 use rand::SeedableRng;
 
 fn main() -> anyhow::Result<()> {

@@ -15,10 +15,13 @@ use mvae::model::Encoder;
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
 use mvae::tensor_file::TensorFile;
-use mvae::weights::{tensors_with_prefix, MotionModel};
+use mvae::model::motion_model::{tensors_with_prefix, MotionModel};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use serde_json::{json, Value};
+use anyhow::Context as _;
+use std::path::PathBuf;
+use std::time::Instant;
 
 /// The paper's foot-skate height threshold H (MANN's measure), metres.
 pub const SKATE_HEIGHT: f32 = 0.033;
@@ -456,7 +459,7 @@ pub fn reconstruction(checkpoint: &TensorFile, model: &MotionModel, d: &Dataset,
         let prev = Tensor::from_slice(&frames[c.start * f..(c.end - 1) * f], (n, f), &device)?;
         let cur = Tensor::from_slice(&frames[(c.start + 1) * f..c.end * f], (n, f), &device)?;
         let (mu, _) = encoder.forward(&prev, &cur)?;
-        let (pred, _) = model.decoder.forward(&mu, &prev)?;
+        let (pred, _) = model.decoder.forward(&prev, &mu)?;
         let se = (pred - &cur)?.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
         let e = &mut errors[usize::from(held_out(c))];
         e.0 += se;
@@ -503,6 +506,59 @@ pub fn compare(a: &MotionModel, b: &MotionModel, d: &Dataset, walks: usize, chec
         }
     }
     Ok(json!({ "walks": walks, "same_latents": out }))
+}
+
+/// Command-line arguments of `trainer eval-mvae`.
+#[derive(clap::Args)]
+pub struct EvalMvaeArgs {
+    /// Model file or training checkpoint.
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Print JSON only.
+    #[arg(long)]
+    pub json: bool,
+    #[arg(long, default_value_t = 64)]
+    pub walks: usize,
+    #[arg(long, default_value_t = 10_000)]
+    pub frames: usize,
+    /// Also compare against this model (e.g. its f16 export): same latents, joint drift.
+    #[arg(long)]
+    pub against: Option<PathBuf>,
+}
+
+/// `trainer eval-mvae`: the report as JSON on stdout.
+pub fn run(args: EvalMvaeArgs) -> Result<()> {
+    let EvalMvaeArgs { model, dataset, json, walks, frames, against } = args;
+    let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+    let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
+    let m = mvae::model::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
+    let t = Instant::now();
+    let opts = EvalOptions { starts: walks, frames, ..Default::default() };
+    let mut report = evaluate(&m, &data, &opts)?;
+    let file = mvae::tensor_file::TensorFile::from_bytes(&bytes)?;
+    let record: Option<crate::train::TrainingRecord> = file.meta_json("training").ok();
+    report["training"] = serde_json::to_value(&record)?;
+    // Held-out reconstruction needs the encoder, which only checkpoints keep.
+    let cfg = record.as_ref().map(|r| r.config.clone()).or_else(|| file.meta_json::<crate::train::TrainConfig>("train").ok());
+    report["reconstruction"] = match cfg {
+        Some(c) if file.f32s.contains_key("encoder.fc1.weight") => {
+            reconstruction(&file, &m, &data, |clip| crate::train::held_out(clip, c.hold_out_every))?
+        }
+        _ => serde_json::json!("needs a training checkpoint (it keeps the encoder and the held-out clips)"),
+    };
+    if let Some(other) = against {
+        let bytes = std::fs::read(&other).with_context(|| format!("reading {}", other.display()))?;
+        let o = mvae::model::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", other.display()))?;
+        report["against"] = compare(&m, &o, &data, walks, &[30, 100, 300], 11)?;
+        report["against"]["model"] = serde_json::json!(other.display().to_string());
+    }
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    if !json {
+        eprintln!("evaluated in {:.1} s", t.elapsed().as_secs_f32());
+    }
+    Ok(())
 }
 
 #[cfg(test)]

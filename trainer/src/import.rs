@@ -9,6 +9,8 @@ use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
 use mvae::skeleton::{mates_of, mirrored_name, Skeleton};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use crate::io::write_atomic;
+use std::time::Instant;
 
 #[derive(Clone, Debug)]
 pub struct ImportOptions {
@@ -316,4 +318,55 @@ pub fn summary(d: &Dataset) -> String {
         }
     }
     s
+}
+
+/// Command-line arguments of `trainer import`.
+#[derive(clap::Args)]
+pub struct ImportArgs {
+    /// BVH files or folders (searched recursively). With --list, the folder the list is relative to.
+    #[arg(long, num_args = 1.., required = true)]
+    pub data: Vec<PathBuf>,
+    /// Output dataset file.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also add a left/right mirrored copy of every clip.
+    #[arg(long)]
+    pub mirror: bool,
+    /// Text file with one BVH path per line, relative to --data.
+    #[arg(long)]
+    pub list: Option<PathBuf>,
+    /// Report and skip unreadable files instead of failing.
+    #[arg(long)]
+    pub skip_bad: bool,
+    /// Joint whose ground projection is the root (default: first joint after a static dummy root).
+    #[arg(long)]
+    pub root_joint: Option<String>,
+    /// Local forward axis of the root joint.
+    #[arg(long, default_value = "+z", value_parser = parse_axis)]
+    pub forward_axis: glam::Vec3,
+    /// Local up axis of the root joint (stored with forward as each joint's orientation).
+    #[arg(long, default_value = "+x", value_parser = parse_axis)]
+    pub up_axis: glam::Vec3,
+    /// Scale from BVH units to metres.
+    #[arg(long, default_value_t = 0.01)]
+    pub scale: f32,
+}
+
+/// `trainer import`: read the files, write the dataset, print its summary.
+pub fn run(args: ImportArgs) -> Result<()> {
+    let ImportArgs { data, out, mirror, list, skip_bad, root_joint, forward_axis, up_axis, scale } = args;
+    let t = Instant::now();
+    let files = collect_files(&data, list.as_deref())?;
+    let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale };
+    let report = import(&files, &opts, true)?;
+    write_atomic(&out, &report.dataset.to_bytes())?;
+    print!("{}", summary(&report.dataset));
+    if !report.skipped.is_empty() {
+        println!("skipped {} file(s):", report.skipped.len());
+        for s in &report.skipped {
+            println!("  {s}");
+        }
+    }
+    println!("wrote {} in {:.1} s", out.display(), t.elapsed().as_secs_f32());
+    Ok(())
 }

@@ -2,8 +2,10 @@
 
 pub mod adam;
 pub mod backprop;
+pub mod bench;
 pub mod bvh;
 pub mod eval;
+pub mod export;
 pub mod import;
 pub mod io;
 pub mod plot;

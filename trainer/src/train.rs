@@ -15,7 +15,7 @@ use candle_nn::{VarBuilder, VarMap};
 use mvae::dataset::Dataset;
 use mvae::model::{Mvae, MvaeConfig};
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
-use mvae::weights::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
+use mvae::model::motion_model::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
 use rand::rngs::SmallRng;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -23,6 +23,8 @@ use rand_distr::{Distribution, StandardNormal, Uniform};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -131,6 +133,8 @@ pub struct EpochStats {
     pub kl: f32,
     /// Ground-truth probability at the end of the epoch.
     pub p: f32,
+    /// Share of the epoch's steps whose next condition was the ground truth (the coin flips).
+    pub ground_truth_share: f32,
     pub lr: f32,
     pub frames_per_s: f32,
 }
@@ -181,6 +185,21 @@ pub fn init_params(config: &MvaeConfig, seed: u64) -> Result<(Vec<ParamEntry>, V
         params[e.range()].iter_mut().for_each(|v| *v = dist.sample(&mut rng));
     }
     Ok((entries, params))
+}
+
+/// The same initial parameters as a candle model (for tests and tools that use autograd).
+pub fn init_mvae(config: &MvaeConfig, seed: u64, dtype: DType) -> Result<(VarMap, Mvae)> {
+    let (entries, params) = init_params(config, seed)?;
+    let varmap = VarMap::new();
+    let mvae = Mvae::new(config, VarBuilder::from_varmap(&varmap, dtype, &Device::Cpu))?;
+    {
+        let vars = varmap.data().lock().unwrap();
+        for e in &entries {
+            let t = candle_core::Tensor::from_slice(&params[e.range()], e.shape.as_slice(), &Device::Cpu)?.to_dtype(dtype)?;
+            vars[&e.name].set(&t)?;
+        }
+    }
+    Ok((varmap, mvae))
 }
 
 /// Row counts of `shards` near-equal parts of `batch` rows.
@@ -301,7 +320,7 @@ impl Trainer {
         order.shuffle(&mut rng);
         let (b, l, z, f) = (self.cfg.batch_size, self.cfg.rollout, self.info.config.latent_size, self.info.config.frame_size);
         let batches = self.batches_per_epoch();
-        let (mut recon_sum, mut kl_sum, mut p, mut lr) = (0f64, 0f64, 1.0, self.cfg.lr);
+        let (mut recon_sum, mut kl_sum, mut p, mut lr, mut ground_truth) = (0f64, 0f64, 1.0, self.cfg.lr, 0usize);
         let (mut cond, mut target, mut eps) = (vec![0f32; b * f], vec![0f32; b * f], vec![0f32; b * z]);
         for bi in 0..batches {
             let idx = &order[bi * b..(bi + 1) * b];
@@ -320,6 +339,7 @@ impl Trainer {
                 recon_sum += r as f64;
                 kl_sum += kl as f64;
                 if rng.random::<f32>() < p {
+                    ground_truth += 1;
                     std::mem::swap(&mut cond, &mut target);
                 } else {
                     self.copy_predictions(&mut cond);
@@ -330,7 +350,8 @@ impl Trainer {
         self.epoch += 1;
         let n = (batches * l).max(1) as f64;
         let frames_per_s = (batches * l * b) as f32 / t0.elapsed().as_secs_f32();
-        let stats = EpochStats { epoch, recon: (recon_sum / n) as f32, kl: (kl_sum / n) as f32, p, lr, frames_per_s };
+        let ground_truth_share = (ground_truth as f64 / n) as f32;
+        let stats = EpochStats { epoch, recon: (recon_sum / n) as f32, kl: (kl_sum / n) as f32, p, ground_truth_share, lr, frames_per_s };
         self.last = Some(stats);
         Ok(stats)
     }
@@ -453,4 +474,118 @@ pub fn export_checkpoint(bytes: &[u8], half: bool) -> Result<Vec<u8>> {
     names.sort();
     let record = f.meta("training").ok().map(str::to_string);
     Ok(decoder_file(&info, record, names.into_iter().map(|n| (n.as_str(), f.f32s[n].shape.as_slice(), f.f32s[n].data.as_slice())), half))
+}
+
+/// Command-line arguments of `trainer train-mvae`.
+#[derive(clap::Args)]
+pub struct TrainMvaeArgs {
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Checkpoint (full model + optimizer); a CSV log and a loss plot are written beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the page's decoder file here after every epoch (e.g. assets/mvae.safetensors).
+    #[arg(long)]
+    pub export: Option<PathBuf>,
+    /// Epochs of the supervised, scheduled-sampling and autoregressive phases.
+    #[arg(long, default_value = "20,20,140", value_delimiter = ',')]
+    pub epochs: Vec<usize>,
+    #[arg(long, default_value_t = 64)]
+    pub batch_size: usize,
+    #[arg(long, default_value_t = 8)]
+    pub rollout: usize,
+    #[arg(long, default_value_t = 1e-4)]
+    pub lr: f32,
+    /// Weight of the KL term, both terms summed over their elements (docs/mvae-training.md: 0.5 measured best).
+    #[arg(long, default_value_t = 0.5)]
+    pub beta: f32,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Rollouts per epoch: the paper's data gave 30,000 (its frame count); 0 takes one per valid start frame.
+    #[arg(long, default_value_t = 30_000)]
+    pub rollouts_per_epoch: usize,
+    /// Hold out one source clip in this many, with its mirror, for the evaluation (0: none).
+    #[arg(long, default_value_t = 25)]
+    pub hold_out_every: usize,
+    /// Store the exported decoder in f16.
+    #[arg(long)]
+    pub f16: bool,
+    /// Continue from the checkpoint at --out (same schedule position).
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// `trainer train-mvae`: a new run or `--resume`, then the epoch loop.
+pub fn run(args: TrainMvaeArgs) -> Result<()> {
+    let TrainMvaeArgs { dataset, out, export, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, hold_out_every, f16, resume } = args;
+    let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+    let mut trainer = if resume {
+        let t = Trainer::resume(&data, &out)?;
+        println!("resuming {} at epoch {} of {}", out.display(), t.epoch + 1, t.cfg.total_epochs());
+        t
+    } else {
+        let [sup, ramp, auto] = epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
+        let shards = default_shards(batch_size);
+        let rollouts_per_epoch = (rollouts_per_epoch > 0).then_some(rollouts_per_epoch);
+        let cfg = TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch, shards, hold_out_every };
+        Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
+    };
+    let held: Vec<&mvae::dataset::Clip> = data.clips.iter().filter(|c| held_out(c, trainer.cfg.hold_out_every)).collect();
+    println!("holding out {} of {} clips ({} frames) for evaluation", held.len(), data.clips.len(), held.iter().map(|c| c.len()).sum::<usize>());
+    train_loop(&mut trainer, &out, export.as_deref(), f16)?;
+    Ok(())
+}
+
+/// Epoch loop with progress bar, CSV log, loss plot and an atomic checkpoint after every epoch.
+fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path::Path>, f16: bool) -> Result<()> {
+    let csv = out.with_extension("csv");
+    let svg = out.with_extension("loss.svg");
+    if t.epoch == 0 {
+        write_atomic(&csv, b"epoch,recon,kl,recon_over_kl,ground_truth_p,lr,frames_per_s\n")?;
+    }
+    let total = t.cfg.total_epochs();
+    let batches = t.batches_per_epoch();
+    let bar = ProgressBar::new((total * batches) as u64);
+    bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {percent}% ETA {eta_precise} {msg}").unwrap());
+    bar.set_position((t.epoch * batches) as u64);
+    bar.reset_eta();
+    while t.epoch < total {
+        let epoch = t.epoch;
+        let s = t.run_epoch(|b, _, r, k| {
+            bar.set_position((epoch * batches + b) as u64);
+            bar.set_message(format!("epoch {}/{} recon {r:.4} kl {k:.4}", epoch + 1, total));
+            if bar.is_hidden() && b % (batches / 10).max(1) == 0 {
+                println!("epoch {}/{total} batch {b}/{batches}: recon {r:.5} kl {k:.5}", epoch + 1);
+            }
+        })?;
+        let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
+        log += &format!("{},{},{},{},{},{},{}\n", s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s);
+        write_atomic(&csv, log.as_bytes())?;
+        t.save_checkpoint(out)?;
+        if let Some(e) = export {
+            write_atomic(e, &t.export_decoder(f16))?;
+        }
+        let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
+        crate::plot::loss_curves(&svg, "MVAE training", &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())])
+            .context("writing loss plot")?;
+        let line = format!(
+            "epoch {:>3}/{total}: recon {:.5} kl {:.5} recon/kl {:.2} p {:.2} lr {:.2e} {:.0} frames/s",
+            s.epoch + 1,
+            s.recon,
+            s.kl,
+            s.recon / s.kl,
+            s.p,
+            s.lr,
+            s.frames_per_s
+        );
+        // println on a hidden bar (output not a terminal, e.g. a log file) prints nothing.
+        if bar.is_hidden() {
+            println!("{line}");
+        } else {
+            bar.println(line);
+        }
+    }
+    bar.finish_and_clear();
+    println!("done: {} epochs, checkpoint {}", total, out.display());
+    Ok(())
 }

@@ -1,14 +1,14 @@
 //! MVAE model and training on tiny models and a synthetic dataset.
 
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{VarBuilder, VarMap};
 use mvae::dataset::{Clip, Dataset};
-use mvae::model::{losses, Mvae, MvaeConfig};
+use mvae::model::mvae::MvaeOutput;
+use mvae::model::{losses, MvaeConfig};
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
-use mvae::weights::MotionModel;
-use trainer::train::{TrainConfig, Trainer};
+use mvae::model::MotionModel;
+use trainer::train::{init_mvae, TrainConfig, Trainer};
 
 fn tiny_config(frame_size: usize) -> MvaeConfig {
     MvaeConfig { frame_size, latent_size: 4, hidden_size: 16, num_experts: 3, gate_hidden_size: 8 }
@@ -34,13 +34,12 @@ fn train_cfg(epochs: [usize; 3]) -> TrainConfig {
 #[test]
 fn shapes_and_gate_is_a_distribution() {
     let cfg = tiny_config(15);
-    let vm = VarMap::new();
-    let m = Mvae::new(&cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
+    let (_, m) = init_mvae(&cfg, 3, DType::F32).unwrap();
     let prev = Tensor::randn(0f32, 1.0, (5, 15), &Device::Cpu).unwrap();
     let cur = Tensor::randn(0f32, 1.0, (5, 15), &Device::Cpu).unwrap();
     let (mu, logvar) = m.encoder.forward(&prev, &cur).unwrap();
     assert_eq!((mu.dims(), logvar.dims()), (&[5, 4][..], &[5, 4][..]));
-    let (out, gate) = m.decoder.forward(&mu, &prev).unwrap();
+    let (out, gate) = m.decoder.forward(&prev, &mu).unwrap();
     assert_eq!((out.dims(), gate.dims()), (&[5, 15][..], &[5, 3][..]));
     for s in gate.sum(1).unwrap().to_vec1::<f32>().unwrap() {
         assert!((s - 1.0).abs() < 1e-5);
@@ -50,8 +49,7 @@ fn shapes_and_gate_is_a_distribution() {
 #[test]
 fn gradients_match_finite_differences() {
     let cfg = tiny_config(15);
-    let vm = VarMap::new();
-    let m = Mvae::new(&cfg, VarBuilder::from_varmap(&vm, DType::F64, &Device::Cpu)).unwrap();
+    let (vm, m) = init_mvae(&cfg, 3, DType::F64).unwrap();
     let prev = Tensor::randn(0f64, 1.0, (3, 15), &Device::Cpu).unwrap();
     let cur = Tensor::randn(0f64, 1.0, (3, 15), &Device::Cpu).unwrap();
     let eps = Tensor::randn(0f64, 1.0, (3, 4), &Device::Cpu).unwrap();
@@ -62,7 +60,7 @@ fn gradients_match_finite_differences() {
     };
     let grads = loss().backward().unwrap();
     let vars = vm.data().lock().unwrap().clone();
-    let mut checked = 0;
+    let mut nonzero = 0;
     for name in ["encoder.fc1.weight", "encoder.mu.bias", "decoder.gate.0.weight", "decoder.experts.1.weight", "decoder.experts.2.bias"] {
         let var = &vars[name];
         let g: Vec<f64> = grads.get(var).unwrap().flatten_all().unwrap().to_vec1().unwrap();
@@ -79,10 +77,11 @@ fn gradients_match_finite_differences() {
             var.set(&Tensor::from_vec(base.clone(), var.dims(), &Device::Cpu).unwrap()).unwrap();
             let fd = (up - down) / (2.0 * h);
             assert!((fd - g[k]).abs() <= 1e-5 + 1e-4 * fd.abs(), "{name}[{k}]: autograd {} vs finite difference {fd}", g[k]);
-            checked += 1;
+            nonzero += usize::from(g[k].abs() > 1e-6);
         }
     }
-    assert_eq!(checked, 15);
+    // Agreement of zeros proves nothing: most of the 15 checked gradients must be non-zero.
+    assert!(nonzero >= 12, "only {nonzero} of 15 checked gradients are non-zero");
 }
 
 /// The written-out backward pass against candle's autograd on the same model and batch, whole and
@@ -99,13 +98,12 @@ fn backprop_matches_candle_autograd() {
         (0..n).map(|_| r.random::<f32>() * 2.0 - 1.0).collect()
     };
     let (prev, cur, eps) = (randn(rows * 15, 1), randn(rows * 15, 2), randn(rows * 4, 3));
-    // candle: the same parameters in a VarMap.
-    let vm = VarMap::new();
-    let m = Mvae::new(&cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
+    // candle: the same initialisation as a candle model.
+    let (vm, m) = init_mvae(&cfg, 7, DType::F32).unwrap();
     let vars = vm.data().lock().unwrap().clone();
     assert_eq!(vars.len(), entries.len());
     for e in &entries {
-        vars[&e.name].set(&Tensor::from_slice(&params[e.range()], e.shape.as_slice(), &Device::Cpu).unwrap()).unwrap();
+        assert_eq!(vars[&e.name].flatten_all().unwrap().to_vec1::<f32>().unwrap(), params[e.range()], "{}", e.name);
     }
     let t = |v: &[f32], w: usize| Tensor::from_slice(v, (rows, w), &Device::Cpu).unwrap();
     let out = m.forward(&t(&prev, 15), &t(&cur, 15), &t(&eps, 4)).unwrap();
@@ -152,6 +150,65 @@ fn training_lowers_the_loss() {
     assert!(supervised_end.recon < 0.5 * first.recon, "recon {} → {}", first.recon, supervised_end.recon);
     assert_eq!(stats[0].p, 1.0, "starts supervised");
     assert_eq!(stats[5].p, 0.0, "ends autoregressive");
+}
+
+/// The scheduled-sampling ramp (paper §3.4): p = 1 through the supervised phase, falling linearly
+/// over every step of the ramp, 0 after; the learning rate decays linearly to zero over the run.
+#[test]
+fn schedule_ramps_p_linearly_and_decays_the_learning_rate() {
+    let d = synthetic();
+    let t = Trainer::new(&d, tiny_config(15), train_cfg([2, 3, 1])).unwrap();
+    let per = t.batches_per_epoch() * t.cfg.rollout;
+    assert_eq!(per, 64 / 16 * 4);
+    for it in [0, per / 2, per - 1] {
+        assert_eq!(t.ground_truth_probability(1, it), 1.0);
+        assert_eq!(t.ground_truth_probability(5, it), 0.0);
+    }
+    let ramp: Vec<f32> = (2..5).flat_map(|e| (0..per).map(move |i| (e, i))).map(|(e, i)| t.ground_truth_probability(e, i)).collect();
+    assert_eq!(ramp[0], 1.0);
+    for (k, p) in ramp.iter().enumerate() {
+        let want = 1.0 - k as f32 / ramp.len() as f32;
+        assert!((p - want).abs() < 1e-6, "ramp step {k}: p {p}, want {want}");
+    }
+    let total = t.cfg.total_epochs() * per;
+    assert_eq!(t.learning_rate(0), t.cfg.lr);
+    assert!((t.learning_rate(total / 2) - t.cfg.lr / 2.0).abs() < 1e-9);
+    assert!((t.learning_rate(total - 1) - t.cfg.lr / total as f32).abs() < 1e-9);
+}
+
+/// The coin flip follows p: every step conditions on the ground truth while supervised, none
+/// when autoregressive, and about the mean of p during the ramp.
+#[test]
+fn scheduled_sampling_takes_the_ground_truth_with_probability_p() {
+    let d = synthetic();
+    let cfg = TrainConfig { rollouts_per_epoch: Some(512), ..train_cfg([1, 1, 1]) };
+    let mut t = Trainer::new(&d, tiny_config(15), cfg).unwrap();
+    let share: Vec<f32> = (0..3).map(|_| t.run_epoch(|_, _, _, _| {}).unwrap().ground_truth_share).collect();
+    assert_eq!(share[0], 1.0);
+    assert_eq!(share[2], 0.0);
+    // 56 flips (14 batches × 4 steps) with p falling from 1 to 0: mean 0.5, standard deviation of
+    // the share ≈ 0.055 (the seed is fixed, so this never flakes).
+    assert!((share[1] - 0.5).abs() < 0.15, "ramp share {}", share[1]);
+}
+
+/// The loss terms against a hand computation: squared error summed over features and KL to
+/// N(0, I) summed over latent dimensions, both averaged over the batch.
+#[test]
+fn losses_match_a_hand_computation() {
+    let t = |v: &[f32], w: usize| Tensor::from_slice(v, (v.len() / w, w), &Device::Cpu).unwrap();
+    let target = t(&[1.0, 2.0, 0.0, -1.0], 2);
+    let prediction = t(&[0.0, 2.0, 3.0, 1.0], 2);
+    // μ = 0, log σ² = 0 is the prior itself: KL 0.
+    let prior = MvaeOutput { prediction: prediction.clone(), mu: t(&[0.0; 6], 3), logvar: t(&[0.0; 6], 3) };
+    let (r, k) = losses(&prior, &target).unwrap();
+    assert!((r.to_scalar::<f32>().unwrap() - (1.0 + 0.0 + 9.0 + 4.0) / 2.0).abs() < 1e-6);
+    assert!(k.to_scalar::<f32>().unwrap().abs() < 1e-7);
+    // One latent off the prior: KL = ½ (μ² + σ² − 1 − log σ²) per dimension.
+    let (mu, lv) = ([1.0, 0.0, 0.0, 0.0, -2.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, -1.0]);
+    let want: f32 = mu.iter().zip(&lv).map(|(m, l): (&f32, &f32)| 0.5 * (m * m + l.exp() - 1.0 - l)).sum::<f32>() / 2.0;
+    let off = MvaeOutput { prediction, mu: t(&mu, 3), logvar: t(&lv, 3) };
+    let (_, k) = losses(&off, &target).unwrap();
+    assert!((k.to_scalar::<f32>().unwrap() - want).abs() < 1e-5, "KL {} vs {want}", k.to_scalar::<f32>().unwrap());
 }
 
 #[test]

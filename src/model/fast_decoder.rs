@@ -6,7 +6,7 @@
 //! batch ([`Condition::Shared`]) enters the first layers once instead of per row, and
 //! [`FastDecoder::root_velocities`] computes only the root-velocity outputs of the last layer.
 
-use crate::model::{Decoder, MvaeConfig, RawLayer};
+use super::mvae::{Decoder, MvaeConfig, RawLayer};
 use crate::pose::PoseLayout;
 
 #[cfg(target_arch = "wasm32")]
@@ -268,24 +268,24 @@ impl FastDecoder {
     }
 
     /// Next poses `B × F` and blending coefficients `B × E` (all row major, normalised space).
-    pub fn forward(&self, z: &[f32], cond: Condition, batch: usize) -> (Vec<f32>, Vec<f32>) {
-        let (x, gates) = self.hidden(z, cond, batch);
+    pub fn forward(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
+        let (x, gates) = self.hidden(cond, z, batch);
         (self.blend(&self.experts[2], &x, &gates, batch), gates)
     }
 
     /// The root-velocity features of the next poses, `B × 3` (normalised space): the same
     /// numbers as [`FastDecoder::forward`]'s first columns at a small part of the last layer's cost.
-    pub fn root_velocities(&self, z: &[f32], cond: Condition, batch: usize) -> Vec<f32> {
-        let (x, gates) = self.hidden(z, cond, batch);
+    pub fn root_velocities(&self, cond: Condition, z: &[f32], batch: usize) -> Vec<f32> {
+        let (x, gates) = self.hidden(cond, z, batch);
         self.blend(&self.root, &x, &gates, batch)
     }
 
     /// Blending coefficients and the last expert layer's input `[z, h]`.
-    fn hidden(&self, z: &[f32], cond: Condition, batch: usize) -> (Vec<f32>, Vec<f32>) {
+    fn hidden(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
         let (zd, e) = (self.config.latent_size, self.config.num_experts);
         let g = &self.gate;
         let (mut h, mut y) = (Vec::new(), Vec::new());
-        self.first_layer(&g[0], z, cond, batch, &mut h);
+        self.first_layer(&g[0], cond, z, batch, &mut h);
         elu(&mut h);
         g[1].forward(&h, g[0].width(), batch, &mut y);
         elu(&mut y);
@@ -299,7 +299,7 @@ impl FastDecoder {
         }
         // Experts, blended per layer; z joins every layer's input.
         let (l, hd) = (&self.experts[0], self.config.hidden_size);
-        self.first_layer(l, z, cond, batch, &mut y);
+        self.first_layer(l, cond, z, batch, &mut y);
         let mut h = blend_rows(&y, l, &gates, e);
         elu(&mut h);
         let mut h = self.blend(&self.experts[1], &concat(z, zd, &h, hd, batch), &gates, batch);
@@ -309,7 +309,7 @@ impl FastDecoder {
 
     /// A first layer (gate or experts) on `[z, prev]`; a shared `prev` enters once, as the base
     /// row that the latents' part is added to.
-    fn first_layer(&self, l: &PackedLayer, z: &[f32], cond: Condition, batch: usize, y: &mut Vec<f32>) {
+    fn first_layer(&self, l: &PackedLayer, cond: Condition, z: &[f32], batch: usize, y: &mut Vec<f32>) {
         let (zd, f) = (self.config.latent_size, self.config.frame_size);
         match cond {
             Condition::Rows(prev) => l.forward(&concat(z, zd, prev, f, batch), zd + f, batch, y),

@@ -6,14 +6,14 @@
 //! the state, the leader and its followers each run [`mpc_rollouts`] on a share of the samples,
 //! `apply_rollouts` merges them — and the page's cell takes each step with `sync`.
 
-use super::view::View;
-use super::{draw, now_ms, Clips, Model};
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, js_err, model_and_clips, now_ms, Clips, Model};
 use crate::character::Root;
-use crate::controller::mpc::{best, rollouts, AllDiverged, Rollouts};
+use crate::controller::mpc::{best, pack_state, rollouts, unpack_state, AllDiverged, Rollouts};
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::task::Target;
-use crate::weights::MotionModel;
+use crate::model::MotionModel;
 use glam::Vec2;
 use js_sys::{Array, Float32Array};
 use rand::rngs::SmallRng;
@@ -23,8 +23,24 @@ use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
 
+/// The paper's planner: N = 200 samples, horizon H = 4.
+const SAMPLES: usize = 200;
+const HORIZON: usize = 4;
+/// Upper ends of the page's N and H sliders (app.js sets them from here).
+const MAX_SAMPLES: usize = 400;
+const MAX_HORIZON: usize = 12;
+/// The first target: about 7 m ahead and to the left of the start, in view of the default camera.
+const FIRST_TARGET: Vec2 = Vec2::new(4.0, 6.0);
+/// New targets stay this close to the character, so one view frames both; the paper's arena
+/// (36 × 24 m) would often put them out of sight.
+const RESPAWN_RANGE: f32 = 8.0;
+/// Root positions kept in the drawn trail (20 s).
+const TRAIL: usize = 600;
+/// Window of the control-rate readout (ms).
+const RATE_WINDOW_MS: f64 = 1000.0;
+
 #[wasm_bindgen]
-pub struct TargetCell {
+pub struct MpcTargetCell {
     model: Rc<MotionModel>,
     clips: Rc<Dataset>,
     chars: Characters,
@@ -41,67 +57,36 @@ pub struct TargetCell {
     error: Option<String>,
 }
 
-/// Pack rollouts as `[n, horizon, scores(n), first_z(n·Z), paths(n·(H+1)·2)]`.
-fn pack(r: &Rollouts) -> Vec<f32> {
-    let mut v = vec![r.scores.len() as f32, r.horizon as f32];
-    v.extend(&r.scores);
-    v.extend(&r.first_z);
-    v.extend(r.paths.iter().flat_map(|p| [p.x, p.y]));
-    v
-}
-
-fn unpack(v: &[f32], zdim: usize) -> Option<Rollouts> {
-    let (n, h) = (*v.first()? as usize, *v.get(1)? as usize);
-    if v.len() != 2 + n + n * zdim + n * (h + 1) * 2 {
-        return None;
-    }
-    let (scores, rest) = v[2..].split_at(n);
-    let (first_z, paths) = rest.split_at(n * zdim);
-    let paths = paths.chunks_exact(2).map(|p| Vec2::new(p[0], p[1])).collect();
-    Some(Rollouts { scores: scores.to_vec(), first_z: first_z.to_vec(), paths, horizon: h })
-}
-
-/// The state packed by [`TargetCell::plan_request`]: pose, root and target.
-fn parse_request(request: &[f32], frame_size: usize) -> Result<(&[f32], Root, Vec2), JsError> {
-    if request.len() != frame_size + 5 {
-        return Err(JsError::new(&format!("MPC state has {} numbers, expected {}", request.len(), frame_size + 5)));
-    }
-    let (pose, s) = request.split_at(frame_size);
-    Ok((pose, Root::new(Vec2::new(s[0], s[1]), s[2]), Vec2::new(s[3], s[4])))
-}
-
 /// Worker entry point: `n` rollouts of `horizon` steps for the state packed by `plan_request`.
 #[wasm_bindgen]
 pub fn mpc_rollouts(model: &Model, request: &[f32], n: usize, horizon: usize, seed: u32) -> Result<Vec<f32>, JsError> {
-    let (pose, root, target) = parse_request(request, model.0.frame_size())?;
+    let (pose, root, target) = unpack_state(request, model.0.frame_size()).map_err(js_err)?;
     let task = Target { target, ..Target::default() };
     let mut rng = SmallRng::seed_from_u64(seed as u64);
-    Ok(pack(&rollouts(&model.0, pose, root, &task, n, horizon, &mut rng)))
+    Ok(rollouts(&model.0, pose, root, &task, n, horizon, &mut rng).pack())
 }
 
 fn unpack_shares(shares: &Array, zdim: usize) -> Result<Vec<Rollouts>, JsError> {
     shares
         .iter()
-        .map(|a| unpack(&Float32Array::new(&a).to_vec(), zdim).ok_or_else(|| JsError::new("malformed rollout share")))
+        .map(|a| Rollouts::unpack(&Float32Array::new(&a).to_vec(), zdim).ok_or_else(|| JsError::new("malformed rollout share")))
         .collect()
 }
 
 #[wasm_bindgen]
-impl TargetCell {
+impl MpcTargetCell {
     #[wasm_bindgen(constructor)]
-    pub fn new(model: &Model, clips: &Clips, seed: u32) -> Result<TargetCell, JsError> {
-        if model.0.info.layout != clips.0.layout {
-            return Err(JsError::new("the clips and the model have different pose layouts"));
-        }
-        let chars = Characters::new(&model.0, &[clips.0.frame(0)], vec![Root::default()]);
-        let mut c = TargetCell {
-            model: model.0.clone(),
-            clips: clips.0.clone(),
+    pub fn new(model: &Model, clips: &Clips, seed: u32) -> Result<MpcTargetCell, JsError> {
+        let (model, clips) = model_and_clips(model, clips)?;
+        let chars = Characters::new(&model, &[clips.frame(0)], vec![Root::default()]);
+        let mut c = MpcTargetCell {
+            model,
+            clips,
             chars,
-            task: Target { target: Vec2::new(4.0, 6.0), ..Target::default() },
+            task: Target { target: FIRST_TARGET, respawn_range: RESPAWN_RANGE, ..Target::default() },
             rng: SmallRng::seed_from_u64(seed as u64),
-            samples: 200,
-            horizon: 4,
+            samples: SAMPLES,
+            horizon: HORIZON,
             last: Vec::new(),
             trail: VecDeque::new(),
             step_times: VecDeque::new(),
@@ -124,11 +109,19 @@ impl TargetCell {
     }
 
     pub fn set_samples(&mut self, n: usize) {
-        self.samples = n.clamp(1, 2000);
+        self.samples = n.clamp(1, MAX_SAMPLES);
     }
 
     pub fn set_horizon(&mut self, h: usize) {
-        self.horizon = h.clamp(1, 30);
+        self.horizon = h.clamp(1, MAX_HORIZON);
+    }
+
+    pub fn max_samples() -> usize {
+        MAX_SAMPLES
+    }
+
+    pub fn max_horizon() -> usize {
+        MAX_HORIZON
     }
 
     pub fn samples(&self) -> usize {
@@ -173,10 +166,6 @@ impl TargetCell {
         self.reached
     }
 
-    pub fn steps(&self) -> f64 {
-        self.steps as f64
-    }
-
     /// Control steps applied over the last second.
     pub fn steps_per_second(&self) -> f64 {
         match (self.step_times.front(), self.step_times.back()) {
@@ -191,10 +180,7 @@ impl TargetCell {
 
     /// The current state for workers: pose, root (x, z, heading), target (x, z).
     pub fn plan_request(&self) -> Vec<f32> {
-        let r = self.chars.roots[0];
-        let mut v = self.chars.pose(0).to_vec();
-        v.extend([r.position.x, r.position.y, r.heading, self.task.target.x, self.task.target.y]);
-        v
+        pack_state(self.chars.pose(0), self.chars.roots[0], self.task.target)
     }
 
     /// Merge the workers' shares (arrays from [`mpc_rollouts`]) and apply the best first latent.
@@ -207,7 +193,7 @@ impl TargetCell {
     /// the shares it planned with) as one control step: the page shows what its planning
     /// worker computed, and a new planning worker starts from what the page shows.
     pub fn sync(&mut self, state: &[f32], reached: u32, shares: Array) -> Result<(), JsError> {
-        let (pose, root, target) = parse_request(state, self.model.frame_size())?;
+        let (pose, root, target) = unpack_state(state, self.model.frame_size()).map_err(js_err)?;
         let shares = unpack_shares(&shares, self.model.latent_size())?;
         self.chars = Characters::new(&self.model, &[pose], vec![root]);
         self.task.target = target;
@@ -233,9 +219,7 @@ impl TargetCell {
         if self.task.reached(&root) {
             // As in the paper's task: a new target once this one is reached.
             self.reached += 1;
-            self.task.respawn(&mut self.rng);
-            let near = root.position + (self.task.target - root.position).clamp_length_max(8.0);
-            self.task.set_target(near);
+            self.task.respawn(&root, &mut self.rng);
         }
         self.record_step(shares);
         Ok(())
@@ -244,28 +228,16 @@ impl TargetCell {
     /// Bookkeeping after the character moved: trail, step rate, the rollouts to draw.
     fn record_step(&mut self, shares: Vec<Rollouts>) {
         self.trail.push_back(self.chars.roots[0].position);
-        if self.trail.len() > 600 {
+        if self.trail.len() > TRAIL {
             self.trail.pop_front();
         }
         let now = now_ms();
         self.step_times.push_back(now);
-        while self.step_times.front().is_some_and(|t| now - t > 1000.0) {
+        while self.step_times.front().is_some_and(|t| now - t > RATE_WINDOW_MS) {
             self.step_times.pop_front();
         }
         self.last = shares;
         self.steps += 1;
-    }
-
-    pub fn set_follow(&mut self, on: bool) {
-        self.view.follow = on;
-    }
-
-    pub fn orbit(&mut self, dx: f32, dy: f32) {
-        self.view.camera.orbit(dx, dy);
-    }
-
-    pub fn zoom(&mut self, steps: f32) {
-        self.view.camera.zoom(steps);
     }
 
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
@@ -283,3 +255,5 @@ impl TargetCell {
         draw::skeleton(ctx, &proj, &self.model.info.skeleton, &joints, 0);
     }
 }
+
+cell_view_methods!(MpcTargetCell);

@@ -1,9 +1,9 @@
 //! The self-describing MVAE weights file (`assets/mvae.safetensors`, docs/formats.md): network
 //! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
 
-use crate::dataset::{read_layout, write_layout, Normalisation};
-use crate::fast_decoder::{Condition, FastDecoder};
-use crate::model::{Decoder, MvaeConfig};
+use crate::dataset::Normalisation;
+use super::fast_decoder::{Condition, FastDecoder};
+use super::mvae::{Decoder, MvaeConfig};
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
 use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
@@ -28,7 +28,7 @@ impl ModelInfo {
     /// Write the description; tensors are added by the caller.
     pub fn write(&self, w: &mut TensorFileWriter, format: &str) {
         w.meta("format", format).meta_json("config", &self.config);
-        write_layout(w, &self.layout);
+        self.layout.write(w);
         self.skeleton.write(w);
         self.norm.write(w);
     }
@@ -40,7 +40,7 @@ impl ModelInfo {
             return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected one of {formats:?}") });
         }
         let config: MvaeConfig = f.meta_json("config")?;
-        let layout = read_layout(f)?;
+        let layout = PoseLayout::read(f)?;
         if layout.dim() != config.frame_size {
             return Err(FileError::Invalid(format!("config frame_size {} but layout dim {}", config.frame_size, layout.dim())));
         }
@@ -119,18 +119,18 @@ impl MotionModel {
     /// One decoder step for a batch: normalised previous poses `[B, F]` and latents `[B, Z]` →
     /// normalised next poses `[B, F]` and expert blending coefficients `[B, E]`.
     pub fn decode(&self, prev: &Tensor, z: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
-        self.decoder.forward(z, prev)
+        self.decoder.forward(prev, z)
     }
 
     /// [`MotionModel::decode`] on row-major slices, through the hand-written kernel (faster than
     /// candle in wasm, DEVELOPERS.md).
     pub fn decode_slices(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
-        self.kernel.forward(z, cond, batch)
+        self.kernel.forward(cond, z, batch)
     }
 
     /// Only the root velocities of the next poses, `B × 3` in feature units (not normalised).
     pub fn decode_root_velocities(&self, cond: Condition, z: &[f32], batch: usize) -> Vec<f32> {
-        let mut v = self.kernel.root_velocities(z, cond, batch);
+        let mut v = self.kernel.root_velocities(cond, z, batch);
         self.info.norm.denormalise_leading(&mut v, PoseLayout::ROOT_VELOCITY.len());
         v
     }

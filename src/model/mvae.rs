@@ -7,7 +7,7 @@
 //! weight matrices.
 
 use candle_core::{Module, Result, Tensor, D};
-use candle_nn::{Init, VarBuilder};
+use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
 /// Model sizes; defaults are the paper's. Stored in every weights file so a file describes itself.
@@ -28,22 +28,17 @@ impl MvaeConfig {
 }
 
 /// Fully connected layer with the weight stored `[in, out]` (so `x · W`, no transpose).
-/// Initialised like PyTorch's `nn.Linear`: U(-1/√in, 1/√in).
+/// The layers declare names and shapes only; the trainer initialises them (`trainer::train::init_params`).
 #[derive(Clone, Debug)]
 pub struct Dense {
     weight: Tensor,
     bias: Tensor,
 }
 
-fn uniform(fan_in: usize) -> Init {
-    let k = 1.0 / (fan_in as f64).sqrt();
-    Init::Uniform { lo: -k, up: k }
-}
-
 impl Dense {
     pub fn new(in_dim: usize, out_dim: usize, vb: VarBuilder) -> Result<Self> {
-        let weight = vb.get_with_hints((in_dim, out_dim), "weight", uniform(in_dim))?;
-        let bias = vb.get_with_hints(out_dim, "bias", uniform(in_dim))?;
+        let weight = vb.get((in_dim, out_dim), "weight")?;
+        let bias = vb.get(out_dim, "bias")?;
         Ok(Self { weight, bias })
     }
 }
@@ -65,8 +60,8 @@ pub struct ExpertLayer {
 
 impl ExpertLayer {
     pub fn new(in_dim: usize, out_dim: usize, num_experts: usize, vb: VarBuilder) -> Result<Self> {
-        let weight = vb.get_with_hints((in_dim, num_experts, out_dim), "weight", uniform(in_dim))?;
-        let bias = vb.get_with_hints((num_experts, out_dim), "bias", uniform(in_dim))?;
+        let weight = vb.get((in_dim, num_experts, out_dim), "weight")?;
+        let bias = vb.get((num_experts, out_dim), "bias")?;
         Ok(Self { weight, bias, num_experts, out_dim })
     }
 
@@ -160,8 +155,9 @@ impl Decoder {
         Ok((gate, experts))
     }
 
-    /// Blending coefficients `[B, E]` for latent `z` `[B, Z]` and previous pose `[B, F]`.
-    pub fn gate(&self, z: &Tensor, prev: &Tensor) -> Result<Tensor> {
+    /// Blending coefficients `[B, E]` for previous pose `[B, F]` and latent `z` `[B, Z]`.
+    /// (Arguments are condition first everywhere; the network's inputs are `[z, prev]`.)
+    pub fn gate(&self, prev: &Tensor, z: &Tensor) -> Result<Tensor> {
         let x = Tensor::cat(&[z, prev], 1)?;
         let h = self.gate[0].forward(&x)?.elu(1.0)?;
         let h = self.gate[1].forward(&h)?.elu(1.0)?;
@@ -169,8 +165,8 @@ impl Decoder {
     }
 
     /// Next pose `[B, F]` (normalised) and the blending coefficients `[B, E]`.
-    pub fn forward(&self, z: &Tensor, prev: &Tensor) -> Result<(Tensor, Tensor)> {
-        let g = self.gate(z, prev)?;
+    pub fn forward(&self, prev: &Tensor, z: &Tensor) -> Result<(Tensor, Tensor)> {
+        let g = self.gate(prev, z)?;
         let h = self.experts[0].forward(&Tensor::cat(&[z, prev], 1)?, &g)?.elu(1.0)?;
         let h = self.experts[1].forward(&Tensor::cat(&[z, &h], 1)?, &g)?.elu(1.0)?;
         let out = self.experts[2].forward(&Tensor::cat(&[z, &h], 1)?, &g)?;
@@ -201,7 +197,7 @@ impl Mvae {
     pub fn forward(&self, prev: &Tensor, cur: &Tensor, eps: &Tensor) -> Result<MvaeOutput> {
         let (mu, logvar) = self.encoder.forward(prev, cur)?;
         let z = (&mu + (&logvar * 0.5)?.exp()?.mul(eps)?)?;
-        let (prediction, _) = self.decoder.forward(&z, prev)?;
+        let (prediction, _) = self.decoder.forward(prev, &z)?;
         Ok(MvaeOutput { prediction, mu, logvar })
     }
 }

@@ -1,12 +1,12 @@
 //! Random walk cell (paper §4.1): N characters from one start frame, a fresh z ~ N(0, I) per
 //! character per step; root trajectories against the mocap's own, and the expert gating.
 
-use super::view::View;
-use super::{draw, Clips, Model};
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, model_and_clips, Clips, Model};
 use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
-use crate::weights::MotionModel;
+use crate::model::MotionModel;
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
@@ -20,6 +20,12 @@ const TRAIL: usize = 300;
 /// Steps of gating history (5 s at 30 Hz).
 const GATE_HISTORY: usize = 150;
 const GATE_COLOURS: [&str; 8] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"];
+
+/// Characters at the start, and the upper end of the page's slider (app.js sets it from here).
+const COUNT: usize = 8;
+const MAX_COUNT: usize = 16;
+/// The first start frame: a third into the first clip, mid-motion (as [`crate::dataset::Clip::mid_motion`]).
+const START_AT: f32 = 1.0 / 3.0;
 
 #[wasm_bindgen]
 pub struct RandomWalkCell {
@@ -41,16 +47,14 @@ pub struct RandomWalkCell {
 impl RandomWalkCell {
     #[wasm_bindgen(constructor)]
     pub fn new(model: &Model, clips: &Clips, seed: u32) -> Result<RandomWalkCell, JsError> {
-        if model.0.info.layout != clips.0.layout {
-            return Err(JsError::new("the clips and the model have different pose layouts"));
-        }
-        let chars = Characters::new(&model.0, &[clips.0.frame(0)], vec![Root::default()]);
+        let (model, clips) = model_and_clips(model, clips)?;
+        let chars = Characters::new(&model, &[clips.frame(0)], vec![Root::default()]);
         let mut c = RandomWalkCell {
-            model: model.0.clone(),
-            clips: clips.0.clone(),
+            model,
+            clips,
             chars,
             rng: SmallRng::seed_from_u64(seed as u64),
-            count: 8,
+            count: COUNT,
             start: 0,
             trails: Vec::new(),
             mocap: Vec::new(),
@@ -59,7 +63,7 @@ impl RandomWalkCell {
             view: View::default(),
             steps: 0,
         };
-        c.set_start(0, 0.33);
+        c.set_start(0, START_AT);
         Ok(c)
     }
 
@@ -82,8 +86,21 @@ impl RandomWalkCell {
     }
 
     pub fn set_count(&mut self, n: usize) {
-        self.count = n.clamp(1, 16);
+        self.count = n.clamp(1, MAX_COUNT);
         self.reset()
+    }
+
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    pub fn max_count() -> usize {
+        MAX_COUNT
+    }
+
+    /// Where in the first clip the walk starts at first, as a fraction of its length.
+    pub fn first_start_at() -> f32 {
+        START_AT
     }
 
     pub fn reset(&mut self) {
@@ -115,22 +132,6 @@ impl RandomWalkCell {
             }
         }
         self.steps += 1;
-    }
-
-    pub fn steps(&self) -> f64 {
-        self.steps as f64
-    }
-
-    pub fn set_follow(&mut self, on: bool) {
-        self.view.follow = on;
-    }
-
-    pub fn orbit(&mut self, dx: f32, dy: f32) {
-        self.view.camera.orbit(dx, dy);
-    }
-
-    pub fn zoom(&mut self, steps: f32) {
-        self.view.camera.zoom(steps);
     }
 
     /// 3D view of all characters; the camera follows the selected one.
@@ -168,3 +169,5 @@ impl RandomWalkCell {
         draw::time_series(ctx, width, height, &series, &GATE_COLOURS, &format!("expert weights, character {}, last 5 s", self.selected + 1));
     }
 }
+
+cell_view_methods!(RandomWalkCell);

@@ -1,8 +1,8 @@
 //! Clip playback: the mocap clips exported with the page, replayed by integrating their root
 //! velocities exactly as a model's predictions are.
 
-use super::view::View;
-use super::{draw, Clips};
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, Clips};
 use crate::character::Root;
 use crate::dataset::Dataset;
 use glam::Vec2;
@@ -18,14 +18,14 @@ pub struct ClipPlayer {
     root: Root,
     trail: Vec<Vec2>,
     view: View,
-    frames_played: u64,
+    steps: u64,
 }
 
 #[wasm_bindgen]
 impl ClipPlayer {
     #[wasm_bindgen(constructor)]
     pub fn new(clips: &Clips) -> ClipPlayer {
-        let mut p = ClipPlayer { data: clips.0.clone(), clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), view: View::default(), frames_played: 0 };
+        let mut p = ClipPlayer { data: clips.0.clone(), clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), view: View::default(), steps: 0 };
         p.set_clip(0);
         p
     }
@@ -46,23 +46,7 @@ impl ClipPlayer {
         }
         self.root.integrate(self.data.frame(self.frame));
         self.trail.push(self.root.position);
-        self.frames_played += 1;
-    }
-
-    pub fn frames_played(&self) -> f64 {
-        self.frames_played as f64
-    }
-
-    pub fn set_follow(&mut self, on: bool) {
-        self.view.follow = on;
-    }
-
-    pub fn orbit(&mut self, dx: f32, dy: f32) {
-        self.view.camera.orbit(dx, dy);
-    }
-
-    pub fn zoom(&mut self, steps: f32) {
-        self.view.camera.zoom(steps);
+        self.steps += 1;
     }
 
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
@@ -74,3 +58,5 @@ impl ClipPlayer {
         draw::skeleton(ctx, &proj, &self.data.skeleton, &joints, 0);
     }
 }
+
+cell_view_methods!(ClipPlayer);

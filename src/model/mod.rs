@@ -1,0 +1,15 @@
+//! The network and its two inference forms.
+//!
+//! - [`mvae`]: the Motion VAE in candle (encoder, mixture-of-experts decoder, losses), used for
+//!   training and as the reference definition of names, shapes and maths;
+//! - [`fast_decoder`]: the same decoder on plain `f32` slices with a SIMD kernel, what the page
+//!   and the controllers run;
+//! - [`motion_model`]: the weights file and the loaded model that holds both decoders.
+
+pub mod fast_decoder;
+pub mod motion_model;
+pub mod mvae;
+
+pub use fast_decoder::{Condition, FastDecoder};
+pub use motion_model::{ModelInfo, MotionModel};
+pub use mvae::{losses, Decoder, Encoder, Mvae, MvaeConfig};

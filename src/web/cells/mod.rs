@@ -1,0 +1,6 @@
+//! The page's notebook cells, one per file: each owns its characters and view, steps when the
+//! page's clock says so and draws into its canvas (`web/app.js` wires them to the page).
+
+pub mod mocap_player;
+pub mod mpc_target;
+pub mod random_walk;

@@ -1,0 +1,82 @@
+//! Throughput benchmarks that print numbers (docs/benchmarks.md): the native decoder and MPC, and
+//! the MVAE training step.
+
+use crate::train::{default_shards, TrainConfig, Trainer};
+use anyhow::{Context, Result};
+use mvae::dataset::Dataset;
+use mvae::model::MvaeConfig;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Command-line arguments of `trainer bench-decoder`.
+#[derive(clap::Args)]
+pub struct BenchDecoderArgs {
+    #[arg(long, default_value = "assets/mvae.safetensors")]
+    pub model: PathBuf,
+    #[arg(long, default_value = "assets/clips.safetensors")]
+    pub clips: PathBuf,
+}
+
+/// `trainer bench-decoder`.
+pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
+    let BenchDecoderArgs { model, clips } = args;
+    let m = mvae::model::MotionModel::from_bytes(&std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?)?;
+    let clips = Dataset::load(&clips).map_err(anyhow::Error::msg)?;
+    for batch in [1usize, 200] {
+        let iters = if batch == 1 { 4000 } else { 100 };
+        let prev = candle_core::Tensor::zeros((batch, m.frame_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
+        let z = candle_core::Tensor::zeros((batch, m.latent_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
+        let t = Instant::now();
+        for _ in 0..iters {
+            m.decode(&prev, &z)?;
+        }
+        println!("native decoder (candle) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
+        let (prev, z) = (vec![0.0; batch * m.frame_size()], vec![0.0; batch * m.latent_size()]);
+        let t = Instant::now();
+        for _ in 0..iters {
+            m.decode_slices(mvae::model::Condition::Rows(&prev), &z, batch);
+        }
+        println!("native decoder (kernel) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
+    }
+    let mut chars = mvae::controller::Characters::new(&m, &[clips.frame(0)], vec![Default::default()]);
+    let task = mvae::task::Target::default();
+    let mut rng = <rand::rngs::SmallRng as rand::SeedableRng>::seed_from_u64(1);
+    let t = Instant::now();
+    let mut steps = 0;
+    while t.elapsed().as_secs_f32() < 3.0 {
+        mvae::controller::mpc::control_step(&m, &mut chars, &task, 200, 4, &mut rng)?;
+        steps += 1;
+    }
+    println!("native MPC N=200 H=4 (kernel): {:.1} control steps/s", steps as f64 / t.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// Command-line arguments of `trainer bench-train`.
+#[derive(clap::Args)]
+pub struct BenchTrainArgs {
+    #[arg(long)]
+    pub dataset: PathBuf,
+    #[arg(long, default_value = "64,256", value_delimiter = ',')]
+    pub batch_sizes: Vec<usize>,
+    /// Mini-batches (rollouts of 8 steps) timed per batch size.
+    #[arg(long, default_value_t = 20)]
+    pub batches: usize,
+}
+
+/// `trainer bench-train`: a warm-up epoch, then the timed one and a per-step profile.
+pub fn train(args: BenchTrainArgs) -> Result<()> {
+    let BenchTrainArgs { dataset, batch_sizes, batches } = args;
+    let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+    for b in batch_sizes {
+        let cfg = |n: usize| TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * n), shards: default_shards(b), ..TrainConfig::default() };
+        Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg(2))?.run_epoch(|_, _, _, _| {})?;
+        let mut t = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg(batches))?;
+        let s = t.run_epoch(|_, _, _, _| {})?;
+        let [fb, a] = t.profile_step(10)?;
+        println!(
+            "batch {b:>4}: {:>8.0} frames/s ({} rollouts of {} steps, {} shards); per step: forward+backward {fb:.2} ms, adam {a:.2} ms",
+            s.frames_per_s, batches, t.cfg.rollout, t.cfg.shards
+        );
+    }
+    Ok(())
+}
