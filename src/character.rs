@@ -29,6 +29,12 @@ impl Root {
         Vec2::new(c * v.x + s * v.y, -s * v.x + c * v.y)
     }
 
+    /// The inverse of [`Root::local_to_world_2d`].
+    pub fn world_to_local_2d(&self, v: Vec2) -> Vec2 {
+        let (s, c) = self.heading.sin_cos();
+        Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+    }
+
     /// World positions of all joints of `pose` for this root.
     pub fn world_joints(&self, layout: &PoseLayout, pose: &[f32]) -> Vec<Vec3> {
         let rot = Quat::from_rotation_y(self.heading);

@@ -10,6 +10,7 @@ pub mod character;
 pub mod controller;
 pub mod task;
 pub mod dataset;
+pub mod env;
 pub mod model;
 pub mod pose;
 pub mod render;

@@ -174,3 +174,9 @@ mod tests {
         }
     }
 }
+
+/// FNV-1a (64 bit): stable across Rust versions and machines, unlike `DefaultHasher`; names files
+/// and data in metadata (a policy's decoder, a checkpoint's dataset).
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+}

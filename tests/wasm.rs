@@ -110,6 +110,16 @@ fn mpc_gets_closer_to_a_target_than_random_walks() {
 }
 
 #[wasm_bindgen_test]
+fn policy_matches_native_on_fixed_weights() {
+    let (bytes, obs) = reference_policy();
+    let p = mvae::controller::policy::Policy::from_bytes(&bytes).unwrap();
+    let file = TensorFile::from_bytes(include_bytes!("fixtures/policy_reference.safetensors")).unwrap();
+    let worst = max_abs_diff(&p.act(&obs, POLICY_BATCH).unwrap(), &file.f32("actions").unwrap().data)
+        .max(max_abs_diff(&p.value(&obs, POLICY_BATCH).unwrap(), &file.f32("values").unwrap().data));
+    assert!(worst < 1e-5, "wasm policy differs from native by {worst}");
+}
+
+#[wasm_bindgen_test]
 fn bad_weights_are_errors() {
     assert!(MotionModel::from_bytes(&MODEL[..MODEL.len() / 2]).is_err());
     assert!(MotionModel::from_bytes(b"not a model").is_err());

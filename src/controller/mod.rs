@@ -3,6 +3,7 @@
 //! root in the world.
 
 pub mod mpc;
+pub mod policy;
 
 use crate::character::Root;
 use crate::model::Condition;
@@ -46,6 +47,16 @@ impl Characters {
 
     pub fn pose(&self, i: usize) -> &[f32] {
         &self.poses[i * self.frame_size..(i + 1) * self.frame_size]
+    }
+
+    /// Put character `i` at `root` in `pose` (feature units), as after a reset.
+    pub fn place(&mut self, model: &MotionModel, i: usize, pose: &[f32], root: Root) {
+        let f = self.frame_size;
+        self.poses[i * f..(i + 1) * f].copy_from_slice(pose);
+        let cond = &mut self.cond[i * f..(i + 1) * f];
+        cond.copy_from_slice(pose);
+        model.info.norm.normalise(cond);
+        self.roots[i] = root;
     }
 
     /// Advance every character by one decoder step with latents `z` (`B × Z`, row major).

@@ -91,7 +91,7 @@ pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, n:
         for (i, (r, v)) in roots.iter_mut().zip(velocities.chunks_exact(rv)).enumerate() {
             let before = *r;
             r.integrate(v);
-            scores[i] += task.reward(&before, r);
+            scores[i] += task.mpc_score(&before, r);
             paths[i * (horizon + 1) + h + 1] = r.position;
         }
         if h == 0 {

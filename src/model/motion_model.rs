@@ -6,7 +6,7 @@ use super::fast_decoder::{Condition, FastDecoder};
 use super::mvae::{Decoder, MvaeConfig};
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
-use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
+use crate::tensor_file::{fnv1a, FileError, Result, TensorFile, TensorFileWriter};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
 use std::collections::HashMap;
@@ -72,6 +72,8 @@ pub struct MotionModel {
     kernel: FastDecoder,
     /// How the model was trained (the trainer's record, JSON), when the file says.
     pub training: Option<serde_json::Value>,
+    /// FNV-1a of the file: what a policy trained on this decoder records (16 hex digits).
+    pub file_hash: String,
 }
 
 impl MotionModel {
@@ -85,7 +87,7 @@ impl MotionModel {
         let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
         let kernel = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
         let training = f.meta("training").ok().and_then(|t| serde_json::from_str(t).ok());
-        Ok(Self { info, decoder, kernel, training })
+        Ok(Self { info, decoder, kernel, training, file_hash: format!("{:016x}", fnv1a(bytes.iter().copied())) })
     }
 
     /// One line on how the model was trained, from its record (empty when the file has none).

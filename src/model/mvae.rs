@@ -28,7 +28,7 @@ impl MvaeConfig {
 }
 
 /// Fully connected layer with the weight stored `[in, out]` (so `x · W`, no transpose).
-/// The layers declare names and shapes only; the trainer initialises them (`trainer::train::init_params`).
+/// The layers declare names and shapes only; the trainer initialises them.
 #[derive(Clone, Debug)]
 pub struct Dense {
     weight: Tensor,

@@ -45,3 +45,40 @@ pub fn assert_shortcuts_match(model: &MotionModel, clips: &Dataset) {
         assert!(d < 1e-5, "root velocities ({cond:?}) differ from the full decoder by {d}");
     }
 }
+
+/// Observations per batch of the reference policy.
+pub const POLICY_BATCH: usize = 3;
+
+/// A small policy file with weights from a fixed formula, and observations for it.
+pub fn reference_policy() -> (Vec<u8>, Vec<f32>) {
+    use mvae::controller::policy::{PolicyConfig, PolicyInfo};
+    use mvae::tensor_file::TensorFileWriter;
+    let cfg = PolicyConfig { observation: 10, action: 4, hidden: vec![16, 16] };
+    let info = PolicyInfo { config: cfg.clone(), task: "target".into(), pose: 8, decoder: "0".into() };
+    let mut w = TensorFileWriter::default();
+    info.write(&mut w);
+    let mut k = 0.0f32;
+    let mut fill = |n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                k += 1.0;
+                (k * 0.618).sin() * 0.4
+            })
+            .collect()
+    };
+    for (net, out) in [("actor", cfg.action), ("critic", 1)] {
+        for (i, (a, b)) in cfg.layer_sizes(out).into_iter().enumerate() {
+            w.f32(&format!("{net}.{i}.weight"), &[a, b], &fill(a * b)).f32(&format!("{net}.{i}.bias"), &[b], &fill(b));
+        }
+    }
+    w.f32("log_std", &[cfg.action], &fill(cfg.action));
+    let obs = (0..POLICY_BATCH * cfg.observation).map(|i| (i as f32 * 0.37).cos()).collect();
+    (w.to_bytes(), obs)
+}
+
+/// The fixture: the reference policy's outputs.
+pub fn reference_file(actions: &[f32], values: &[f32]) -> Vec<u8> {
+    let mut w = mvae::tensor_file::TensorFileWriter::default();
+    w.f32("actions", &[actions.len()], actions).f32("values", &[values.len()], values);
+    w.to_bytes()
+}

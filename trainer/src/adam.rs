@@ -27,8 +27,9 @@ impl Adam {
         Self { m: vec![0.0; num_params], v: vec![0.0; num_params], beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
     }
 
-    /// One update of `params` with learning rate `lr` and the gradient `Σ grads[k]`.
-    pub fn step(&mut self, params: &mut [f32], grads: &[&[f32]], lr: f32) {
+    /// One update of `params` with learning rate `lr` and the gradient `scale · Σ grads[k]`
+    /// (`scale` clips a gradient's norm without another pass over it).
+    pub fn step(&mut self, params: &mut [f32], grads: &[&[f32]], lr: f32, scale: f32) {
         assert!(params.len() == self.m.len() && grads.iter().all(|g| g.len() == params.len()), "adam: sizes");
         self.step += 1;
         let t = self.step as i32;
@@ -45,6 +46,9 @@ impl Adam {
                     g.copy_from_slice(&grads[0][at..at + p.len()]);
                     for part in &grads[1..] {
                         g.iter_mut().zip(&part[at..at + p.len()]).for_each(|(g, x)| *g += x);
+                    }
+                    if scale != 1.0 {
+                        g.iter_mut().for_each(|g| *g *= scale);
                     }
                     for (((p, m), v), g) in p.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g.iter()) {
                         *m = b1 * *m + (1.0 - b1) * g;
@@ -68,7 +72,7 @@ mod tests {
         for _ in 0..2000 {
             // Gradient of Σ x² in two parts that must be added.
             let g = x.clone();
-            opt.step(&mut x, &[&g, &g], 0.01);
+            opt.step(&mut x, &[&g, &g], 0.01, 1.0);
         }
         assert!(x.iter().all(|a| a.abs() < 1e-2), "{x:?}");
     }
@@ -78,7 +82,7 @@ mod tests {
         let mut x = vec![1.0f32; 70_000];
         let g = vec![0.5f32; 70_000];
         let mut opt = Adam::new(x.len());
-        opt.step(&mut x, &[&g], 0.1);
+        opt.step(&mut x, &[&g], 0.1, 1.0);
         // First step: m̂ = g, v̂ = g², so the update is lr · g / (|g| + eps) = lr.
         assert!(x.iter().all(|v| (v - 0.9).abs() < 1e-6), "{}", x[69_999]);
         assert_eq!(opt.step, 1);

@@ -80,3 +80,47 @@ pub fn train(args: BenchTrainArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// Command-line arguments of `trainer bench-policy`.
+#[derive(clap::Args)]
+pub struct BenchPolicyArgs {
+    #[arg(long, default_value = "assets/mvae.safetensors")]
+    pub mvae: PathBuf,
+    /// Start poses.
+    #[arg(long, default_value = "assets/clips.safetensors")]
+    pub dataset: PathBuf,
+    /// PPO updates timed (the paper's settings: 100 characters × 1200 frames, 10 epochs of 1000).
+    #[arg(long, default_value_t = 2)]
+    pub updates: usize,
+}
+
+/// `trainer bench-policy`: collection (env frames/s), the update (samples/s over its epochs) and
+/// end to end, on the Target task with the paper's PPO settings.
+pub fn policy(args: BenchPolicyArgs) -> Result<()> {
+    use crate::ppo::{Ppo, PpoConfig};
+    use mvae::controller::policy::PolicyConfig;
+    use mvae::env::Envs;
+    use mvae::task::Target;
+    let model = mvae::model::MotionModel::from_bytes(&std::fs::read(&args.mvae).with_context(|| format!("reading {}", args.mvae.display()))?)?;
+    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
+    let policy = PolicyConfig::paper(Envs::<Target>::observation_size(&model), model.latent_size());
+    let mut ppo = Ppo::new(policy, PpoConfig::default())?;
+    for _ in 0..args.updates {
+        let t = Instant::now();
+        let r = ppo.collect(&model, &data, &Target::default());
+        let collect = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        ppo.optimise(&r);
+        let update = t.elapsed().as_secs_f64();
+        ppo.update += 1;
+        let n = r.rows as f64;
+        println!(
+            "collection {:>6.0} env frames/s ({collect:.1} s), update {:>7.0} samples/s over {} epochs ({update:.1} s), end to end {:>6.0} frames/s",
+            n / collect,
+            n * ppo.cfg.epochs as f64 / update,
+            ppo.cfg.epochs,
+            n / (collect + update)
+        );
+    }
+    Ok(())
+}

@@ -33,7 +33,7 @@ pub const RUNNING_SPEED: f32 = 2.0;
 /// A walk has diverged when its pose is non-finite, its mean bone-length error exceeds this
 /// (metres), or a joint is farther than [`DIVERGED_JOINT_DISTANCE`] from the root.
 pub const DIVERGED_BONE_ERROR: f32 = 0.10;
-pub const DIVERGED_JOINT_DISTANCE: f32 = 3.0;
+pub use mvae::env::MAX_JOINT_DISTANCE as DIVERGED_JOINT_DISTANCE;
 /// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding).
 const SPEED_BIN: f32 = 0.25;
 
@@ -293,8 +293,26 @@ fn summary(m: &Measures, calibrated: f32, floor: &[Option<f32>]) -> Value {
 }
 
 /// Stance toe height: median height of foot joints while they are nearly still (< 5 mm/frame).
-fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
+/// The feet's median height while nearly still (less than 5 mm per frame) in the mocap: the height
+/// skate is measured from.
+pub fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
     let mut hs = Vec::new();
+    for_each_mocap_step(d, |p, j| {
+        for &f in feet {
+            if Vec2::new(j[f].x - p[f].x, j[f].z - p[f].z).length() < 0.005 {
+                hs.push(j[f].y);
+            }
+        }
+    });
+    if hs.is_empty() {
+        return 0.0;
+    }
+    hs.sort_by(f32::total_cmp);
+    hs[hs.len() / 2]
+}
+
+/// Call `f(previous, current)` with the world joints of every pair of consecutive mocap frames.
+fn for_each_mocap_step(d: &Dataset, mut f: impl FnMut(&[Vec3], &[Vec3])) {
     for c in &d.clips {
         let mut root = Root::default();
         let mut prev: Option<Vec<Vec3>> = None;
@@ -302,20 +320,20 @@ fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
             root.integrate(d.frame(i));
             let j = root.world_joints(&d.layout, d.frame(i));
             if let Some(p) = &prev {
-                for &f in feet {
-                    if Vec2::new(j[f].x - p[f].x, j[f].z - p[f].z).length() < 0.005 {
-                        hs.push(j[f].y);
-                    }
-                }
+                f(p, &j);
             }
             prev = Some(j);
         }
     }
-    if hs.is_empty() {
-        return 0.0;
-    }
-    hs.sort_by(f32::total_cmp);
-    hs[hs.len() / 2]
+}
+
+/// The mocap's own foot skate (cm per foot and frame) at threshold `h_max`.
+pub fn mocap_skate_cm(d: &Dataset, h_max: f32) -> f64 {
+    let feet = foot_joints(&d.skeleton);
+    let stance = stance_height(d, &feet);
+    let mut steps = Vec::new();
+    for_each_mocap_step(d, |p, j| steps.extend(feet.iter().map(|&f| FootStep::new(p[f], j[f], stance))));
+    mean_skate_cm(&steps, h_max)
 }
 
 /// Start frames spread over all non-empty clips: clip `k·C/n`, a third of the way in.

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use trainer::{bench, eval, export, import, train};
+use trainer::{bench, eval, eval_policy, export, import, train, train_policy};
 
 #[derive(Parser)]
 #[command(name = "trainer", about = "Motion VAE trainer: import BVH, train and evaluate models for the playground")]
@@ -17,6 +17,10 @@ enum Command {
     Import(import::ImportArgs),
     /// Train the MVAE (β-VAE with scheduled sampling). Writes a checkpoint every epoch.
     TrainMvae(train::TrainMvaeArgs),
+    /// Train a task policy with PPO on a frozen decoder (paper §5). Writes a checkpoint every update.
+    TrainPolicy(train_policy::TrainPolicyArgs),
+    /// Evaluate a policy's mean actions against the paper's measures (and the MPC, for Target).
+    EvalPolicy(eval_policy::EvalPolicyArgs),
     /// Evaluate a model with random walks against the mocap (foot skate, bone error, divergence, ...).
     EvalMvae(eval::EvalMvaeArgs),
     /// Write the page's decoder file from a training checkpoint.
@@ -25,6 +29,8 @@ enum Command {
     ExportClips(export::ExportClipsArgs),
     /// Print native decoder calls/s (batch 1 and 200) and MPC control steps/s (N = 200, H = 4).
     BenchDecoder(bench::BenchDecoderArgs),
+    /// Print PPO throughput: collection, update and end to end (Target, the paper's settings).
+    BenchPolicy(bench::BenchPolicyArgs),
     /// Print training throughput (frame-steps of the rollout per second) for some batch sizes.
     BenchTrain(bench::BenchTrainArgs),
 }
@@ -33,10 +39,13 @@ fn main() -> Result<()> {
     match Cli::parse().command {
         Command::Import(a) => import::run(a),
         Command::TrainMvae(a) => train::run(a),
+        Command::TrainPolicy(a) => train_policy::run(a),
+        Command::EvalPolicy(a) => eval_policy::run_command(a),
         Command::EvalMvae(a) => eval::run(a),
         Command::ExportModel(a) => export::model(a),
         Command::ExportClips(a) => export::clips(a),
         Command::BenchDecoder(a) => bench::decoder(a),
         Command::BenchTrain(a) => bench::train(a),
+        Command::BenchPolicy(a) => bench::policy(a),
     }
 }

@@ -13,6 +13,7 @@ use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use mvae::dataset::Dataset;
+use mvae::tensor_file::fnv1a;
 use mvae::model::{Mvae, MvaeConfig};
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use mvae::model::motion_model::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
@@ -57,12 +58,7 @@ pub fn held_out(clip: &mvae::dataset::Clip, every: usize) -> bool {
     every > 0 && fnv1a(source.bytes()) % every as u64 == 0
 }
 
-/// FNV-1a (64 bit): stable across Rust versions and machines, unlike `DefaultHasher`.
-fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
-}
-
-fn cores() -> usize {
+pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
@@ -291,7 +287,7 @@ impl Trainer {
     pub fn apply_gradients(&mut self, lr: f32) {
         let grads: Vec<&[f32]> = self.shards.iter().map(|s| s.grad.as_slice()).collect();
         let (opt, params) = (&mut self.opt, &mut self.params);
-        self.pool.install(|| opt.step(params, &grads, lr));
+        self.pool.install(|| opt.step(params, &grads, lr, 1.0));
     }
 
     /// The predictions of the last [`Trainer::compute_gradients`], `[B, F]`.

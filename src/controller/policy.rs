@@ -1,0 +1,163 @@
+//! Learned control (paper §5): a policy network maps the observation (pose + task features,
+//! [`crate::env`]) to an action `a = tanh(MLP(obs)) ∈ [−1, 1]^Z`, the latent `z = 4a`; a critic of
+//! the same shape estimates the return. Training samples around the mean with a learned,
+//! state-independent standard deviation; the page and the evaluation act with the mean.
+//!
+//! This is the definition of names and shapes; the trainer's written-out backward pass
+//! (`trainer/src/mlp.rs`) is tested against it.
+
+use crate::model::mvae::Dense;
+use crate::model::MotionModel;
+use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
+use candle_core::{DType, Device, Module, Tensor};
+use candle_nn::VarBuilder;
+use serde::{Deserialize, Serialize};
+
+pub const FORMAT: &str = "mvae-policy/1";
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyConfig {
+    /// Observation width: the pose, then the task's features.
+    pub observation: usize,
+    /// Action width: the MVAE's latent size.
+    pub action: usize,
+    /// Hidden layer widths (ReLU), the same for the actor and the critic.
+    pub hidden: Vec<usize>,
+}
+
+impl PolicyConfig {
+    /// The paper's networks: two hidden layers of 256 ReLU units (the authors' code has three).
+    pub fn paper(observation: usize, action: usize) -> Self {
+        Self { observation, action, hidden: vec![256, 256] }
+    }
+
+    /// Input and output width of each layer of a net with `out` outputs.
+    pub fn layer_sizes(&self, out: usize) -> Vec<(usize, usize)> {
+        let widths: Vec<usize> = std::iter::once(self.observation).chain(self.hidden.iter().copied()).chain([out]).collect();
+        widths.windows(2).map(|w| (w[0], w[1])).collect()
+    }
+}
+
+/// Actor and critic (separate trunks) and the log standard deviation of the actions.
+pub struct ActorCritic {
+    actor: Vec<Dense>,
+    critic: Vec<Dense>,
+    pub log_std: Tensor,
+}
+
+fn mlp(sizes: &[(usize, usize)], vb: VarBuilder) -> candle_core::Result<Vec<Dense>> {
+    sizes.iter().enumerate().map(|(i, &(a, b))| Dense::new(a, b, vb.pp(i.to_string()))).collect()
+}
+
+/// ReLU between layers, none after the last.
+fn run(layers: &[Dense], x: &Tensor) -> candle_core::Result<Tensor> {
+    let mut h = x.clone();
+    for (i, l) in layers.iter().enumerate() {
+        h = l.forward(&h)?;
+        if i + 1 < layers.len() {
+            h = h.relu()?;
+        }
+    }
+    Ok(h)
+}
+
+impl ActorCritic {
+    /// Parameters `actor.{i}.{weight,bias}`, `critic.{i}.…` and `log_std`.
+    pub fn new(cfg: &PolicyConfig, vb: VarBuilder) -> candle_core::Result<Self> {
+        Ok(Self {
+            actor: mlp(&cfg.layer_sizes(cfg.action), vb.pp("actor"))?,
+            critic: mlp(&cfg.layer_sizes(1), vb.pp("critic"))?,
+            log_std: vb.get(cfg.action, "log_std")?,
+        })
+    }
+
+    /// The mean action `[B, A]` for observations `[B, O]`.
+    pub fn action_mean(&self, obs: &Tensor) -> candle_core::Result<Tensor> {
+        run(&self.actor, obs)?.tanh()
+    }
+
+    /// The critic's value `[B]`.
+    pub fn value(&self, obs: &Tensor) -> candle_core::Result<Tensor> {
+        run(&self.critic, obs)?.squeeze(1)
+    }
+}
+
+/// What a policy was trained for: checked against the task and decoder it is used with.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyInfo {
+    pub config: PolicyConfig,
+    /// The task's name (`crate::task::Task::NAME`).
+    pub task: String,
+    /// The pose width at the front of the observation; the task's features follow.
+    pub pose: usize,
+    /// [`MotionModel::file_hash`] of the decoder it was trained with.
+    pub decoder: String,
+}
+
+impl PolicyInfo {
+    pub fn write(&self, w: &mut TensorFileWriter) {
+        w.meta("format", FORMAT).meta_json("policy", self);
+    }
+
+    pub fn read(f: &TensorFile) -> Result<Self> {
+        let got = f.meta("format")?;
+        if got != FORMAT {
+            return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected `{FORMAT}` (a policy file)") });
+        }
+        f.meta_json("policy")
+    }
+
+    /// An error unless this policy was trained for `task` on `model`.
+    pub fn check(&self, task: &str, model: &MotionModel) -> Result<()> {
+        if self.task != task {
+            return Err(FileError::Invalid(format!("the policy was trained for the {} task, not {task}", self.task)));
+        }
+        if self.decoder != model.file_hash {
+            return Err(FileError::Invalid(format!("the policy was trained with decoder {}, this model is {}", self.decoder, model.file_hash)));
+        }
+        if self.pose != model.frame_size() || self.config.action != model.latent_size() {
+            return Err(FileError::Invalid("the policy's pose or action size does not match the model".into()));
+        }
+        Ok(())
+    }
+}
+
+/// A trained policy file (docs/formats.md).
+pub struct Policy {
+    pub info: PolicyInfo,
+    pub net: ActorCritic,
+    /// How it was trained (the trainer's record, JSON), when the file says.
+    pub training: Option<serde_json::Value>,
+}
+
+impl Policy {
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        let f = TensorFile::from_bytes(bytes)?;
+        let info = PolicyInfo::read(&f)?;
+        let device = Device::Cpu;
+        let tensors = f
+            .f32s
+            .iter()
+            .map(|(n, a)| Tensor::from_slice(&a.data, a.shape.as_slice(), &device).map(|t| (n.clone(), t)))
+            .collect::<candle_core::Result<_>>()
+            .map_err(|e| FileError::Invalid(e.to_string()))?;
+        let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
+        let net = ActorCritic::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("policy weights: {e}")))?;
+        let training = f.meta("training").ok().and_then(|t| serde_json::from_str(t).ok());
+        Ok(Self { info, net, training })
+    }
+
+    fn tensor(&self, obs: &[f32], batch: usize) -> candle_core::Result<Tensor> {
+        Tensor::from_slice(obs, (batch, self.info.config.observation), &Device::Cpu)
+    }
+
+    /// Mean actions `B × A` for observations `B × O` (row major).
+    pub fn act(&self, obs: &[f32], batch: usize) -> candle_core::Result<Vec<f32>> {
+        self.net.action_mean(&self.tensor(obs, batch)?)?.flatten_all()?.to_vec1()
+    }
+
+    /// The critic's values for observations `B × O`.
+    pub fn value(&self, obs: &[f32], batch: usize) -> candle_core::Result<Vec<f32>> {
+        self.net.value(&self.tensor(obs, batch)?)?.to_vec1()
+    }
+}

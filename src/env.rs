@@ -1,0 +1,115 @@
+//! Episodes of a task for a batch of characters (paper §5): the MVAE decoder is the world's
+//! dynamics and a controller's action `a ∈ [−1, 1]^Z` is the latent `z = 4a`. One decoder call
+//! steps every character. PPO training and the page's policy cells run the same code.
+
+use crate::character::Root;
+use crate::controller::Characters;
+use crate::dataset::Dataset;
+use crate::model::MotionModel;
+use crate::task::Task;
+use glam::Vec2;
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+
+/// z = ACTION_SCALE · a (the authors' `action_scale`): actions within ±1 reach ±4 σ of the prior.
+pub const ACTION_SCALE: f32 = 4.0;
+/// Frames per episode (the authors' code; the paper says "typically 1000").
+pub const EPISODE_FRAMES: usize = 1200;
+/// A pose with a joint farther than this from the root (m) has diverged (as `trainer eval-mvae`).
+pub const MAX_JOINT_DISTANCE: f32 = 3.0;
+
+pub struct Envs<T: Task> {
+    pub chars: Characters,
+    pub tasks: Vec<T>,
+    /// Characters reset because their pose stopped being finite (each such step ends an episode).
+    pub diverged: usize,
+    rng: SmallRng,
+}
+
+/// What one step gave each character.
+#[derive(Clone, Debug, Default)]
+pub struct Step {
+    pub rewards: Vec<f32>,
+    /// The character's pose diverged (not finite, a joint more than [`MAX_JOINT_DISTANCE`] from
+    /// the root, or a reward that is not finite): the episode ended (a true terminal) and it was reset.
+    pub diverged: Vec<bool>,
+}
+
+impl<T: Task> Envs<T> {
+    /// `n` characters doing copies of `task`, each starting as [`Envs::reset`] says.
+    pub fn new(model: &MotionModel, data: &Dataset, task: T, n: usize, seed: u64) -> Self {
+        let pose = data.frame(0);
+        let chars = Characters::new(model, &vec![pose; n], vec![Root::default(); n]);
+        let mut e = Self { chars, tasks: vec![task; n], diverged: 0, rng: SmallRng::seed_from_u64(seed) };
+        e.reset_all(model, data);
+        e
+    }
+
+    pub fn len(&self) -> usize {
+        self.tasks.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.tasks.is_empty()
+    }
+
+    /// Observation width: the pose, then the task's features.
+    pub fn observation_size(model: &MotionModel) -> usize {
+        model.frame_size() + T::FEATURES
+    }
+
+    /// A new episode for character `i`: a random mocap frame of any clip (mirrors included) at the
+    /// origin with a random facing (paper §5; the authors' code starts from one fixed pose).
+    pub fn reset(&mut self, model: &MotionModel, data: &Dataset, i: usize) {
+        let frame = self.rng.random_range(0..data.num_frames());
+        let root = Root::new(Vec2::ZERO, self.rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
+        self.chars.place(model, i, data.frame(frame), root);
+        self.tasks[i].reset(&root, &mut self.rng);
+    }
+
+    pub fn reset_all(&mut self, model: &MotionModel, data: &Dataset) {
+        for i in 0..self.len() {
+            self.reset(model, data, i);
+        }
+    }
+
+    /// Every character's observation, `n × observation_size` row major: the raw pose (feature
+    /// units, not normalised, as in the authors' code) and the task's root-space features.
+    pub fn observe(&self, out: &mut Vec<f32>) {
+        let f = self.chars.pose(0).len();
+        out.clear();
+        for (i, t) in self.tasks.iter().enumerate() {
+            out.extend_from_slice(self.chars.pose(i));
+            let at = out.len();
+            out.resize(at + T::FEATURES, 0.0);
+            t.observe(&self.chars.roots[i], &mut out[at..]);
+        }
+        debug_assert_eq!(out.len(), self.len() * (f + T::FEATURES));
+    }
+
+    /// Apply `actions` (`n × Z`, clamped to ±1, scaled to z) for one frame and score it.
+    pub fn step(&mut self, model: &MotionModel, data: &Dataset, actions: &[f32]) -> Step {
+        let z: Vec<f32> = actions.iter().map(|a| a.clamp(-1.0, 1.0) * ACTION_SCALE).collect();
+        let before = self.chars.roots.clone();
+        self.chars.step(model, &z);
+        let mut s = Step { rewards: vec![0.0; self.len()], diverged: vec![false; self.len()] };
+        let layout = model.info.layout;
+        for i in 0..self.len() {
+            let pose = self.chars.pose(i);
+            let far = (0..layout.joints).any(|j| !(layout.position(pose, j).length() <= MAX_JOINT_DISTANCE));
+            let reward = if far || !pose.iter().all(|v| v.is_finite()) || !self.chars.roots[i].position.is_finite() {
+                f32::NAN
+            } else {
+                self.tasks[i].step(&before[i], &self.chars.roots[i], pose, &layout, &mut self.rng)
+            };
+            if reward.is_finite() {
+                s.rewards[i] = reward;
+            } else {
+                self.diverged += 1;
+                s.diverged[i] = true;
+                self.reset(model, data, i);
+            }
+        }
+        s
+    }
+}

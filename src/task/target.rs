@@ -1,0 +1,186 @@
+//! Target (paper §6.1): walk to a target placed at random in a 120 × 80 ft arena; reached when the
+//! root (the pelvis on the ground) is within 2 ft, and a new target comes at once.
+
+use super::{energy, Task, FOOT};
+use crate::character::Root;
+use crate::pose::PoseLayout;
+use glam::Vec2;
+use rand::rngs::SmallRng;
+use rand::Rng;
+
+/// The MPC's own scoring adds this for each step ending within reach (its progress in metres).
+pub const MPC_BONUS: f32 = 1.0;
+
+/// The task's reward per frame, in feet: progress towards the target, plus `bonus` on the step
+/// that reaches it (the target then moves, so it is paid once per target), minus
+/// `energy_weight · E`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Target {
+    /// Arena half extents in world (x, z), centred on the origin.
+    pub half_extent: Vec2,
+    pub target: Vec2,
+    pub reach_radius: f32,
+    pub bonus: f32,
+    /// Weight of the energy penalty (the paper: 0.8; 0 trains the policy "without" it, Figure 7).
+    pub energy_weight: f32,
+    /// A new target lies at most this far from the character (the paper: anywhere in the arena).
+    pub respawn_range: f32,
+    /// Targets reached this episode.
+    pub reached_count: usize,
+}
+
+impl Default for Target {
+    fn default() -> Self {
+        Self {
+            half_extent: Vec2::new(60.0, 40.0) * FOOT,
+            target: Vec2::new(5.0, 5.0),
+            reach_radius: 2.0 * FOOT,
+            bonus: 20.0,
+            energy_weight: 0.8,
+            respawn_range: f32::INFINITY,
+            reached_count: 0,
+        }
+    }
+}
+
+impl Target {
+    pub fn distance(&self, root: &Root) -> f32 {
+        (self.target - root.position).length()
+    }
+
+    pub fn reached(&self, root: &Root) -> bool {
+        self.distance(root) <= self.reach_radius
+    }
+
+    /// The MPC's score of a step (paper §4.2: progress, metres) plus [`MPC_BONUS`] for every step
+    /// of a rollout that ends within reach (rollouts keep the target fixed).
+    pub fn mpc_score(&self, before: &Root, after: &Root) -> f32 {
+        let progress = self.distance(before) - self.distance(after);
+        progress + if self.reached(after) { MPC_BONUS } else { 0.0 }
+    }
+
+    /// A new target uniformly in the arena, pulled within `respawn_range` of the character.
+    pub fn respawn(&mut self, root: &Root, rng: &mut impl Rng) {
+        let h = self.half_extent;
+        let p = Vec2::new(rng.random_range(-h.x..h.x), rng.random_range(-h.y..h.y));
+        // Both ends lie in the (convex) arena while the character does; the clamp covers one that left it.
+        self.target = (root.position + (p - root.position).clamp_length_max(self.respawn_range)).clamp(-h, h);
+    }
+
+    /// Keep a clicked target inside the arena.
+    pub fn set_target(&mut self, p: Vec2) {
+        self.target = p.clamp(-self.half_extent, self.half_extent);
+    }
+
+    /// The target in the character's root space (x left, y forward), metres.
+    pub fn local_target(&self, root: &Root) -> Vec2 {
+        root.world_to_local_2d(self.target - root.position)
+    }
+
+    /// Progress and bonus in feet for `before` → `after`, respawning a reached target; the
+    /// Target and timed Target rewards without their energy term.
+    pub fn progress_and_bonus(&mut self, before: &Root, after: &Root, rng: &mut SmallRng) -> f32 {
+        let progress = (self.distance(before) - self.distance(after)) / FOOT;
+        if !self.reached(after) {
+            return progress;
+        }
+        self.reached_count += 1;
+        self.respawn(after, rng);
+        progress + self.bonus
+    }
+}
+
+impl Task for Target {
+    const NAME: &'static str = "target";
+    const FEATURES: usize = 2;
+
+    fn reset(&mut self, root: &Root, rng: &mut SmallRng) {
+        self.reached_count = 0;
+        self.respawn(root, rng);
+    }
+
+    fn observe(&self, root: &Root, out: &mut [f32]) {
+        out.copy_from_slice(&self.local_target(root).to_array());
+    }
+
+    fn step(&mut self, before: &Root, after: &Root, pose: &[f32], layout: &PoseLayout, rng: &mut SmallRng) -> f32 {
+        self.progress_and_bonus(before, after, rng) - self.energy_weight * energy(pose, layout)
+    }
+
+    fn successes(&self) -> usize {
+        self.reached_count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn mpc_score_is_progress_plus_its_bonus() {
+        let t = Target { target: Vec2::new(0.0, 3.0), ..Target::default() };
+        let a = Root::new(Vec2::ZERO, 0.0);
+        let b = Root::new(Vec2::new(0.0, 1.0), 0.0);
+        assert!((t.mpc_score(&a, &b) - 1.0).abs() < 1e-6);
+        assert!((t.mpc_score(&b, &a) + 1.0).abs() < 1e-6);
+        let near = Root::new(Vec2::new(0.0, 2.8), 0.0);
+        assert!((t.mpc_score(&b, &near) - (1.8 + MPC_BONUS)).abs() < 1e-5);
+    }
+
+    /// The paper's reward on hand-made steps: 1 ft of progress, the bonus once, the energy term.
+    #[test]
+    fn reward_is_progress_in_feet_bonus_once_and_energy() {
+        let layout = PoseLayout::new(1);
+        let mut rng = SmallRng::seed_from_u64(1);
+        let still = vec![0.0; layout.dim()];
+        let mut t = Target { target: Vec2::new(0.0, 10.0 * FOOT), ..Target::default() };
+        let a = Root::new(Vec2::ZERO, 0.0);
+        let b = Root::new(Vec2::new(0.0, FOOT), 0.0);
+        assert!((t.step(&a, &b, &still, &layout, &mut rng) - 1.0).abs() < 1e-5);
+        // Moving 1 ft forward with a root velocity of 1 ft/frame costs 0.8 · 1.
+        let mut moving = still.clone();
+        moving[1] = FOOT;
+        assert!((t.step(&a, &b, &moving, &layout, &mut rng) - (1.0 - 0.8)).abs() < 1e-5);
+        // Reaching: progress 8.5 ft plus the bonus, then the target is elsewhere.
+        let near = Root::new(Vec2::new(0.0, 9.5 * FOOT), 0.0);
+        let r = t.step(&b, &near, &still, &layout, &mut rng);
+        assert!((r - (8.5 + 20.0)).abs() < 1e-4, "{r}");
+        assert_eq!(t.successes(), 1);
+        assert!(!t.reached(&near), "the reached target moved");
+        let mut obs = [0.0; 2];
+        t.observe(&near, &mut obs);
+        assert!((Vec2::from(obs).length() - t.distance(&near)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_target_is_observed_in_root_space() {
+        let t = Target { target: Vec2::new(1.0, 1.0), ..Target::default() };
+        let mut obs = [0.0; 2];
+        // Facing +x (heading π/2): the target at world (1, 1) from (0, 1) is 1 m straight ahead.
+        t.observe(&Root::new(Vec2::new(0.0, 1.0), std::f32::consts::FRAC_PI_2), &mut obs);
+        assert!((Vec2::from(obs) - Vec2::new(0.0, 1.0)).length() < 1e-6, "{obs:?}");
+        // Facing +z from (0, 0): it is ahead and 1 m to the left (+x is the character's left).
+        t.observe(&Root::new(Vec2::ZERO, 0.0), &mut obs);
+        assert!((Vec2::from(obs) - Vec2::new(1.0, 1.0)).length() < 1e-6, "{obs:?}");
+    }
+
+    #[test]
+    fn respawn_stays_in_the_arena_and_in_range() {
+        let mut rng = SmallRng::seed_from_u64(7);
+        let root = Root::new(Vec2::new(10.0, -5.0), 0.0);
+        let mut t = Target::default();
+        let mut far = 0;
+        for _ in 0..200 {
+            t.respawn(&root, &mut rng);
+            assert!(t.target.abs().cmple(t.half_extent).all(), "{:?} outside the arena", t.target);
+            far += (t.distance(&root) > 8.0) as usize;
+        }
+        assert!(far > 50, "unbounded respawns should often land far away ({far} of 200)");
+        t.respawn_range = 8.0;
+        for _ in 0..200 {
+            t.respawn(&root, &mut rng);
+            assert!(t.distance(&root) <= 8.0 + 1e-4 && t.target.abs().cmple(t.half_extent).all());
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! `trainer eval-policy`: a policy's deterministic (mean-action) episodes against the paper's
+//! measures: targets per minute and time to targets (Target, with the MPC as the baseline in the
+//! same JSON), responsiveness to new directions (Joystick, Table 2), and for every task the foot
+//! skate (Table 1) with its ratio to the mocap's, the energy E and diverged characters.
+
+use crate::eval::{foot_joints, mean_skate_cm, mocap_skate_cm, stance_height, FootStep, SKATE_HEIGHT};
+use crate::train_policy::AnyTask;
+use anyhow::{Context, Result};
+use glam::Vec2;
+use mvae::controller::mpc::{best, rollouts};
+use mvae::controller::policy::Policy;
+use mvae::dataset::Dataset;
+use mvae::env::{Envs, Step, ACTION_SCALE};
+use mvae::model::MotionModel;
+use mvae::task::{energy, Joystick, Target, Task, FPS};
+use rand::rngs::SmallRng;
+use rand::SeedableRng;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// Command-line arguments of `trainer eval-policy`.
+#[derive(clap::Args)]
+pub struct EvalPolicyArgs {
+    /// target, timed-target or joystick.
+    #[arg(long)]
+    pub task: String,
+    #[arg(long)]
+    pub policy: PathBuf,
+    #[arg(long, default_value = "assets/mvae.safetensors")]
+    pub mvae: PathBuf,
+    /// Start poses: any frame of this dataset.
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Episodes of 1200 frames, run side by side.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    /// Episodes of the MPC baseline (Target tasks; each control step plans 200 × 4 rollouts).
+    #[arg(long, default_value_t = 4)]
+    pub mpc_episodes: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print JSON only.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A target is timed from when it appears to when it is reached.
+const TARGET_TIME_LIMIT_S: f32 = 30.0;
+/// A new direction is met when the facing is within this of it (the paper's Table 2).
+const ON_HEADING: f32 = 5.0;
+
+/// Measures every task shares, gathered over the episodes.
+#[derive(Default)]
+struct Common {
+    feet: Vec<FootStep>,
+    energy: f64,
+    frames: usize,
+    diverged: usize,
+}
+
+/// Run `episodes` characters for one episode; `act` gives the actions for the observations and
+/// `watch` sees each step (after it) with the tasks as they were before it.
+fn run<T: Task>(model: &MotionModel, data: &Dataset, task: T, episodes: usize, seed: u64, mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>, mut watch: impl FnMut(&[T], &Envs<T>, &Step)) -> Common {
+    let mut envs = Envs::new(model, data, task, episodes, seed);
+    let feet = foot_joints(&model.info.skeleton);
+    let stance = stance_height(data, &feet);
+    let layout = model.info.layout;
+    let mut c = Common::default();
+    let mut obs = Vec::new();
+    let joints = |e: &Envs<T>| (0..e.len()).map(|i| e.chars.roots[i].world_joints(&layout, e.chars.pose(i))).collect::<Vec<_>>();
+    let mut before = joints(&envs);
+    for _ in 0..mvae::env::EPISODE_FRAMES {
+        envs.observe(&mut obs);
+        let a = act(&envs, &obs);
+        let tasks = envs.tasks.clone();
+        let s = envs.step(model, data, &a);
+        let after = joints(&envs);
+        for i in 0..envs.len() {
+            if s.diverged[i] {
+                continue;
+            }
+            c.feet.extend(feet.iter().map(|&f| FootStep::new(before[i][f], after[i][f], stance)));
+            c.energy += energy(envs.chars.pose(i), &layout) as f64;
+            c.frames += 1;
+        }
+        watch(&tasks, &envs, &s);
+        before = after;
+    }
+    c.diverged = envs.diverged;
+    c
+}
+
+fn common_json(c: &Common, mocap_skate: f64) -> Value {
+    let skate = mean_skate_cm(&c.feet, SKATE_HEIGHT);
+    json!({
+        "foot_skate_cm_per_frame": skate,
+        "foot_skate_over_mocap": skate / mocap_skate,
+        "mean_energy": c.energy / c.frames.max(1) as f64,
+        "diverged": c.diverged,
+    })
+}
+
+/// Per target: when it appeared and how far it was; reached ones with their time (s).
+#[derive(Default)]
+struct Targets {
+    open: Vec<(usize, f32)>,
+    reached: Vec<(f32, f32)>,
+    /// Targets still open at the end after more than the time limit.
+    missed: usize,
+    frame: usize,
+}
+
+impl Targets {
+    fn watch(&mut self, before: &[&Target], after: &[&Target], roots: &[mvae::character::Root], s: &Step) {
+        if self.open.is_empty() {
+            self.open = before.iter().zip(roots).map(|(t, r)| (0, t.distance(r))).collect();
+        }
+        self.frame += 1;
+        for i in 0..after.len() {
+            let new_target = s.diverged[i] || after[i].reached_count != before[i].reached_count || after[i].target != before[i].target;
+            if after[i].reached_count > before[i].reached_count && !s.diverged[i] {
+                let (start, d) = self.open[i];
+                self.reached.push(((self.frame - start) as f32 / FPS, d));
+            }
+            if new_target {
+                self.open[i] = (self.frame, after[i].distance(&roots[i]));
+            }
+        }
+    }
+
+    fn json(&mut self, episodes: usize) -> Value {
+        let limit = (TARGET_TIME_LIMIT_S * FPS) as usize;
+        self.missed = self.open.iter().filter(|(start, _)| self.frame - start > limit).count();
+        let minutes = episodes as f32 * self.frame as f32 / FPS / 60.0;
+        let within = self.reached.iter().filter(|(t, _)| *t <= TARGET_TIME_LIMIT_S).count();
+        let judged = self.reached.len() + self.missed;
+        let per_m: Vec<f32> = self.reached.iter().filter(|(_, d)| *d > 1.0).map(|(t, d)| t / d).collect();
+        json!({
+            "targets_reached": self.reached.len(),
+            "targets_per_minute": self.reached.len() as f32 / minutes,
+            "reached_within_30_s": within as f64 / judged.max(1) as f64,
+            "targets_judged": judged,
+            "seconds_per_metre": if per_m.is_empty() { Value::Null } else { json!(per_m.iter().sum::<f32>() / per_m.len() as f32) },
+        })
+    }
+}
+
+pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
+    let read = |p: &PathBuf| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
+    let model = MotionModel::from_bytes(&read(&args.mvae)?).with_context(|| format!("loading {}", args.mvae.display()))?;
+    let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
+    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
+    let task_name = args.task.as_str();
+    policy.info.check(task_name, &model).with_context(|| format!("{}", args.policy.display()))?;
+    let energy_weight = policy.training.as_ref().and_then(|t| t["energy_weight"].as_f64()).unwrap_or(0.8) as f32;
+    let t0 = std::time::Instant::now();
+    let mocap_skate = mocap_skate_cm(&data, SKATE_HEIGHT);
+    let mut report = json!({
+        "task": args.task,
+        "policy": args.policy.display().to_string(),
+        "episodes": args.episodes,
+        "frames_per_episode": mvae::env::EPISODE_FRAMES,
+        "mocap_foot_skate_cm_per_frame": mocap_skate,
+        "training": policy.training,
+    });
+    match AnyTask::parse(task_name, energy_weight)? {
+        AnyTask::Target(t) => {
+            report["policy_result"] = target_eval(&model, &data, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes), mocap_skate);
+            let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
+            report["mpc_result"] = target_eval(&model, &data, t, args.mpc_episodes, args.seed, mpc, mocap_skate);
+            let (p, m) = (&report["policy_result"]["targets_per_minute"], &report["mpc_result"]["targets_per_minute"]);
+            // No ratio when the MPC reached nothing in its episodes.
+            report["policy_over_mpc_targets_per_minute"] = match (p.as_f64(), m.as_f64()) {
+                (Some(p), Some(m)) if m > 0.0 => json!(p / m),
+                _ => Value::Null,
+            };
+        }
+        AnyTask::TimedTarget(t) => {
+            let mut targets = Targets::default();
+            let c = run(&model, &data, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
+                let b: Vec<&Target> = before.iter().map(|t| &t.target).collect();
+                let a: Vec<&Target> = e.tasks.iter().map(|t| &t.target).collect();
+                targets.watch(&b, &a, &e.chars.roots, s);
+            });
+            report["policy_result"] = merge(common_json(&c, mocap_skate), targets.json(args.episodes));
+        }
+        AnyTask::Joystick(t) => {
+            let mut j = JoystickMeasures::default();
+            let c = run(&model, &data, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
+            report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
+        }
+    }
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    if !args.json {
+        eprintln!("evaluated in {:.1} s", t0.elapsed().as_secs_f32());
+    }
+    Ok(())
+}
+
+/// The policy's mean actions (candle, as the page runs it).
+fn mean_actions<'a, T: Task>(policy: &'a Policy, n: usize) -> impl FnMut(&Envs<T>, &[f32]) -> Vec<f32> + 'a {
+    move |_, obs| policy.act(obs, n).expect("policy forward on finite observations")
+}
+
+fn merge(mut a: Value, b: Value) -> Value {
+    if let (Some(a), Some(b)) = (a.as_object_mut(), b.as_object()) {
+        a.extend(b.clone());
+    }
+    a
+}
+
+fn target_eval(model: &MotionModel, data: &Dataset, task: Target, episodes: usize, seed: u64, act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>, mocap_skate: f64) -> Value {
+    let mut targets = Targets::default();
+    let c = run(model, data, task, episodes, seed, act, |before, e, s| {
+        let b: Vec<&Target> = before.iter().collect();
+        let a: Vec<&Target> = e.tasks.iter().collect();
+        targets.watch(&b, &a, &e.chars.roots, s);
+    });
+    merge(common_json(&c, mocap_skate), targets.json(episodes))
+}
+
+/// The paper's MPC (N = 200, H = 4) as actions: the best rollout's first latent over 4.
+fn mpc_actions(model: &MotionModel, e: &Envs<Target>, seed: u64) -> Vec<f32> {
+    let mut rng = SmallRng::seed_from_u64(seed ^ e.chars.roots.iter().map(|r| r.position.x.to_bits() as u64).sum::<u64>());
+    (0..e.len())
+        .flat_map(|i| {
+            let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, &mut rng);
+            best([&r], model.latent_size()).map_or(vec![0.0; model.latent_size()], |(_, z)| z).into_iter().map(|z| z / ACTION_SCALE)
+        })
+        .collect()
+}
+
+/// Responsiveness to new directions (the paper's Table 2) and tracking errors.
+#[derive(Default)]
+struct JoystickMeasures {
+    /// Per character: frames since the last new direction, and its side (true: to the left).
+    pending: Vec<Option<(usize, bool)>>,
+    times: Vec<(f32, bool)>,
+    angle_error: f64,
+    speed_error: f64,
+    frames: usize,
+}
+
+impl JoystickMeasures {
+    fn watch(&mut self, before: &[Joystick], e: &Envs<Joystick>, s: &Step) {
+        self.pending.resize(e.len(), None);
+        for i in 0..e.len() {
+            let (t, root) = (&e.tasks[i], &e.chars.roots[i]);
+            if s.diverged[i] {
+                self.pending[i] = None;
+                continue;
+            }
+            let rel = t.relative_angle(root);
+            self.angle_error += rel.abs().to_degrees() as f64;
+            let v = Vec2::new(e.chars.pose(i)[0], e.chars.pose(i)[1]).length() * FPS;
+            self.speed_error += (v - before[i].speed).abs() as f64;
+            self.frames += 1;
+            if let Some((n, left)) = self.pending[i].as_mut() {
+                *n += 1;
+                if rel.abs() < ON_HEADING.to_radians() {
+                    self.times.push((*n as f32 / FPS, *left));
+                    self.pending[i] = None;
+                }
+            }
+            if t.direction != before[i].direction {
+                self.pending[i] = Some((0, rel > 0.0));
+            }
+        }
+    }
+
+    fn json(&self) -> Value {
+        let mean = |f: &dyn Fn(&(f32, bool)) -> bool| {
+            let v: Vec<f32> = self.times.iter().filter(|x| f(x)).map(|x| x.0).collect();
+            json!({"seconds": v.iter().sum::<f32>() / v.len().max(1) as f32, "changes": v.len()})
+        };
+        json!({
+            "seconds_to_new_direction": mean(&|_| true),
+            "seconds_to_new_direction_left": mean(&|x| x.1),
+            "seconds_to_new_direction_right": mean(&|x| !x.1),
+            "mean_abs_direction_error_deg": self.angle_error / self.frames.max(1) as f64,
+            "mean_abs_speed_error_m_per_s": self.speed_error / self.frames.max(1) as f64,
+        })
+    }
+}

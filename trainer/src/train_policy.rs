@@ -1,0 +1,183 @@
+//! `trainer train-policy`: PPO on one task with a frozen decoder, with a progress bar, a CSV log,
+//! a learning-curve plot, an atomic checkpoint after every update and `--resume`.
+
+use crate::io::write_atomic;
+use crate::ppo::{Ppo, PpoConfig, UpdateStats};
+use crate::train::DatasetId;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use mvae::controller::policy::{PolicyConfig, PolicyInfo};
+use mvae::dataset::Dataset;
+use mvae::env::Envs;
+use mvae::model::MotionModel;
+use mvae::task::{Joystick, Target, Task, TimedTarget};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Command-line arguments of `trainer train-policy`.
+#[derive(clap::Args)]
+pub struct TrainPolicyArgs {
+    /// target, timed-target or joystick.
+    #[arg(long)]
+    pub task: String,
+    /// The decoder (the page's file; the policy records its hash).
+    #[arg(long, default_value = "assets/mvae.safetensors")]
+    pub mvae: PathBuf,
+    /// Start poses: any frame of this dataset.
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Training checkpoint; a CSV log and a learning-curve plot are written beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the policy file here after every update (e.g. assets/target.safetensors).
+    #[arg(long)]
+    pub export: Option<PathBuf>,
+    /// Stop after this many simulated frames (the paper: 1e8).
+    #[arg(long, default_value_t = 20_000_000)]
+    pub frames: u64,
+    /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7).
+    #[arg(long, default_value_t = 0.8)]
+    pub energy_weight: f32,
+    #[arg(long, default_value_t = 100)]
+    pub envs: usize,
+    #[arg(long, default_value_t = 10)]
+    pub epochs: usize,
+    #[arg(long, default_value_t = 1000)]
+    pub minibatch: usize,
+    /// Initial learning rate, decayed by 0.99 per update to --lr-min.
+    #[arg(long, default_value_t = 3e-5)]
+    pub lr: f32,
+    #[arg(long, default_value_t = 1e-5)]
+    pub lr_min: f32,
+    /// Hidden layer widths of the actor and the critic.
+    #[arg(long, default_value = "256,256", value_delimiter = ',')]
+    pub hidden: Vec<usize>,
+    #[arg(long, default_value_t = 16)]
+    pub seed: u64,
+    /// Continue from the checkpoint at --out.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// How a policy was trained, in its files.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PolicyRecord {
+    pub task: String,
+    pub energy_weight: Option<f32>,
+    pub ppo: PpoConfig,
+    pub updates: usize,
+    pub frames: u64,
+    pub last: UpdateStats,
+    pub dataset: DatasetId,
+    pub commit: String,
+}
+
+/// The task named on the command line, with its options.
+pub enum AnyTask {
+    Target(Target),
+    TimedTarget(TimedTarget),
+    Joystick(Joystick),
+}
+
+impl AnyTask {
+    pub fn parse(name: &str, energy_weight: f32) -> Result<Self> {
+        Ok(match name {
+            "target" => Self::Target(Target { energy_weight, ..Target::default() }),
+            "timed-target" => Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() }),
+            "joystick" => Self::Joystick(Joystick::default()),
+            _ => bail!("unknown task `{name}`: target, timed-target or joystick"),
+        })
+    }
+}
+
+pub fn run(args: TrainPolicyArgs) -> Result<()> {
+    let model = MotionModel::from_bytes(&std::fs::read(&args.mvae).with_context(|| format!("reading {}", args.mvae.display()))?)
+        .with_context(|| format!("loading {}", args.mvae.display()))?;
+    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
+    if data.layout != model.info.layout {
+        bail!("{} and {} have different pose layouts", args.dataset.display(), args.mvae.display());
+    }
+    match AnyTask::parse(&args.task, args.energy_weight)? {
+        AnyTask::Target(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
+        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
+        AnyTask::Joystick(t) => train(&args, &model, &data, t, None),
+    }
+}
+
+fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, energy_weight: Option<f32>) -> Result<()> {
+    let (mut ppo, info) = if args.resume {
+        let bytes = std::fs::read(&args.out).with_context(|| format!("reading checkpoint {}", args.out.display()))?;
+        let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.out.display()))?;
+        info.check(T::NAME, model).context("resuming")?;
+        println!("resuming {} at update {} ({} frames)", args.out.display(), p.update + 1, p.frames);
+        (p, info)
+    } else {
+        let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, hidden: args.hidden.clone(), seed: args.seed, ..PpoConfig::default() };
+        let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action: model.latent_size(), hidden: args.hidden.clone() };
+        let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
+        (Ppo::new(policy, cfg)?, info)
+    };
+    let csv = args.out.with_extension("csv");
+    let svg = args.out.with_extension("curve.svg");
+    if ppo.update == 0 {
+        write_atomic(&csv, format!("{}\n", CSV_HEADER).as_bytes())?;
+    }
+    let per_update = (ppo.cfg.envs * ppo.cfg.episode_frames) as u64;
+    let total = args.frames.div_ceil(per_update) as usize;
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] update {pos}/{len} ETA {eta_precise} {msg}").unwrap());
+    bar.set_position(ppo.update as u64);
+    bar.reset_eta();
+    let mut last = UpdateStats::default();
+    while ppo.update < total {
+        last = ppo.run_update(model, data, &task)?;
+        let record = PolicyRecord {
+            task: T::NAME.into(),
+            energy_weight,
+            ppo: ppo.cfg.clone(),
+            updates: ppo.update,
+            frames: ppo.frames,
+            last,
+            dataset: DatasetId::of(data),
+            commit: env!("TRAINER_COMMIT").into(),
+        };
+        let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
+        log += &csv_line(&last);
+        write_atomic(&csv, log.as_bytes())?;
+        write_atomic(&args.out, &ppo.checkpoint_bytes(&info, &record))?;
+        if let Some(e) = &args.export {
+            write_atomic(e, &ppo.policy_bytes(&info, &record))?;
+        }
+        plot(&svg, T::NAME, &log)?;
+        let line = format!(
+            "update {:>4}/{total}: return {:.2}, {:.2} successes/min, value loss {:.3}, clip {:.2}, std {:.2}, lr {:.1e}, {} diverged, {} skipped, {:.0} frames/s (collect {:.1} s, update {:.1} s)",
+            last.update, last.episode_return, last.successes_per_minute, last.value_loss, last.clip_fraction, last.mean_std, last.lr, last.diverged, last.skipped_steps, last.frames_per_s, last.collect_s, last.update_s
+        );
+        bar.set_position(ppo.update as u64);
+        bar.set_message(format!("return {:.1}, {:.2}/min", last.episode_return, last.successes_per_minute));
+        if bar.is_hidden() {
+            println!("{line}");
+        } else {
+            bar.println(line);
+        }
+    }
+    bar.finish_and_clear();
+    println!("done: {} updates, {} frames, last return {:.2}; checkpoint {}", ppo.update, ppo.frames, last.episode_return, args.out.display());
+    Ok(())
+}
+
+const CSV_HEADER: &str = "update,frames,episode_return,successes_per_minute,policy_loss,value_loss,clip_fraction,approx_kl,mean_std,lr,diverged,skipped_steps,collect_s,update_s,frames_per_s";
+
+fn csv_line(s: &UpdateStats) -> String {
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        s.update, s.frames, s.episode_return, s.successes_per_minute, s.policy_loss, s.value_loss, s.clip_fraction, s.approx_kl, s.mean_std, s.lr, s.diverged, s.skipped_steps, s.collect_s, s.update_s, s.frames_per_s
+    )
+}
+
+/// Return and successes per minute against millions of frames.
+fn plot(svg: &Path, task: &str, log: &str) -> Result<()> {
+    let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
+    let series = |k: usize| rows.iter().map(|r| (r[1] / 1e6, r[k])).collect::<Vec<_>>();
+    crate::plot::learning_curves(svg, &format!("PPO, {task}"), "million frames", &[("episode return", series(2)), ("successes per minute", series(3))]).context("writing the learning curve")
+}

@@ -1,0 +1,137 @@
+//! PPO pieces on small hand-checked cases and against candle's autograd.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use mvae::controller::policy::{ActorCritic, Policy, PolicyConfig, PolicyInfo};
+use mvae::model::MotionModel;
+use trainer::ppo::{gae, log_prob, ppo_gradient, Batch, GradShard, Ppo, PpoConfig};
+
+fn tiny() -> PolicyConfig {
+    PolicyConfig { observation: 7, action: 3, hidden: vec![8, 5] }
+}
+
+fn numbers(n: usize, seed: f32) -> Vec<f32> {
+    (0..n).map(|k| ((k as f32 + 1.0) * 0.37 + seed).sin()).collect()
+}
+
+#[test]
+fn gae_by_hand() {
+    let (g, l) = (0.9f32, 0.5f32);
+    let rewards = [1.0, 0.0, 2.0];
+    let values = [0.5, 0.2, 0.1, 0.3];
+    // Step 1 ends its episode: nothing flows back from step 2 into it.
+    let terminal = [false, true, false];
+    let d2 = 2.0 + g * 0.3 - 0.1;
+    let d1 = 0.0 - 0.2;
+    let d0 = 1.0 + g * 0.2 - 0.5;
+    let want = [d0 + g * l * d1, d1, d2];
+    let got = gae(&rewards, &values, &terminal, g, l);
+    for (a, b) in got.iter().zip(want) {
+        assert!((a - b).abs() < 1e-6, "{got:?} vs {want:?}");
+    }
+}
+
+#[test]
+fn log_prob_of_a_standard_normal() {
+    let lp = log_prob(&[0.0, 1.0], &[0.0, 0.0], &[1.0, 1.0]);
+    assert!((lp - (-(std::f32::consts::TAU).ln() - 0.5)).abs() < 1e-6);
+    // σ = 2 at 0: −ln 2 − ½ ln 2π.
+    assert!((log_prob(&[0.0], &[0.0], &[2.0]) - (-(2f32.ln()) - 0.5 * std::f32::consts::TAU.ln())).abs() < 1e-6);
+}
+
+/// The clipped surrogate and value loss, and every parameter's gradient, against candle's
+/// autograd on the same network and samples, whole and split in two shards; some samples are
+/// clipped on each side.
+#[test]
+fn ppo_gradient_matches_candle_autograd() {
+    let cfg = tiny();
+    let ppo = Ppo::new(cfg.clone(), PpoConfig { envs: 2, groups: 2, ..PpoConfig::default() }).unwrap();
+    let (net, mut params) = (&ppo.net, ppo.params.clone());
+    // A non-zero log-std, so σ enters.
+    for (k, v) in params[net.log_std..net.log_std + 3].iter_mut().enumerate() {
+        *v = 0.2 * k as f32 - 0.3;
+    }
+    let rows = 6;
+    let obs = numbers(rows * 7, 0.3);
+    let actions: Vec<f32> = numbers(rows * 3, 1.1).iter().map(|a| a * 0.9).collect();
+    let advantages = numbers(rows, 2.0);
+    let returns = numbers(rows, 3.0);
+    // Old log-probabilities off the current ones by ±0.1 … ±0.5: ratios inside and outside 1 ± 0.2.
+    let vm = VarMap::new();
+    let m = ActorCritic::new(&cfg, VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu)).unwrap();
+    let vars = vm.data().lock().unwrap().clone();
+    for e in &net.entries {
+        vars[&e.name].set(&Tensor::from_slice(&params[e.range()], e.shape.as_slice(), &Device::Cpu).unwrap()).unwrap();
+    }
+    let t = |v: &[f32], w: usize| Tensor::from_slice(v, (v.len() / w, w), &Device::Cpu).unwrap();
+    let mu = m.action_mean(&t(&obs, 7)).unwrap();
+    let mu_v: Vec<f32> = mu.flatten_all().unwrap().to_vec1().unwrap();
+    let std: Vec<f32> = params[net.log_std..net.log_std + 3].iter().map(|l| l.exp()).collect();
+    let offsets = [0.1, -0.45, 0.5, -0.1, 0.35, -0.3];
+    let old: Vec<f32> = (0..rows).map(|i| log_prob(&actions[i * 3..i * 3 + 3], &mu_v[i * 3..i * 3 + 3], &std) + offsets[i]).collect();
+    // candle: the same loss.
+    let a = t(&actions, 3);
+    let log_std = vars["log_std"].as_tensor().unsqueeze(0).unwrap();
+    let z = ((&a - &mu).unwrap().broadcast_div(&log_std.exp().unwrap())).unwrap();
+    let logp = ((z.sqr().unwrap() * -0.5).unwrap().broadcast_sub(&log_std).unwrap() - 0.918_938_5).unwrap().sum(1).unwrap();
+    let ratio = (logp - Tensor::from_slice(&old, rows, &Device::Cpu).unwrap()).unwrap().exp().unwrap();
+    let adv = Tensor::from_slice(&advantages, rows, &Device::Cpu).unwrap();
+    let surr = (&ratio * &adv).unwrap().minimum(&(ratio.clamp(0.8f32, 1.2f32).unwrap() * &adv).unwrap()).unwrap();
+    let value = m.value(&t(&obs, 7)).unwrap();
+    let vloss = (value - Tensor::from_slice(&returns, rows, &Device::Cpu).unwrap()).unwrap().sqr().unwrap().mean_all().unwrap();
+    let loss = ((surr.mean_all().unwrap() * -1.0).unwrap() + vloss).unwrap();
+    let grads = loss.backward().unwrap();
+    let clipped = ratio.to_vec1::<f32>().unwrap().iter().zip(&advantages).filter(|(r, a)| (**a > 0.0 && **r > 1.2) || (**a < 0.0 && **r < 0.8)).count();
+    assert!(clipped >= 1 && clipped < rows, "{clipped} of {rows} clipped: the case does not exercise both branches");
+    for split in [vec![6], vec![4, 2]] {
+        let mut at = 0;
+        let mut sum = vec![0f32; net.num_params];
+        for &n in &split {
+            let mut s = GradShard::new(net);
+            let b = Batch {
+                obs: &obs[at * 7..(at + n) * 7],
+                actions: &actions[at * 3..(at + n) * 3],
+                log_probs: &old[at..at + n],
+                advantages: &advantages[at..at + n],
+                returns: &returns[at..at + n],
+            };
+            ppo_gradient(net, &params, &mut s, &b, rows, 0.2);
+            sum.iter_mut().zip(&s.grad).for_each(|(a, g)| *a += g);
+            at += n;
+        }
+        for e in &net.entries {
+            let want: Vec<f32> = grads.get(&vars[&e.name]).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+            let got = &sum[e.range()];
+            let scale = want.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!((g - w).abs() <= 1e-4 * scale + 1e-6, "{} split {split:?}: [{k}] {g} vs candle {w}", e.name);
+            }
+        }
+    }
+}
+
+/// Policy files round-trip (the page's mean action equals the trainer's) and refuse another task
+/// or decoder.
+#[test]
+fn policy_files_round_trip_and_mismatches_are_errors() {
+    let model = MotionModel::from_bytes(include_bytes!("../../assets/mvae.safetensors")).unwrap();
+    let cfg = PolicyConfig { observation: model.frame_size() + 2, action: model.latent_size(), hidden: vec![16, 16] };
+    let ppo = Ppo::new(cfg.clone(), PpoConfig { envs: 2, ..PpoConfig::default() }).unwrap();
+    let info = PolicyInfo { config: cfg.clone(), task: "target".into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
+    let bytes = ppo.policy_bytes(&info, &serde_json::json!({"note": "test"}));
+    let p = Policy::from_bytes(&bytes).unwrap();
+    assert_eq!(p.info, info);
+    p.info.check("target", &model).unwrap();
+    assert!(p.info.check("joystick", &model).unwrap_err().to_string().contains("target task"));
+    let other = PolicyInfo { decoder: "0123456789abcdef".into(), ..info.clone() };
+    assert!(other.check("target", &model).unwrap_err().to_string().contains("decoder"));
+    let obs = numbers(3 * cfg.observation, 0.7);
+    let got = p.act(&obs, 3).unwrap();
+    let mut a = trainer::mlp::Activations::default();
+    ppo.net.actor.forward(&ppo.params, &obs, 3, &mut a);
+    let want: Vec<f32> = a.output().iter().map(|x| x.tanh()).collect();
+    assert_eq!(got.len(), want.len());
+    assert!(got.iter().zip(&want).all(|(g, w)| (g - w).abs() < 1e-5), "{got:?} vs {want:?}");
+    assert!(Policy::from_bytes(&bytes[..bytes.len() / 2]).is_err());
+    assert!(Policy::from_bytes(include_bytes!("../../assets/mvae.safetensors")).is_err(), "a model is not a policy");
+}
