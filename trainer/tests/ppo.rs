@@ -135,3 +135,46 @@ fn policy_files_round_trip_and_mismatches_are_errors() {
     assert!(Policy::from_bytes(&bytes[..bytes.len() / 2]).is_err());
     assert!(Policy::from_bytes(include_bytes!("../../assets/mvae.safetensors")).is_err(), "a model is not a policy");
 }
+
+/// PPO's update improves the return of a toy task: one-step episodes (a contextual bandit) whose
+/// reward −(a − 0.5·o₀)² wants the action to follow the first observation.
+#[test]
+fn ppo_improves_the_return_of_a_toy_task() {
+    use rand::{Rng, SeedableRng};
+    let cfg = PolicyConfig { observation: 2, action: 1, hidden: vec![16, 16] };
+    let mut ppo = Ppo::new(cfg, PpoConfig { epochs: 4, minibatch: 256, lr: 3e-3, lr_min: 3e-3, ..PpoConfig::default() }).unwrap();
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(9);
+    let reward = |o: &[f32], a: f32| -(a - 0.5 * o[0]).powi(2);
+    let obs: Vec<f32> = (0..2048).map(|_| rng.random_range(-1.0..1.0)).collect();
+    // The mean action's return on fixed observations.
+    let score = |ppo: &Ppo| {
+        let mut a = trainer::mlp::Activations::default();
+        ppo.net.actor.forward(&ppo.params, &obs, 1024, &mut a);
+        (0..1024).map(|i| reward(&obs[2 * i..2 * i + 2], a.output()[i].tanh())).sum::<f32>() / 1024.0
+    };
+    let before = score(&ppo);
+    for _ in 0..30 {
+        let mut r = trainer::ppo::Rollout { rows: 1024, ..Default::default() };
+        let std = ppo.params[ppo.net.log_std].exp();
+        let (mut a, mut v) = (trainer::mlp::Activations::default(), trainer::mlp::Activations::default());
+        r.obs = (0..2048).map(|_| rng.random_range(-1.0..1.0)).collect();
+        ppo.net.actor.forward(&ppo.params, &r.obs, 1024, &mut a);
+        ppo.net.critic.forward(&ppo.params, &r.obs, 1024, &mut v);
+        for i in 0..1024 {
+            let mu = a.output()[i].tanh();
+            let act = (mu + std * rng.sample::<f32, _>(rand_distr::StandardNormal)).clamp(-1.0, 1.0);
+            r.actions.push(act);
+            r.log_probs.push(log_prob(&[act], &[mu], &[std]));
+            let ret = reward(&r.obs[2 * i..2 * i + 2], act);
+            r.returns.push(ret);
+            r.advantages.push(ret - v.output()[i]);
+        }
+        let m = r.advantages.iter().sum::<f32>() / 1024.0;
+        r.advantages.iter_mut().for_each(|x| *x -= m);
+        ppo.optimise(&r);
+        ppo.update += 1;
+    }
+    let after = score(&ppo);
+    eprintln!("toy task: mean-action return {before} → {after}");
+    assert!(after > 0.5 * before && after > -0.02, "mean-action return {before} → {after}");
+}
