@@ -92,6 +92,9 @@ pub struct BenchPolicyArgs {
     /// PPO updates timed (the paper's settings: 100 characters × 1200 frames, 10 epochs of 1000).
     #[arg(long, default_value_t = 2)]
     pub updates: usize,
+    /// Hidden layers of the actor and critic (the paper: 256,256; the authors' code: 256,256,256).
+    #[arg(long, default_value = "256,256", value_delimiter = ',')]
+    pub hidden: Vec<usize>,
 }
 
 /// `trainer bench-policy`: collection (env frames/s), the update (samples/s over its epochs) and
@@ -103,7 +106,7 @@ pub fn policy(args: BenchPolicyArgs) -> Result<()> {
     use mvae::task::Target;
     let model = mvae::model::MotionModel::from_bytes(&std::fs::read(&args.mvae).with_context(|| format!("reading {}", args.mvae.display()))?)?;
     let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
-    let policy = PolicyConfig::paper(Envs::<Target>::observation_size(&model), model.latent_size());
+    let policy = PolicyConfig { hidden: args.hidden.clone(), ..PolicyConfig::paper(Envs::<Target>::observation_size(&model), model.latent_size()) };
     let mut ppo = Ppo::new(policy, PpoConfig::default())?;
     for _ in 0..args.updates {
         let t = Instant::now();
