@@ -472,17 +472,25 @@ pub fn export_checkpoint(bytes: &[u8], half: bool) -> Result<Vec<u8>> {
     Ok(decoder_file(&info, record, names.into_iter().map(|n| (n.as_str(), f.f32s[n].shape.as_slice(), f.f32s[n].data.as_slice())), half))
 }
 
+/// The files of a training run, shared by `train-mvae` and `train-policy`.
+#[derive(clap::Args)]
+pub struct RunFiles {
+    /// The training data (`train-policy`: its frames are the start poses).
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Checkpoint (weights, optimizer, position); a CSV log and a plot are written beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the page's file here after every epoch or update (e.g. assets/mvae.safetensors).
+    #[arg(long)]
+    pub export: Option<PathBuf>,
+}
+
 /// Command-line arguments of `trainer train-mvae`.
 #[derive(clap::Args)]
 pub struct TrainMvaeArgs {
-    #[arg(long)]
-    pub dataset: PathBuf,
-    /// Checkpoint (full model + optimizer); a CSV log and a loss plot are written beside it.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Also write the page's decoder file here after every epoch (e.g. assets/mvae.safetensors).
-    #[arg(long)]
-    pub export: Option<PathBuf>,
+    #[command(flatten)]
+    pub files: RunFiles,
     /// Epochs of the supervised, scheduled-sampling and autoregressive phases.
     #[arg(long, default_value = "20,20,140", value_delimiter = ',')]
     pub epochs: Vec<usize>,
@@ -513,7 +521,7 @@ pub struct TrainMvaeArgs {
 
 /// `trainer train-mvae`: a new run or `--resume`, then the epoch loop.
 pub fn run(args: TrainMvaeArgs) -> Result<()> {
-    let TrainMvaeArgs { dataset, out, export, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, hold_out_every, f16, resume } = args;
+    let TrainMvaeArgs { files: RunFiles { dataset, out, export }, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, hold_out_every, f16, resume } = args;
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let mut trainer = if resume {
         let t = Trainer::resume(&data, &out)?;

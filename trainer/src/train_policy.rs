@@ -3,7 +3,7 @@
 
 use crate::io::write_atomic;
 use crate::ppo::{Ppo, PpoConfig, UpdateStats};
-use crate::train::DatasetId;
+use crate::train::{DatasetId, RunFiles};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use mvae::controller::policy::{PolicyConfig, PolicyInfo};
@@ -23,15 +23,8 @@ pub struct TrainPolicyArgs {
     /// The decoder (the page's file; the policy records its hash).
     #[arg(long, default_value = "assets/mvae.safetensors")]
     pub mvae: PathBuf,
-    /// Start poses: any frame of this dataset.
-    #[arg(long)]
-    pub dataset: PathBuf,
-    /// Training checkpoint; a CSV log and a learning-curve plot are written beside it.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Also write the policy file here after every update (e.g. assets/target.safetensors).
-    #[arg(long)]
-    pub export: Option<PathBuf>,
+    #[command(flatten)]
+    pub files: RunFiles,
     /// Stop after this many simulated frames (the paper: 1e8).
     #[arg(long, default_value_t = 20_000_000)]
     pub frames: u64,
@@ -93,9 +86,9 @@ impl AnyTask {
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let model = MotionModel::from_bytes(&std::fs::read(&args.mvae).with_context(|| format!("reading {}", args.mvae.display()))?)
         .with_context(|| format!("loading {}", args.mvae.display()))?;
-    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
+    let data = Dataset::load(&args.files.dataset).map_err(anyhow::Error::msg)?;
     if data.layout != model.info.layout {
-        bail!("{} and {} have different pose layouts", args.dataset.display(), args.mvae.display());
+        bail!("{} and {} have different pose layouts", args.files.dataset.display(), args.mvae.display());
     }
     match AnyTask::parse(&args.task, args.energy_weight)? {
         AnyTask::Target(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
@@ -106,10 +99,10 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
 
 fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, energy_weight: Option<f32>) -> Result<()> {
     let (mut ppo, info) = if args.resume {
-        let bytes = std::fs::read(&args.out).with_context(|| format!("reading checkpoint {}", args.out.display()))?;
-        let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.out.display()))?;
+        let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
+        let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
         info.check(T::NAME, model).context("resuming")?;
-        println!("resuming {} at update {} ({} frames)", args.out.display(), p.update + 1, p.frames);
+        println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
         (p, info)
     } else {
         let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, hidden: args.hidden.clone(), seed: args.seed, ..PpoConfig::default() };
@@ -117,8 +110,8 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         (Ppo::new(policy, cfg)?, info)
     };
-    let csv = args.out.with_extension("csv");
-    let svg = args.out.with_extension("curve.svg");
+    let csv = args.files.out.with_extension("csv");
+    let svg = args.files.out.with_extension("curve.svg");
     if ppo.update == 0 {
         write_atomic(&csv, format!("{}\n", CSV_HEADER).as_bytes())?;
     }
@@ -144,8 +137,8 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
         log += &csv_line(&last);
         write_atomic(&csv, log.as_bytes())?;
-        write_atomic(&args.out, &ppo.checkpoint_bytes(&info, &record))?;
-        if let Some(e) = &args.export {
+        write_atomic(&args.files.out, &ppo.checkpoint_bytes(&info, &record))?;
+        if let Some(e) = &args.files.export {
             write_atomic(e, &ppo.policy_bytes(&info, &record))?;
         }
         plot(&svg, T::NAME, &log)?;
@@ -162,7 +155,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         }
     }
     bar.finish_and_clear();
-    println!("done: {} updates, {} frames, last return {:.2}; checkpoint {}", ppo.update, ppo.frames, last.episode_return, args.out.display());
+    println!("done: {} updates, {} frames, last return {:.2}; checkpoint {}", ppo.update, ppo.frames, last.episode_return, args.files.out.display());
     Ok(())
 }
 
