@@ -7,6 +7,7 @@
 //! (`trainer/src/mlp.rs`) is tested against it.
 
 use crate::model::mvae::Dense;
+use crate::model::motion_model::tensors_with_prefix;
 use crate::model::MotionModel;
 use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
 use candle_core::{DType, Device, Module, Tensor};
@@ -135,13 +136,7 @@ impl Policy {
         let f = TensorFile::from_bytes(bytes)?;
         let info = PolicyInfo::read(&f)?;
         let device = Device::Cpu;
-        let tensors = f
-            .f32s
-            .iter()
-            .map(|(n, a)| Tensor::from_slice(&a.data, a.shape.as_slice(), &device).map(|t| (n.clone(), t)))
-            .collect::<candle_core::Result<_>>()
-            .map_err(|e| FileError::Invalid(e.to_string()))?;
-        let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
+        let vb = VarBuilder::from_tensors(tensors_with_prefix(&f, "", &device)?, DType::F32, &device);
         let net = ActorCritic::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("policy weights: {e}")))?;
         let training = f.meta("training").ok().and_then(|t| serde_json::from_str(t).ok());
         Ok(Self { info, net, training })

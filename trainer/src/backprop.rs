@@ -35,6 +35,22 @@ impl ParamEntry {
     }
 }
 
+/// The parameters a candle model declared in `varmap`, sorted by name, back to back; returns them
+/// and the buffer length.
+pub fn param_entries(varmap: &candle_nn::VarMap) -> (Vec<ParamEntry>, usize) {
+    let data = varmap.data().lock().unwrap();
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    let mut entries = Vec::new();
+    let mut offset = 0;
+    for name in names {
+        let e = ParamEntry { name: name.clone(), shape: data[name].dims().to_vec(), offset };
+        offset += e.len();
+        entries.push(e);
+    }
+    (entries, offset)
+}
+
 /// Fully connected layer `y = x·W + b`, `W` `[inp, out]` at `w`, `b` `[out]` at `b`.
 #[derive(Clone, Copy, Debug)]
 struct Dense {

@@ -327,10 +327,8 @@ fn for_each_mocap_step(d: &Dataset, mut f: impl FnMut(&[Vec3], &[Vec3])) {
     }
 }
 
-/// The mocap's own foot skate (cm per foot and frame) at threshold `h_max`.
-pub fn mocap_skate_cm(d: &Dataset, h_max: f32) -> f64 {
-    let feet = foot_joints(&d.skeleton);
-    let stance = stance_height(d, &feet);
+/// The mocap's own foot skate (cm per foot and frame) of `feet` standing at `stance`, at threshold `h_max`.
+pub fn mocap_skate_cm(d: &Dataset, feet: &[usize], stance: f32, h_max: f32) -> f64 {
     let mut steps = Vec::new();
     for_each_mocap_step(d, |p, j| steps.extend(feet.iter().map(|&f| FootStep::new(p[f], j[f], stance))));
     mean_skate_cm(&steps, h_max)

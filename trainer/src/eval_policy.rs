@@ -49,6 +49,22 @@ const TARGET_TIME_LIMIT_S: f32 = 30.0;
 /// A new direction is met when the facing is within this of it (the paper's Table 2).
 const ON_HEADING: f32 = 5.0;
 
+/// The foot joints skate is measured on, their stance height in the mocap, and the mocap's skate.
+struct Feet {
+    joints: Vec<usize>,
+    stance: f32,
+    mocap_skate_cm: f64,
+}
+
+impl Feet {
+    fn of(data: &Dataset) -> Self {
+        let joints = foot_joints(&data.skeleton);
+        let stance = stance_height(data, &joints);
+        let mocap_skate_cm = mocap_skate_cm(data, &joints, stance, SKATE_HEIGHT);
+        Self { joints, stance, mocap_skate_cm }
+    }
+}
+
 /// Measures every task shares, gathered over the episodes.
 #[derive(Default)]
 struct Common {
@@ -60,10 +76,9 @@ struct Common {
 
 /// Run `episodes` characters for one episode; `act` gives the actions for the observations and
 /// `watch` sees each step (after it) with the tasks as they were before it.
-fn run<T: Task>(model: &MotionModel, data: &Dataset, task: T, episodes: usize, seed: u64, mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>, mut watch: impl FnMut(&[T], &Envs<T>, &Step)) -> Common {
+fn run<T: Task>(model: &MotionModel, data: &Dataset, feet: &Feet, task: T, episodes: usize, seed: u64, mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>, mut watch: impl FnMut(&[T], &Envs<T>, &Step)) -> Common {
     let mut envs = Envs::new(model, data, task, episodes, seed);
-    let feet = foot_joints(&model.info.skeleton);
-    let stance = stance_height(data, &feet);
+    let (stance, feet) = (feet.stance, &feet.joints);
     let layout = model.info.layout;
     let mut c = Common::default();
     let mut obs = Vec::new();
@@ -154,7 +169,8 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     policy.info.check(task_name, &model).with_context(|| format!("{}", args.policy.display()))?;
     let energy_weight = policy.training.as_ref().and_then(|t| t["energy_weight"].as_f64()).unwrap_or(0.8) as f32;
     let t0 = std::time::Instant::now();
-    let mocap_skate = mocap_skate_cm(&data, SKATE_HEIGHT);
+    let feet = Feet::of(&data);
+    let mocap_skate = feet.mocap_skate_cm;
     let mut report = json!({
         "task": args.task,
         "policy": args.policy.display().to_string(),
@@ -165,9 +181,9 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     });
     match AnyTask::parse(task_name, energy_weight)? {
         AnyTask::Target(t) => {
-            report["policy_result"] = target_eval(&model, &data, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes), mocap_skate);
+            report["policy_result"] = target_eval(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes));
             let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
-            report["mpc_result"] = target_eval(&model, &data, t, args.mpc_episodes, args.seed, mpc, mocap_skate);
+            report["mpc_result"] = target_eval(&model, &data, &feet, t, args.mpc_episodes, args.seed, mpc);
             let (p, m) = (&report["policy_result"]["targets_per_minute"], &report["mpc_result"]["targets_per_minute"]);
             // No ratio when the MPC reached nothing in its episodes.
             report["policy_over_mpc_targets_per_minute"] = match (p.as_f64(), m.as_f64()) {
@@ -177,7 +193,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         }
         AnyTask::TimedTarget(t) => {
             let mut targets = Targets::default();
-            let c = run(&model, &data, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
+            let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
                 let b: Vec<&Target> = before.iter().map(|t| &t.target).collect();
                 let a: Vec<&Target> = e.tasks.iter().map(|t| &t.target).collect();
                 targets.watch(&b, &a, &e.chars.roots, s);
@@ -186,7 +202,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         }
         AnyTask::Joystick(t) => {
             let mut j = JoystickMeasures::default();
-            let c = run(&model, &data, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
+            let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
             report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
         }
     }
@@ -209,14 +225,14 @@ fn merge(mut a: Value, b: Value) -> Value {
     a
 }
 
-fn target_eval(model: &MotionModel, data: &Dataset, task: Target, episodes: usize, seed: u64, act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>, mocap_skate: f64) -> Value {
+fn target_eval(model: &MotionModel, data: &Dataset, feet: &Feet, task: Target, episodes: usize, seed: u64, act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>) -> Value {
     let mut targets = Targets::default();
-    let c = run(model, data, task, episodes, seed, act, |before, e, s| {
+    let c = run(model, data, feet, task, episodes, seed, act, |before, e, s| {
         let b: Vec<&Target> = before.iter().collect();
         let a: Vec<&Target> = e.tasks.iter().collect();
         targets.watch(&b, &a, &e.chars.roots, s);
     });
-    merge(common_json(&c, mocap_skate), targets.json(episodes))
+    merge(common_json(&c, feet.mocap_skate_cm), targets.json(episodes))
 }
 
 /// The paper's MPC (N = 200, H = 4) as actions: the best rollout's first latent over 4.

@@ -12,7 +12,7 @@
 //! decoder calls), the update splits each minibatch into shards whose gradients Adam adds.
 
 use crate::adam::Adam;
-use crate::backprop::ParamEntry;
+use crate::backprop::{param_entries, ParamEntry};
 use crate::mlp::{Activations, Mlp};
 use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
@@ -91,17 +91,7 @@ impl PolicyNet {
     pub fn new(config: &PolicyConfig) -> Result<Self> {
         let varmap = VarMap::new();
         ActorCritic::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
-        let data = varmap.data().lock().unwrap();
-        let mut names: Vec<&String> = data.keys().collect();
-        names.sort();
-        let mut entries: Vec<ParamEntry> = Vec::new();
-        let mut offset = 0;
-        for name in names {
-            let shape = data[name].dims().to_vec();
-            let e = ParamEntry { name: name.clone(), shape, offset };
-            offset += e.len();
-            entries.push(e);
-        }
+        let (entries, offset) = param_entries(&varmap);
         let actor = Mlp::new(&entries, "actor", &config.layer_sizes(config.action))?;
         let critic = Mlp::new(&entries, "critic", &config.layer_sizes(1))?;
         let log_std = entries.iter().find(|e| e.name == "log_std").context("no log_std")?.offset;
@@ -153,6 +143,15 @@ fn orthogonal(rows: usize, cols: usize, gain: f32, rng: &mut SmallRng) -> Vec<f3
         }
     }
     m
+}
+
+/// An action `clamp(μ + σε, ±1)` into `a`, and its log-probability at the clamped value (the
+/// authors' choice).
+pub fn sample_action(mu: &[f32], std: &[f32], rng: &mut SmallRng, a: &mut [f32]) -> f32 {
+    for ((a, m), s) in a.iter_mut().zip(mu).zip(std) {
+        *a = (m + s * rng.sample::<f32, _>(StandardNormal)).clamp(-1.0, 1.0);
+    }
+    log_prob(a, mu, std)
 }
 
 /// Log-density of `a` under N(μ, σ²) summed over the action's dimensions.
@@ -211,11 +210,7 @@ fn collect_group<T: Task>(net: &PolicyNet, p: &[f32], model: &MotionModel, data:
         let mut action = vec![0f32; n * a_dim];
         for i in 0..n {
             let mu: Vec<f32> = acts.output()[i * a_dim..(i + 1) * a_dim].iter().map(|x| x.tanh()).collect();
-            let a = &mut action[i * a_dim..(i + 1) * a_dim];
-            for k in 0..a_dim {
-                a[k] = (mu[k] + std[k] * rng.sample::<f32, _>(StandardNormal)).clamp(-1.0, 1.0);
-            }
-            r.log_probs.push(log_prob(a, &mu, &std));
+            r.log_probs.push(sample_action(&mu, &std, &mut rng, &mut action[i * a_dim..(i + 1) * a_dim]));
         }
         r.obs.extend_from_slice(&obs);
         r.actions.extend_from_slice(&action);

@@ -7,7 +7,7 @@
 //! iteration (scheduled sampling), then 0 (autoregressive).
 
 use crate::adam::Adam;
-use crate::backprop::{forward_backward, Batch, Net, ParamEntry, Shard};
+use crate::backprop::{forward_backward, param_entries, Batch, Net, ParamEntry, Shard};
 use crate::io::write_atomic;
 use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
@@ -161,16 +161,7 @@ pub struct Trainer {
 pub fn init_params(config: &MvaeConfig, seed: u64) -> Result<(Vec<ParamEntry>, Vec<f32>)> {
     let varmap = VarMap::new();
     Mvae::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
-    let data = varmap.data().lock().unwrap();
-    let mut names: Vec<&String> = data.keys().collect();
-    names.sort();
-    let mut entries = Vec::new();
-    let mut offset = 0;
-    for name in names {
-        let shape = data[name].dims().to_vec();
-        entries.push(ParamEntry { name: name.clone(), shape, offset });
-        offset += entries.last().unwrap().len();
-    }
+    let (entries, offset) = param_entries(&varmap);
     let mut rng = SmallRng::seed_from_u64(seed);
     let mut params = vec![0f32; offset];
     for e in &entries {

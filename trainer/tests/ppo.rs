@@ -162,9 +162,10 @@ fn ppo_improves_the_return_of_a_toy_task() {
         ppo.net.critic.forward(&ppo.params, &r.obs, 1024, &mut v);
         for i in 0..1024 {
             let mu = a.output()[i].tanh();
-            let act = (mu + std * rng.sample::<f32, _>(rand_distr::StandardNormal)).clamp(-1.0, 1.0);
+            let mut act = [0.0];
+            r.log_probs.push(trainer::ppo::sample_action(&[mu], &[std], &mut rng, &mut act));
+            let act = act[0];
             r.actions.push(act);
-            r.log_probs.push(log_prob(&[act], &[mu], &[std]));
             let ret = reward(&r.obs[2 * i..2 * i + 2], act);
             r.returns.push(ret);
             r.advantages.push(ret - v.output()[i]);
