@@ -3,7 +3,8 @@
 //! steps every character. PPO training and the page's policy cells run the same code.
 
 use crate::character::Root;
-use crate::controller::Characters;
+use crate::controller::policy::Policy;
+use crate::controller::{random_latents, Characters};
 use crate::dataset::Dataset;
 use crate::model::MotionModel;
 use crate::task::Task;
@@ -63,7 +64,12 @@ impl<T: Task> Envs<T> {
     pub fn reset(&mut self, model: &MotionModel, data: &Dataset, i: usize) {
         let frame = self.rng.random_range(0..data.num_frames());
         let root = Root::new(Vec2::ZERO, self.rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
-        self.chars.place(model, i, data.frame(frame), root);
+        self.place(model, i, data.frame(frame), root);
+    }
+
+    /// A new episode for character `i` from `pose` (feature units) at `root`.
+    pub fn place(&mut self, model: &MotionModel, i: usize, pose: &[f32], root: Root) {
+        self.chars.place(model, i, pose, root);
         self.tasks[i].reset(&root, &mut self.rng);
     }
 
@@ -85,6 +91,24 @@ impl<T: Task> Envs<T> {
             t.observe(&self.chars.roots[i], &mut out[at..]);
         }
         debug_assert_eq!(out.len(), self.len() * (f + T::FEATURES));
+    }
+
+    /// One step under `policy`: each character takes its mean action or, with probability
+    /// `p_random`, a random one (the prior's `z ~ N(0, I)`, as the action `z / 4`: the paper's
+    /// variations, §6.3, which do not say which distribution).
+    pub fn step_policy(&mut self, model: &MotionModel, data: &Dataset, policy: &Policy, p_random: f32) -> candle_core::Result<Step> {
+        let mut obs = Vec::new();
+        self.observe(&mut obs);
+        let mut actions = policy.act(&obs, self.len())?;
+        if p_random > 0.0 {
+            for a in actions.chunks_exact_mut(model.latent_size()) {
+                if self.rng.random::<f32>() < p_random {
+                    let z = random_latents(&mut self.rng, a.len());
+                    a.iter_mut().zip(z).for_each(|(a, z)| *a = z / ACTION_SCALE);
+                }
+            }
+        }
+        Ok(self.step(model, data, &actions))
     }
 
     /// Apply `actions` (`n × Z`, clamped to ±1, scaled to z) for one frame and score it.

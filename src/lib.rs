@@ -11,6 +11,7 @@ pub mod controller;
 pub mod task;
 pub mod dataset;
 pub mod env;
+pub mod foot_skate;
 pub mod model;
 pub mod pose;
 pub mod render;

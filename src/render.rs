@@ -52,6 +52,12 @@ impl Camera {
         proj * view
     }
 
+    /// The world heading (facing `(sin, cos)` in world x, z) of a direction given relative to the
+    /// view, `stick` = (right, forward) as on a game controller: forward is away from the eye.
+    pub fn heading_of(&self, stick: Vec2) -> f32 {
+        crate::pose::wrap_angle(self.yaw + std::f32::consts::PI - stick.x.atan2(stick.y))
+    }
+
     /// Drag to orbit: pixels → angles. Pitch stays between ground level and straight down.
     pub fn orbit(&mut self, dx: f32, dy: f32) {
         self.yaw -= dx * ORBIT_PER_PIXEL;
@@ -69,11 +75,19 @@ pub struct Projector {
     m: Mat4,
     width: f32,
     height: f32,
+    /// Canvas pixels per metre at view depth 1.
+    focal: f32,
 }
 
 impl Projector {
     pub fn new(camera: &Camera, width: f32, height: f32) -> Self {
-        Self { m: camera.view_projection(width, height), width, height }
+        let focal = height / (2.0 * (camera.fov_y / 2.0).tan());
+        Self { m: camera.view_projection(width, height), width, height, focal }
+    }
+
+    /// Canvas pixels a length of `metres` spans at view `depth` (for limb thickness).
+    pub fn pixels(&self, metres: f32, depth: f32) -> f32 {
+        metres * self.focal / depth.max(1e-3)
     }
 
     /// `None` behind the camera.
@@ -110,6 +124,8 @@ pub struct Bone {
     pub a: Projected,
     pub b: Projected,
     pub side: Side,
+    /// The joint at the bone's far end (`b`).
+    pub joint: usize,
 }
 
 /// Bones of one character, projected and sorted far to near (painter's order).
@@ -122,7 +138,7 @@ pub fn bones(skeleton: &Skeleton, joints: &[Vec3], proj: &Projector) -> Vec<Bone
         .filter_map(|(j, &p)| {
             let a = proj.project(joints[p as usize])?;
             let b = proj.project(joints[j])?;
-            Some(Bone { a, b, side: skeleton.side(j) })
+            Some(Bone { a, b, side: skeleton.side(j), joint: j })
         })
         .collect();
     out.sort_by(|x, y| (y.a.depth + y.b.depth).total_cmp(&(x.a.depth + x.b.depth)));
@@ -143,6 +159,24 @@ mod tests {
         let q = p.project(g).unwrap();
         let back = p.unproject_to_ground(q.x, q.y).unwrap();
         assert!((back - Vec2::new(g.x, g.z)).length() < 1e-3, "{back:?}");
+        // A metre across the view at the target's depth spans `pixels(1, depth)`.
+        let right = Vec3::new(cam.yaw.cos(), 0.0, -cam.yaw.sin());
+        let r = p.project(cam.target + right).unwrap();
+        assert!(((r.x - c.x).abs() - p.pixels(1.0, c.depth)).abs() < 0.5, "{} vs {}", r.x - c.x, p.pixels(1.0, c.depth));
+    }
+
+    #[test]
+    fn stick_directions_are_relative_to_the_view() {
+        let cam = Camera { yaw: 0.4, ..Camera::default() };
+        let p = Projector::new(&cam, 800.0, 600.0);
+        let centre = p.project(Vec3::new(0.0, 0.0, 0.0) + cam.target.with_y(0.0)).unwrap();
+        // Walking 1 m along the heading of each stick direction moves on screen that way.
+        for (stick, dx, dy) in [(Vec2::Y, 0.0, -1.0), (Vec2::X, 1.0, 0.0), (-Vec2::X, -1.0, 0.0), (-Vec2::Y, 0.0, 1.0)] {
+            let h = cam.heading_of(stick);
+            let q = p.project(cam.target.with_y(0.0) + Vec3::new(h.sin(), 0.0, h.cos())).unwrap();
+            let (mx, my) = (q.x - centre.x, q.y - centre.y);
+            assert!(mx * dx + my * dy > 0.9 * mx.hypot(my), "{stick:?}: moved ({mx}, {my})");
+        }
     }
 
     #[test]

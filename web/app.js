@@ -12,7 +12,15 @@ const MAX_FRAME_S = 0.25;
 // Readouts are rewritten at most this often (ms): new text lays out and paints the page again.
 const READOUT_MS = 200;
 // Fixed seeds: a reload shows the same walks and the same targets.
-const SEEDS = { walk: 1, mpc: 2 };
+const SEEDS = { walk: 1, mpc: 2, target: 3, joystick: 4, variations: 5 };
+// The value maps are recomputed every this many steps of the Target cell (2 Hz at 30 Hz).
+const VALUE_REFRESH_STEPS = 15;
+// Critic evaluations per frame while a refresh is under way (two maps of 41 × 41 take 8 frames).
+const VALUE_POINTS_PER_FRAME = 421;
+// A gamepad stick or touch drag pushed less than this is at rest; a touch drag of this many
+// pixels is a full push.
+const STICK_DEADZONE = 0.2;
+const TOUCH_STICK_PX = 60;
 
 const state = { loaded: [], lastError: null, paused: false, speed: 1, cells: {} };
 
@@ -104,8 +112,12 @@ function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
   const ctx = context2d(canvas);
   const cell = { sim, canvas, ctx, acc: 0, steps: 0, status: () => ({ steps: cell.steps, ...extraStatus() }) };
   let drag = null;
+  cell.hovered = false;
+  canvas.addEventListener('pointerenter', () => (cell.hovered = true));
+  canvas.addEventListener('pointerleave', () => (cell.hovered = false));
   canvas.addEventListener('pointerdown', (e) => {
-    drag = { x: e.clientX, y: e.clientY, moved: false };
+    // A cell with a touch stick (`cell.touchStick`) steers with touch drags instead of orbiting.
+    drag = { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, moved: false, stick: e.pointerType === 'touch' && !!cell.touchStick };
     cell.dirty = true;
     canvas.setPointerCapture(e.pointerId);
     state.focus = name;
@@ -114,18 +126,22 @@ function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
     if (!drag) return;
     const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
     if (Math.abs(dx) + Math.abs(dy) > 2) drag.moved = true;
-    sim.orbit(dx, dy);
+    if (drag.stick) cell.touchStick((e.clientX - drag.x0) / TOUCH_STICK_PX, (drag.y0 - e.clientY) / TOUCH_STICK_PX);
+    else sim.orbit(dx, dy);
     cell.dirty = true;
     drag.x = e.clientX;
     drag.y = e.clientY;
   });
-  canvas.addEventListener('pointerup', (e) => {
+  const endDrag = (e) => {
     if (drag && !drag.moved && cell.onClick) {
       const r = canvas.getBoundingClientRect();
       cell.onClick(((e.clientX - r.left) * canvas.width) / r.width, ((e.clientY - r.top) * canvas.height) / r.height);
     }
+    if (drag?.stick) cell.touchStick(0, 0);
     drag = null;
-  });
+  };
+  canvas.addEventListener('pointerup', endDrag);
+  canvas.addEventListener('pointercancel', endDrag);
   canvas.addEventListener('wheel', (e) => {
     e.preventDefault();
     sim.zoom(Math.sign(e.deltaY));
@@ -149,7 +165,16 @@ function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
 }
 
 function stepCell(cell) {
-  cell.sim.step();
+  if (cell.failed) return;
+  cell.beforeStep?.();
+  try {
+    cell.sim.step();
+  } catch (err) {
+    // A cell that cannot step stops (with its reason in the page); the others go on.
+    cell.failed = true;
+    window.mvaeReportError(err.message ?? err);
+    return;
+  }
   cell.steps += 1;
   cell.dirty = true;
 }
@@ -269,6 +294,71 @@ function slider(id, onChange, range = {}, fmt = (v) => v) {
   return el;
 }
 
+/** A policy file, or null with the reason shown in `infoEl` (the cells that need it stay empty). */
+async function loadPolicy(wasm, name, infoEl) {
+  const url = `assets/${name}.safetensors`;
+  try {
+    const p = new wasm.PolicyFile(await fetchBytes(url));
+    state.loaded.push(url);
+    return p;
+  } catch (err) {
+    if (infoEl) infoEl.textContent = `${url}: ${err.message ?? err}`;
+    return null;
+  }
+}
+
+/** Readout text written at most every READOUT_MS (new text lays out the page again). */
+function readout(el, text) {
+  const update = throttle(READOUT_MS, () => (el.textContent = text()));
+  return update;
+}
+
+/**
+ * The Joystick cell's command from the keyboard (while the canvas is hovered or focused), a
+ * gamepad's left stick (polled every step) or a touch drag, as (right, forward, speed).
+ */
+function joystickControls(cell, sim, speedEl, range) {
+  const DIRS = { w: [0, 1], arrowup: [0, 1], s: [0, -1], arrowdown: [0, -1], a: [-1, 0], arrowleft: [-1, 0], d: [1, 0], arrowright: [1, 0] };
+  const held = new Set();
+  let run = false;
+  let touch = [0, 0];
+  const [lo, hi] = range;
+  const active = () => cell.hovered || document.activeElement === cell.canvas;
+  window.addEventListener('keydown', (e) => {
+    if (!active() || e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+    const k = e.key.toLowerCase();
+    if (k in DIRS) {
+      held.add(k);
+      e.preventDefault(); // arrows would scroll the page
+    } else if (e.key === 'Shift') run = true;
+    else if (/^[1-9]$/.test(e.key)) {
+      speedEl.value = (lo + ((hi - lo) * (Number(e.key) - 1)) / 8).toFixed(1);
+      speedEl.dispatchEvent(new Event('input'));
+    }
+  });
+  window.addEventListener('keyup', (e) => {
+    held.delete(e.key.toLowerCase());
+    if (e.key === 'Shift') run = false;
+  });
+  window.addEventListener('blur', () => {
+    held.clear();
+    run = false;
+  });
+  cell.touchStick = (x, y) => (touch = [x, y]);
+  const gamepad = () => [...(navigator.getGamepads?.() ?? [])].find((g) => g?.connected && g.axes.length >= 2);
+  const pushed = (x, y) => Math.hypot(x, y) >= STICK_DEADZONE;
+  // A stick or drag sets the speed by how far it is pushed, over the trained range.
+  const bySpeed = (x, y) => lo + (hi - lo) * Math.min(1, (Math.hypot(x, y) - STICK_DEADZONE) / (1 - STICK_DEADZONE));
+  cell.beforeStep = () => {
+    const pad = gamepad();
+    cell.gamepad = pad?.id ?? null;
+    if (pad && pushed(pad.axes[0], -pad.axes[1])) return sim.set_command(pad.axes[0], -pad.axes[1], bySpeed(pad.axes[0], -pad.axes[1]));
+    if (pushed(...touch)) return sim.set_command(touch[0], touch[1], bySpeed(...touch));
+    const [x, y] = [...held].reduce(([x, y], k) => [x + DIRS[k][0], y + DIRS[k][1]], [0, 0]);
+    sim.set_command(x, y, run ? hi : Number(speedEl.value));
+  };
+}
+
 async function start(wasm) {
   try {
     const [modelBytes, clipBytes] = [await fetchBytes('assets/mvae.safetensors'), await fetchBytes('assets/clips.safetensors')];
@@ -279,7 +369,7 @@ async function start(wasm) {
     $('model-info').textContent = `model: ${model.describe()}`;
     const clipNames = clips.names();
 
-    // 1. Random walk (and 3. gating of one of its characters).
+    // 1. Random walk (and 7. gating of one of its characters).
     const walk = new wasm.RandomWalkCell(model, clips, SEEDS.walk);
     const walkClip = $('walk-clip');
     clipNames.forEach((n, i) => walkClip.add(new Option(n, i)));
@@ -375,7 +465,111 @@ async function start(wasm) {
         ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}`;
     });
 
-    // 4. Mocap playback.
+    // 3.–6. Learned control: the policies run on this thread (a step is two small networks and
+    // one decoder call at batch 1).
+    const targetInfo = $('target-info');
+    const [targetPolicy, noEnergyPolicy, timedPolicy, joystickPolicy] = [
+      await loadPolicy(wasm, 'target', targetInfo),
+      await loadPolicy(wasm, 'target-noenergy', targetInfo),
+      await loadPolicy(wasm, 'timed-target', $('value-readout')),
+      await loadPolicy(wasm, 'joystick', $('joystick-readout')),
+    ];
+    if (targetPolicy) {
+      const target = new wasm.TargetPolicyCell(model, clips, targetPolicy, 'with the energy penalty', SEEDS.target);
+      if (noEnergyPolicy) target.add_policy(noEnergyPolicy, 'without it', SEEDS.target);
+      else $('target-mode').disabled = true;
+      targetInfo.textContent = [targetPolicy, noEnergyPolicy].filter(Boolean).map((p) => p.describe()).join(' · ');
+      $('target-mode').addEventListener('change', (e) => target.set_mode(Number(e.target.value)));
+      $('target-respawn').addEventListener('change', (e) => target.set_respawn(e.target.checked));
+      $('target-new').addEventListener('click', () => target.new_target());
+      $('target-follow').addEventListener('change', (e) => target.set_follow(e.target.checked));
+      const rows = () => JSON.parse(target.readout());
+      const targetCell = addCell('target', $('target-canvas'), target, () => ({
+        controlStepsPerSecond: target.steps_per_second(),
+        policies: rows(),
+      }));
+      targetCell.onClick = (x, y) => target.click(x, y);
+      const fmt = (v, d) => (v == null ? '–' : v.toFixed(d));
+      targetCell.afterDraw = readout($('target-readout'), () =>
+        rows().map((r) => `${r.label}: targets reached ${r.reached} · ${fmt(r.secondsPerTarget, 1)} s per target · ` +
+          `E ${fmt(r.energy, 3)} · foot skate ${fmt(r.skateOverMocap, 2)}× the mocap's`).join('\n') +
+        ` · ${target.steps_per_second().toFixed(1)} control steps/s`);
+      window.mvae.target = target;
+
+      const value = new wasm.ValueFunctionCell(model, targetPolicy);
+      if (timedPolicy) value.set_timed(model, timedPolicy);
+      const valueCanvas = $('value-canvas');
+      const valueCtx = context2d(valueCanvas);
+      let valueShown = false;
+      let refreshedAt = -Infinity;
+      const drawValue = () => value.draw(valueCtx, valueCanvas.width, valueCanvas.height);
+      new IntersectionObserver((e) => {
+        valueShown = e[0].isIntersecting;
+        if (valueShown && value.refreshes() === 0) {
+          value.refresh(target.pose(), target.local_target());
+          while (!value.work(VALUE_POINTS_PER_FRAME));
+          drawValue();
+        }
+      }).observe(valueCanvas);
+      // The maps follow the character of cell 3 while the value canvas is on screen, a slice of
+      // grid points per frame.
+      const drawTarget = targetCell.afterDraw;
+      targetCell.afterDraw = (shown) => {
+        drawTarget(shown);
+        if (!valueShown) return;
+        if (value.pending()) {
+          if (value.work(VALUE_POINTS_PER_FRAME)) drawValue();
+        } else if (targetCell.steps - refreshedAt >= VALUE_REFRESH_STEPS) {
+          refreshedAt = targetCell.steps;
+          value.refresh(target.pose(), target.local_target());
+        }
+      };
+      const hoverText = $('value-readout');
+      valueCanvas.addEventListener('pointermove', (e) => {
+        const r = valueCanvas.getBoundingClientRect();
+        const [x, y] = [((e.clientX - r.left) * valueCanvas.width) / r.width, ((e.clientY - r.top) * valueCanvas.height) / r.height];
+        hoverText.textContent = value.hover(x, y, valueCanvas.width, valueCanvas.height) || '\u00a0';
+        drawValue();
+      });
+      window.mvae.valueStatus = () => ({ refreshes: value.refreshes(), refreshMs: value.refresh_ms(), timed: !!timedPolicy });
+
+      const variations = new wasm.VariationsCell(model, clips, targetPolicy, SEEDS.variations);
+      slider('variations-count', (n) => variations.set_count(n), { value: variations.count(), max: wasm.VariationsCell.max_count() });
+      slider('variations-p', (p) => variations.set_probability(p), { value: variations.probability() });
+      $('variations-follow').addEventListener('change', (e) => variations.set_follow(e.target.checked));
+      const variationsCell = addCell('variations', $('variations-canvas'), variations, () => ({ steps: variations.steps(), reached: variations.reached() }));
+      variationsCell.onClick = (x, y) => variations.click(x, y);
+      window.mvae.variationsReset = () => variations.reset();
+      window.mvae.variationsRoots = () => {
+        const r = Array.from(variations.roots());
+        return r.filter((_, i) => i % 2 === 0).map((x, i) => [x, r[2 * i + 1]]);
+      };
+    }
+    if (joystickPolicy) {
+      const joystick = new wasm.JoystickCell(model, clips, joystickPolicy, SEEDS.joystick);
+      const range = Array.from(joystick.speed_range());
+      const speedEl = $('joystick-speed');
+      speedEl.min = range[0];
+      slider('joystick-speed', () => {}, { value: ((range[0] + range[1]) / 2).toFixed(1), max: range[1] }, (v) => `${Number(v).toFixed(1)} m/s`);
+      $('joystick-follow').addEventListener('change', (e) => joystick.set_follow(e.target.checked));
+      const joystickCell = addCell('joystick', $('joystick-canvas'), joystick, () => ({
+        controlStepsPerSecond: joystick.steps_per_second(),
+        viewRight: joystick.view_heading(1, 0),
+        gamepad: joystickCell.gamepad ?? null,
+        ...JSON.parse(joystick.readout()),
+      }));
+      joystickControls(joystickCell, joystick, speedEl, range);
+      const deg = (a) => ((a * 180) / Math.PI).toFixed(0);
+      joystickCell.afterDraw = readout($('joystick-readout'), () => {
+        const r = JSON.parse(joystick.readout());
+        $('joystick-gamepad').textContent = joystickCell.gamepad ? `gamepad: ${joystickCell.gamepad}` : 'no gamepad';
+        return `heading off by ${deg(r.offset)}° · speed ${(r.speed ?? 0).toFixed(2)} of ${r.desiredSpeed.toFixed(2)} m/s · ` +
+          `${joystick.steps_per_second().toFixed(1)} control steps/s`;
+      });
+      window.mvae.joystick = joystick;
+    }
+
+    // 8. Mocap playback.
     const player = new wasm.ClipPlayer(clips);
     const select = $('playback-clip');
     clipNames.forEach((n, i) => select.add(new Option(n, i)));

@@ -6,7 +6,8 @@
 //! This is the definition of names and shapes; the trainer's written-out backward pass
 //! (`trainer/src/mlp.rs`) is tested against it.
 
-use crate::model::mvae::Dense;
+use crate::model::fast_decoder::PackedLayer;
+use crate::model::mvae::{Dense, RawLayer};
 use crate::model::motion_model::tensors_with_prefix;
 use crate::model::MotionModel;
 use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
@@ -154,5 +155,52 @@ impl Policy {
     /// The critic's values for observations `B × O`.
     pub fn value(&self, obs: &[f32], batch: usize) -> candle_core::Result<Vec<f32>> {
         self.net.value(&self.tensor(obs, batch)?)?.to_vec1()
+    }
+
+
+}
+
+/// The critic for one pose and many task feature vectors (the value map over target positions,
+/// paper Figure 6), on the decoder's hand-written kernel: the pose's part of the first layer is
+/// computed once and each row adds only its features' part, as the MPC's shared condition does.
+pub struct ValueMap {
+    first: PackedLayer,
+    /// The first layer's rows for the task features, without bias.
+    features: PackedLayer,
+    rest: Vec<PackedLayer>,
+    pose: usize,
+}
+
+impl ValueMap {
+    pub fn new(policy: &Policy) -> candle_core::Result<Self> {
+        let layers: Vec<RawLayer> = policy.net.critic.iter().map(Dense::raw).collect::<candle_core::Result<_>>()?;
+        let first = &layers[0];
+        let (pose, cols) = (policy.info.pose, first.bias.len());
+        let features = RawLayer { weight: first.weight[pose * cols..].to_vec(), bias: vec![0.0; cols], in_dim: first.in_dim - pose };
+        Ok(Self {
+            first: PackedLayer::new(first),
+            features: PackedLayer::new(&features),
+            rest: layers[1..].iter().map(PackedLayer::new).collect(),
+            pose,
+        })
+    }
+
+    /// The values of `pose` (feature units) with each row of `features`.
+    pub fn values(&self, pose: &[f32], features: &[f32]) -> Vec<f32> {
+        let k = self.features.inn;
+        let rows = features.len() / k;
+        let (mut base, mut h, mut y) = (Vec::new(), Vec::new(), Vec::new());
+        let mut x = pose[..self.pose].to_vec();
+        x.resize(self.pose + k, 0.0);
+        self.first.forward(&x, x.len(), 1, &mut base);
+        self.features.forward_partial(features, k, rows, k, &base, &mut h);
+        let mut width = self.first.width();
+        for l in &self.rest {
+            h.iter_mut().for_each(|v| *v = v.max(0.0));
+            l.forward(&h, width, rows, &mut y);
+            std::mem::swap(&mut h, &mut y);
+            width = l.width();
+        }
+        h.chunks_exact(width).map(|r| r[0]).collect()
     }
 }

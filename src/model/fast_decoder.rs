@@ -5,6 +5,7 @@
 //! Two shortcuts serve sampling-based control, both exact: a previous pose shared by the whole
 //! batch ([`Condition::Shared`]) enters the first layers once instead of per row, and
 //! [`FastDecoder::root_velocities`] computes only the root-velocity outputs of the last layer.
+//! The same kernel runs the policy critic's value maps (`crate::controller::policy::ValueMap`).
 
 use super::mvae::{Decoder, MvaeConfig, RawLayer};
 use crate::pose::PoseLayout;
@@ -102,15 +103,15 @@ const MR: usize = 4;
 /// A dense layer, `y = b + x · W`, with `W [inn, cols]` packed in panels of [`NR`] columns, each
 /// panel `[inn, NR]` contiguous so the inner loop reads memory in order. Columns are padded with
 /// zeros to a multiple of `NR`; outputs keep that padded width.
-struct PackedLayer {
-    inn: usize,
+pub(crate) struct PackedLayer {
+    pub(crate) inn: usize,
     cols: usize,
     panels: Vec<f32>,
     bias: Vec<f32>,
 }
 
 impl PackedLayer {
-    fn new(l: &RawLayer) -> Self {
+    pub(crate) fn new(l: &RawLayer) -> Self {
         let (inn, cols) = (l.in_dim, l.bias.len());
         let np = cols.div_ceil(NR);
         let mut panels = vec![0.0; np * inn * NR];
@@ -125,18 +126,18 @@ impl PackedLayer {
     }
 
     /// Output row width including padding.
-    fn width(&self) -> usize {
+    pub(crate) fn width(&self) -> usize {
         self.bias.len()
     }
 
     /// `y [rows, width] = x [rows, inn] · W + b`, where `x`'s rows are `xs ≥ inn` apart.
-    fn forward(&self, x: &[f32], xs: usize, rows: usize, y: &mut Vec<f32>) {
+    pub(crate) fn forward(&self, x: &[f32], xs: usize, rows: usize, y: &mut Vec<f32>) {
         self.forward_partial(x, xs, rows, self.inn, &self.bias, y)
     }
 
     /// `y = base + x [rows, inputs] · W[..inputs]`: only the first `inputs` rows of `W`, added to
     /// `base` (one row of `width`) instead of the bias.
-    fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
+    pub(crate) fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
         let (inn, w) = (self.inn, self.width());
         assert!(inputs <= inn && inputs <= xs && base.len() == w);
         assert!(rows == 0 || x.len() >= (rows - 1) * xs + inputs, "input of {} numbers for {rows} rows of {inputs}", x.len());

@@ -41,6 +41,11 @@ impl Dense {
         let bias = vb.get(out_dim, "bias")?;
         Ok(Self { weight, bias })
     }
+
+    /// The weights as plain vectors, for the hand-written kernel.
+    pub fn raw(&self) -> Result<RawLayer> {
+        raw(&self.weight, &self.bias)
+    }
 }
 
 impl Module for Dense {

@@ -5,6 +5,11 @@
 //! its y component uses the sine of the speed). Speeds are uniform over the mocap's own range
 //! (its 5th to 95th percentile root speed, 0.8–3.0 m/s; the data has no standing still), where
 //! the paper's data went to 24 ft/s.
+//!
+//! The reward's speed error is in feet per **second**, the unit the paper gives the speeds in; the
+//! authors' code uses feet per frame, 30 times smaller. With this data's speeds the per-frame
+//! error is nearly flat (walking at 0.8 instead of 1.6 m/s costs e^−0.09): a policy trained so
+//! walked at 1.0 m/s whatever it was asked (docs/policies.md).
 
 use super::{Task, FOOT};
 use crate::character::Root;
@@ -25,6 +30,9 @@ pub struct Joystick {
     pub speed: f32,
     /// Range speeds are drawn from, m/s.
     pub speed_range: (f32, f32),
+    /// New commands at random on fixed frames (training); off, they stay as set (the page's
+    /// keys and gamepad).
+    pub random_commands: bool,
     /// Frames since the episode started (commands change on fixed frames).
     pub frame: usize,
     /// Frames whose facing was within 5° of the command, for readouts.
@@ -33,7 +41,7 @@ pub struct Joystick {
 
 impl Default for Joystick {
     fn default() -> Self {
-        Self { direction: 0.0, speed: 1.5, speed_range: (0.8, 3.0), frame: 0, on_heading: 0 }
+        Self { direction: 0.0, speed: 1.5, speed_range: (0.8, 3.0), random_commands: true, frame: 0, on_heading: 0 }
     }
 }
 
@@ -59,8 +67,10 @@ impl Task for Joystick {
     fn reset(&mut self, _root: &Root, rng: &mut SmallRng) {
         self.frame = 0;
         self.on_heading = 0;
-        self.new_direction(rng);
-        self.new_speed(rng);
+        if self.random_commands {
+            self.new_direction(rng);
+            self.new_speed(rng);
+        }
     }
 
     /// The desired velocity in root space (x left, y forward), m/s.
@@ -69,15 +79,18 @@ impl Task for Joystick {
         out.copy_from_slice(&[self.speed * s, self.speed * c]);
     }
 
-    /// exp(cos Δθ − 1 − |v* − v|), speeds in ft/frame as in the authors' code (the planar root
-    /// displacement of the frame, sideways included); then the commands move on.
+    /// exp(cos Δθ − 1 − |v* − v|), speeds in ft/s (v: the planar root displacement of the
+    /// frame, sideways included, times 30); then the commands move on.
     fn step(&mut self, _before: &Root, after: &Root, pose: &[f32], _layout: &PoseLayout, rng: &mut SmallRng) -> f32 {
         let rel = self.relative_angle(after);
-        let v = Vec2::new(pose[0], pose[1]).length() / FOOT;
-        let want = self.speed / (super::FPS * FOOT);
+        let v = Vec2::new(pose[0], pose[1]).length() * super::FPS / FOOT;
+        let want = self.speed / FOOT;
         let r = (rel.cos() - 1.0 - (want - v).abs()).exp();
         self.on_heading += usize::from(rel.abs() < 5f32.to_radians());
         self.frame += 1;
+        if !self.random_commands {
+            return r;
+        }
         if self.frame % DIRECTION_FRAMES == 0 {
             self.new_direction(rng);
         }
@@ -101,19 +114,19 @@ mod tests {
     fn reward_and_observation_by_hand() {
         let layout = PoseLayout::new(1);
         let mut rng = SmallRng::seed_from_u64(1);
-        let mut j = Joystick { direction: std::f32::consts::FRAC_PI_2, speed: 0.5 * FOOT * 30.0, ..Joystick::default() };
+        let mut j = Joystick { direction: std::f32::consts::FRAC_PI_2, speed: 5.0 * FOOT, ..Joystick::default() };
         let root = Root::new(Vec2::ZERO, 0.0);
-        // Desired: due +x, the character's left, at 0.5 ft/frame.
+        // Desired: due +x, the character's left, at 5 ft/s.
         let mut obs = [0.0; 2];
         j.observe(&root, &mut obs);
         assert!((Vec2::from(obs) - Vec2::new(j.speed, 0.0)).length() < 1e-5, "{obs:?}");
-        // Moving forward at 0.5 ft/frame, 90° off: exp(0 − 1 − 0).
+        // Moving forward at 5 ft/s (1/6 ft per frame), 90° off: exp(0 − 1 − 0).
         let mut pose = vec![0.0; layout.dim()];
-        pose[1] = 0.5 * FOOT;
+        pose[1] = 5.0 * FOOT / 30.0;
         assert!((j.step(&root, &root, &pose, &layout, &mut rng) - (-1.0f32).exp()).abs() < 1e-5);
-        // Facing the command at the wrong speed (0.2 ft/frame): exp(−0.3).
+        // Facing the command at the wrong speed (4.7 ft/s): exp(−0.3).
         let facing = Root::new(Vec2::ZERO, std::f32::consts::FRAC_PI_2);
-        pose[1] = 0.2 * FOOT;
+        pose[1] = 4.7 * FOOT / 30.0;
         assert!((j.step(&facing, &facing, &pose, &layout, &mut rng) - (-0.3f32).exp()).abs() < 1e-5);
         assert_eq!(j.successes(), 1);
     }
@@ -138,5 +151,11 @@ mod tests {
         }
         assert_eq!((directions.len(), speeds.len()), (5, 3));
         assert!(speeds.iter().all(|s| (0.8..=3.0).contains(s)));
+        j.random_commands = false;
+        let held = (j.direction, j.speed);
+        for _ in 0..SPEED_FRAMES * 2 {
+            j.step(&root, &root, &pose, &layout, &mut rng);
+        }
+        assert_eq!((j.direction, j.speed), held, "held commands stay as set");
     }
 }

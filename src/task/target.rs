@@ -25,6 +25,9 @@ pub struct Target {
     pub energy_weight: f32,
     /// A new target lies at most this far from the character (the paper: anywhere in the arena).
     pub respawn_range: f32,
+    /// A reached target moves at once (the paper); otherwise it stays where it is (the page's
+    /// toggle) and counts again only after the character left it.
+    pub respawn_on_reach: bool,
     /// Targets reached this episode.
     pub reached_count: usize,
 }
@@ -38,6 +41,7 @@ impl Default for Target {
             bonus: 20.0,
             energy_weight: 0.8,
             respawn_range: f32::INFINITY,
+            respawn_on_reach: true,
             reached_count: 0,
         }
     }
@@ -81,11 +85,13 @@ impl Target {
     /// Target and timed Target rewards without their energy term.
     pub fn progress_and_bonus(&mut self, before: &Root, after: &Root, rng: &mut SmallRng) -> f32 {
         let progress = (self.distance(before) - self.distance(after)) / FOOT;
-        if !self.reached(after) {
+        if !self.reached(after) || (!self.respawn_on_reach && self.reached(before)) {
             return progress;
         }
         self.reached_count += 1;
-        self.respawn(after, rng);
+        if self.respawn_on_reach {
+            self.respawn(after, rng);
+        }
         progress + self.bonus
     }
 }
@@ -151,6 +157,21 @@ mod tests {
         let mut obs = [0.0; 2];
         t.observe(&near, &mut obs);
         assert!((Vec2::from(obs).length() - t.distance(&near)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_kept_target_counts_once_per_visit() {
+        let layout = PoseLayout::new(1);
+        let mut rng = SmallRng::seed_from_u64(1);
+        let still = vec![0.0; layout.dim()];
+        let mut t = Target { target: Vec2::new(0.0, 1.0), respawn_on_reach: false, ..Target::default() };
+        let (away, on) = (Root::new(Vec2::ZERO, 0.0), Root::new(Vec2::new(0.0, 0.95), 0.0));
+        let r = t.step(&away, &on, &still, &layout, &mut rng);
+        assert!(r > 20.0 && t.target == Vec2::new(0.0, 1.0), "bonus paid, target kept: {r}");
+        assert!(t.step(&on, &on, &still, &layout, &mut rng).abs() < 1e-6, "standing on it pays nothing");
+        t.step(&on, &away, &still, &layout, &mut rng);
+        t.step(&away, &on, &still, &layout, &mut rng);
+        assert_eq!(t.successes(), 2);
     }
 
     #[test]

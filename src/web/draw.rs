@@ -5,17 +5,30 @@ use crate::skeleton::{Side, Skeleton};
 use glam::{Vec2, Vec3};
 use web_sys::CanvasRenderingContext2d as Ctx;
 
-/// Character colours: (left side, right side, centre).
-pub const PALETTE: [(&str, &str, &str); 8] = [
-    ("#1f77b4", "#d62728", "#444"),
-    ("#2ca02c", "#ff7f0e", "#555"),
-    ("#9467bd", "#8c564b", "#555"),
-    ("#17becf", "#e377c2", "#555"),
-    ("#3a6fd8", "#e0544b", "#555"),
-    ("#4caf50", "#ffb300", "#555"),
-    ("#7e57c2", "#a1887f", "#555"),
-    ("#26a69a", "#ec407a", "#555"),
+/// Character colours, RGB: (left side, right side, centre).
+pub const PALETTE: [([u8; 3], [u8; 3], [u8; 3]); 8] = [
+    ([0x1f, 0x77, 0xb4], [0xd6, 0x27, 0x28], [0x55, 0x55, 0x55]),
+    ([0x2c, 0xa0, 0x2c], [0xff, 0x7f, 0x0e], [0x5a, 0x5a, 0x5a]),
+    ([0x94, 0x67, 0xbd], [0x8c, 0x56, 0x4b], [0x5a, 0x5a, 0x5a]),
+    ([0x17, 0xbe, 0xcf], [0xe3, 0x77, 0xc2], [0x5a, 0x5a, 0x5a]),
+    ([0x3a, 0x6f, 0xd8], [0xe0, 0x54, 0x4b], [0x5a, 0x5a, 0x5a]),
+    ([0x4c, 0xaf, 0x50], [0xff, 0xb3, 0x00], [0x5a, 0x5a, 0x5a]),
+    ([0x7e, 0x57, 0xc2], [0xa1, 0x88, 0x7f], [0x5a, 0x5a, 0x5a]),
+    ([0x26, 0xa6, 0x9a], [0xec, 0x40, 0x7a], [0x5a, 0x5a, 0x5a]),
 ];
+
+/// A palette colour as CSS, scaled by `shade` (1: as is, less: darker).
+pub fn css(rgb: [u8; 3], shade: f32) -> String {
+    let [r, g, b] = rgb.map(|c| (c as f32 * shade).round().clamp(0.0, 255.0) as u8);
+    format!("rgb({r},{g},{b})")
+}
+
+/// The character's volume (m): capsule radii of limbs and of the trunk, and the head's.
+const LIMB_RADIUS: f32 = 0.05;
+const TRUNK_RADIUS: f32 = 0.1;
+const HEAD_RADIUS: f32 = 0.11;
+/// How much darker the farthest bone is than the nearest (depth cue).
+const DEPTH_SHADE: f32 = 0.35;
 
 pub fn clear(ctx: &Ctx, w: f64, h: f64) {
     ctx.set_fill_style_str("#f7f7f4");
@@ -74,6 +87,21 @@ pub fn ground_paths<'a>(ctx: &Ctx, proj: &Projector, paths: impl IntoIterator<It
     ctx.stroke();
 }
 
+/// An arrow on the ground from `from` to `to` (world x, z), 2 px wide with a head.
+pub fn ground_arrow(ctx: &Ctx, proj: &Projector, from: Vec2, to: Vec2, colour: &str) {
+    let d = to - from;
+    let side = Vec2::new(-d.y, d.x) * 0.15;
+    let base = to - d * 0.25;
+    ground_path(ctx, proj, &[from, to], colour, 2.0);
+    let head: Vec<_> = [to, base + side, base - side].iter().filter_map(|p| proj.project(Vec3::new(p.x, 0.004, p.y))).collect();
+    if head.len() == 3 {
+        ctx.set_fill_style_str(colour);
+        polyline(ctx, head.iter().map(|p| (p.x as f64, p.y as f64)));
+        ctx.close_path();
+        ctx.fill();
+    }
+}
+
 /// Soft shadow under the character: stacked translucent discs below the joints' centre.
 pub fn shadow(ctx: &Ctx, proj: &Projector, joints: &[Vec3]) {
     let centre = joints.iter().fold(Vec3::ZERO, |a, b| a + *b) / joints.len().max(1) as f32;
@@ -106,22 +134,37 @@ fn polyline(ctx: &Ctx, pts: impl IntoIterator<Item = (f64, f64)>) {
     }
 }
 
-/// Bones in depth order, left and right sides in the palette's colours.
+/// The character as capsules in depth order (limbs in the palette's side colours, a thicker trunk)
+/// and a head, nearer parts brighter.
 pub fn skeleton(ctx: &Ctx, proj: &Projector, sk: &Skeleton, joints: &[Vec3], colour: usize) {
     let (l, r, c) = PALETTE[colour % PALETTE.len()];
+    let bones = bones(sk, joints, proj);
+    let depth = |b: &crate::render::Bone| 0.5 * (b.a.depth + b.b.depth);
+    let (near, far) = bones.iter().fold((f32::MAX, f32::MIN), |(n, f), b| (n.min(depth(b)), f.max(depth(b))));
+    let shade = |d: f32| 1.0 - DEPTH_SHADE * ((d - near) / (far - near).max(0.05)).clamp(0.0, 1.0);
+    let head = (0..sk.len()).find(|&j| sk.names[j].to_lowercase().contains("head"));
+    let is_neck_or_head = |j: usize| Some(j) == head || sk.names[j].to_lowercase().contains("neck");
     ctx.set_line_cap("round");
-    for b in bones(sk, joints, proj) {
-        let width = (24.0 / b.a.depth.max(0.5)).clamp(1.5, 8.0) as f64;
-        ctx.set_stroke_style_str(match b.side {
-            Side::Left => l,
-            Side::Right => r,
-            Side::Centre => c,
-        });
-        ctx.set_line_width(width);
+    for b in &bones {
+        let (rgb, radius) = match b.side {
+            Side::Left => (l, LIMB_RADIUS),
+            Side::Right => (r, LIMB_RADIUS),
+            Side::Centre if is_neck_or_head(b.joint) => (c, LIMB_RADIUS),
+            Side::Centre => (c, TRUNK_RADIUS),
+        };
+        ctx.set_stroke_style_str(&css(rgb, shade(depth(b))));
+        ctx.set_line_width((2.0 * proj.pixels(radius, depth(b))).max(1.5) as f64);
         ctx.begin_path();
         ctx.move_to(b.a.x as f64, b.a.y as f64);
         ctx.line_to(b.b.x as f64, b.b.y as f64);
         ctx.stroke();
+    }
+    // The head joint is at the base of the skull: the head's centre is a radius above it.
+    if let Some(p) = head.and_then(|h| proj.project(joints[h] + Vec3::Y * HEAD_RADIUS)) {
+        ctx.set_fill_style_str(&css(c, shade(p.depth)));
+        ctx.begin_path();
+        let _ = ctx.arc(p.x as f64, p.y as f64, proj.pixels(HEAD_RADIUS, p.depth).max(2.0) as f64, 0.0, std::f64::consts::TAU);
+        ctx.fill();
     }
 }
 
@@ -219,4 +262,62 @@ pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&s
     let _ = ctx.fill_text("1", 12.0, 16.0);
     let _ = ctx.fill_text("0", 12.0, h - 16.0);
     let _ = ctx.fill_text(label, 36.0, h - 4.0);
+}
+
+/// Colour of `t` in 0..1 on a perceptual dark-blue → green → yellow scale (viridis, 5 stops).
+fn viridis(t: f32) -> [u8; 3] {
+    const STOPS: [[f32; 3]; 5] = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
+    let x = t.clamp(0.0, 1.0) * 4.0;
+    let (i, f) = ((x as usize).min(3), x - (x as usize).min(3) as f32);
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    [0, 1, 2].map(|k| (a[k] + (b[k] - a[k]) * f) as u8)
+}
+
+/// A heat map of `values` (`cols` per row, row 0 at the top) over `rect`, scaled to its own
+/// range, a colour bar with that range at its right, and a crosshair on the `hover` (column, row).
+pub fn heatmap(ctx: &Ctx, rect: (f64, f64, f64, f64), values: &[f32], cols: usize, hover: Option<(usize, usize)>) {
+    let (x, y, w, h) = rect;
+    let rows = values.len() / cols;
+    let lo = values.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let t = |v: f32| (v - lo) / (hi - lo).max(1e-6);
+    let (cw, ch) = (w / cols as f64, h / rows as f64);
+    for (i, v) in values.iter().enumerate() {
+        ctx.set_fill_style_str(&css(viridis(t(*v)), 1.0));
+        // Cells overlap by a pixel's fraction so no seams show between them.
+        ctx.fill_rect(x + (i % cols) as f64 * cw, y + (i / cols) as f64 * ch, cw + 0.5, ch + 0.5);
+    }
+    let bar = x + w + 10.0;
+    for k in 0..64 {
+        ctx.set_fill_style_str(&css(viridis(1.0 - k as f32 / 63.0), 1.0));
+        ctx.fill_rect(bar, y + h * k as f64 / 64.0, 12.0, h / 64.0 + 0.5);
+    }
+    label(ctx, bar + 16.0, y + 10.0, &format!("{hi:.0}"));
+    label(ctx, bar + 16.0, y + h, &format!("{lo:.0}"));
+    if let Some((c, r)) = hover {
+        ctx.set_stroke_style_str("#fff");
+        ctx.set_line_width(1.0);
+        ctx.stroke_rect(x + c as f64 * cw, y + r as f64 * ch, cw, ch);
+    }
+}
+
+/// An upward arrow centred at (x, y): the character's facing on a root-space plot.
+pub fn facing_arrow(ctx: &Ctx, x: f64, y: f64, size: f64) {
+    ctx.set_fill_style_str("#fff");
+    ctx.set_stroke_style_str("#222");
+    ctx.set_line_width(1.0);
+    ctx.begin_path();
+    ctx.move_to(x, y - size);
+    ctx.line_to(x + size * 0.5, y + size * 0.6);
+    ctx.line_to(x - size * 0.5, y + size * 0.6);
+    ctx.close_path();
+    ctx.fill();
+    ctx.stroke();
+}
+
+/// Plot text, 12 px grey.
+pub fn label(ctx: &Ctx, x: f64, y: f64, text: &str) {
+    ctx.set_fill_style_str("#555");
+    ctx.set_font("12px sans-serif");
+    let _ = ctx.fill_text(text, x, y);
 }

@@ -4,14 +4,22 @@
 mod bench;
 pub mod cells;
 mod draw;
+mod meter;
 mod view;
 
 pub use cells::mocap_player::ClipPlayer;
 pub use cells::mpc_target::{mpc_rollouts, MpcTargetCell};
 pub use cells::random_walk::RandomWalkCell;
+pub use cells::joystick::JoystickCell;
+pub use cells::target_policy::TargetPolicyCell;
+pub use cells::value_function::ValueFunctionCell;
+pub use cells::variations::VariationsCell;
 
+use crate::controller::policy::Policy;
 use crate::dataset::Dataset;
+use crate::foot_skate::Feet;
 use crate::model::MotionModel;
+use crate::task::Task;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 
@@ -58,9 +66,14 @@ impl Model {
     }
 }
 
-/// The exported mocap clips: start poses and reference trajectories.
+/// The exported mocap clips: start poses and reference trajectories, and their feet, which the
+/// live foot-skate readouts compare with.
 #[wasm_bindgen]
-pub struct Clips(Rc<Dataset>);
+#[derive(Clone)]
+pub struct Clips {
+    data: Rc<Dataset>,
+    feet: Rc<Feet>,
+}
 
 #[wasm_bindgen]
 impl Clips {
@@ -70,20 +83,56 @@ impl Clips {
         if d.clips.is_empty() {
             return Err(JsError::new("the clips file holds no clips"));
         }
-        Ok(Clips(Rc::new(d)))
+        Ok(Clips { feet: Rc::new(Feet::of(&d)), data: Rc::new(d) })
     }
 
     pub fn names(&self) -> Vec<String> {
-        self.0.clips.iter().map(|c| c.name.clone()).collect()
+        self.data.clips.iter().map(|c| c.name.clone()).collect()
     }
+}
+
+/// A trained policy (`assets/<task>.safetensors`), shared by the cells that run it.
+#[wasm_bindgen]
+#[derive(Clone)]
+pub struct PolicyFile(Rc<Policy>);
+
+#[wasm_bindgen]
+impl PolicyFile {
+    #[wasm_bindgen(constructor)]
+    pub fn new(bytes: &[u8]) -> Result<PolicyFile, JsError> {
+        Policy::from_bytes(bytes).map(|p| PolicyFile(Rc::new(p))).map_err(|e| js_err(format!("policy file: {e}")))
+    }
+
+    pub fn task(&self) -> String {
+        self.0.info.task.clone()
+    }
+
+    /// A one-line description for the page: networks and training budget.
+    pub fn describe(&self) -> String {
+        let hidden: Vec<String> = self.0.info.config.hidden.iter().map(|h| h.to_string()).collect();
+        let mut s = format!("{} policy, hidden {}", self.0.info.task, hidden.join("×"));
+        if let Some(t) = &self.0.training {
+            s += &format!(", {:.1} M frames of PPO", t["frames"].as_f64().unwrap_or(0.0) / 1e6);
+            if let Some(w) = t["energy_weight"].as_f64() {
+                s += &format!(", energy weight {w}");
+            }
+        }
+        s
+    }
+}
+
+/// The policy, checked to be one for task `T` on `model`.
+pub(crate) fn policy_for<T: Task>(policy: &PolicyFile, model: &MotionModel) -> Result<Rc<Policy>, JsError> {
+    policy.0.info.check(T::NAME, model).map_err(|e| js_err(format!("policy file: {e}")))?;
+    Ok(policy.0.clone())
 }
 
 /// A cell's shared model and clips, which must describe poses the same way.
 pub(crate) fn model_and_clips(model: &Model, clips: &Clips) -> Result<(Rc<MotionModel>, Rc<Dataset>), JsError> {
-    if model.0.info.layout != clips.0.layout {
+    if model.0.info.layout != clips.data.layout {
         return Err(JsError::new("the clips and the model have different pose layouts"));
     }
-    Ok((model.0.clone(), clips.0.clone()))
+    Ok((model.0.clone(), clips.data.clone()))
 }
 
 /// Milliseconds from the page's clock.

@@ -46,6 +46,34 @@ if (!isMainThread) {
     }
   }
 
+  // The policy cells: a control step is the policy (batch 1) and one decoder call; the value
+  // map is two critics over 41 × 41 target positions.
+  const policy = (name) => new wasm.PolicyFile(readFileSync(join(dist, `assets/${name}.safetensors`)));
+  const rate = (step, seconds = 2) => {
+    let n = 0;
+    const t0 = performance.now();
+    while (performance.now() - t0 < seconds * 1000) {
+      step();
+      n++;
+    }
+    return n / ((performance.now() - t0) / 1000);
+  };
+  const target = new wasm.TargetPolicyCell(model, clips, policy('target'), 'target', 1);
+  console.log(`wasm (${build}) Target policy cell: ${rate(() => target.step()).toFixed(0)} control steps/s`);
+  const joystick = new wasm.JoystickCell(model, clips, policy('joystick'), 1);
+  console.log(`wasm (${build}) Joystick policy cell: ${rate(() => joystick.step()).toFixed(0)} control steps/s`);
+  const value = new wasm.ValueFunctionCell(model, policy('target'));
+  try {
+    value.set_timed(model, policy('timed-target'));
+  } catch (e) {
+    console.log(`(no timed Target policy: ${e.message})`);
+  }
+  const refreshes = rate(() => {
+    value.refresh(target.pose(), target.local_target());
+    while (!value.work(421));
+  });
+  console.log(`wasm (${build}) value maps (2 × 41 × 41 critic calls): ${(1000 / refreshes).toFixed(1)} ms per refresh`);
+
   const N = 200, H = 4, seconds = 4;
   const mpc = new wasm.MpcTargetCell(model, clips, 1);
   let t0 = performance.now(), steps = 0;

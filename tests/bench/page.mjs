@@ -21,6 +21,23 @@ try {
   await setInput(page, 'speed', 1);
   await setInput(page, 'mpc-workers', defaultWorkers);
   console.log(`chromium MPC N=200 H=4, page at 1× with its default ${defaultWorkers} worker(s): ${describe(await measureMpc(page, 8))}, 30 Hz simulation`);
+
+  // Every cell on screen at once (a window tall enough for the whole page), at 1×: the steps/s
+  // each cell took of the 30 its simulation asks for.
+  const all = await browser.newPage({ viewport: { width: 1100, height: 7000 } });
+  await all.goto(url);
+  await all.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+  await all.waitForTimeout(5000);
+  const steps = () => all.evaluate(() => {
+    const c = window.mvae.status().cells;
+    return { ...Object.fromEntries(Object.entries(c).map(([k, v]) => [k, v.steps])), 'mpc control': c.mpc.controlSteps, value: window.mvae.valueStatus?.().refreshes ?? 0 };
+  });
+  const [a, t0] = [await steps(), Date.now()];
+  await all.waitForTimeout(8000);
+  const [b, t1] = [await steps(), Date.now()];
+  const per = Object.keys(b).map((k) => `${k} ${((b[k] - a[k]) / ((t1 - t0) / 1000)).toFixed(1)}`);
+  const ms = await all.evaluate(() => window.mvae.valueStatus?.().refreshMs ?? 0);
+  console.log(`chromium, all cells visible at 1×, steps/s (value: refreshes/s, ${ms.toFixed(1)} ms of critic each): ${per.join(', ')}`);
 } finally {
   await browser.close();
 }

@@ -126,6 +126,141 @@ try {
     assert.equal(s.workerKernel, 'relaxed-simd');
   });
 
+  // Helpers for the policy cells.
+  const wrap = (a) => Math.atan2(Math.sin(a), Math.cos(a));
+  const deg = (a) => (a * 180) / Math.PI;
+  const cellStatus = (name) => page.evaluate((n) => window.mvae.status().cells[n], name);
+
+  await check('Target policy: a click on the ground 5 m away moves the target there and it is reached within 15 s', async () => {
+    const canvas = page.locator('#target-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    await page.waitForFunction(() => window.mvae.status().cells.target?.steps > 5, null, { timeout: 20000 });
+    const box = await canvas.boundingBox();
+    await page.mouse.move(box.x + box.width / 2, box.y + 20);
+    for (let i = 0; i < 4; i++) await page.mouse.wheel(0, 100); // zoom out: 5 m around the character in view
+    await page.keyboard.press(' ');
+    await page.waitForTimeout(200);
+    const aim = await page.evaluate(() => {
+      const t = window.mvae.target;
+      const [x, z, h] = JSON.parse(t.readout())[0].root;
+      const c = document.getElementById('target-canvas');
+      for (const a of [0.6, -0.6, 1.2, -1.2, 0, 2, -2, 3]) {
+        const p = [x + 5 * Math.sin(h + a), z + 5 * Math.cos(h + a)];
+        const px = Array.from(t.screen_position(p[0], p[1]));
+        if (px.length === 2 && px[0] > 20 && px[0] < c.width - 20 && px[1] > 20 && px[1] < c.height - 20) return { p, px, w: c.width };
+      }
+      return { p: null, px: [], w: c.width };
+    });
+    assert.equal(aim.px.length, 2, 'no ground point 5 m from the character is on the canvas');
+    const k = box.width / aim.w;
+    await page.mouse.click(box.x + aim.px[0] * k, box.y + aim.px[1] * k);
+    const before = (await cellStatus('target')).policies[0];
+    const miss = Math.hypot(before.target[0] - aim.p[0], before.target[1] - aim.p[1]);
+    assert.ok(miss < 0.2, `clicked ground point is ${miss.toFixed(2)} m from where the target went`);
+    await page.keyboard.press(' ');
+    const t0 = Date.now();
+    let s = before;
+    while (Date.now() - t0 < 15000 && s.reached === before.reached) {
+      await page.waitForTimeout(200);
+      s = (await cellStatus('target')).policies[0];
+    }
+    await canvas.screenshot({ path: `${out}/target.png` });
+    const st = await cellStatus('target');
+    console.log(`  target: 5 m reached in ${((Date.now() - t0) / 1000).toFixed(1)} s, ${st.controlStepsPerSecond.toFixed(1)} control steps/s, ` +
+      `E ${s.energy?.toFixed(3)}, skate ${s.skateOverMocap?.toFixed(2)}x`);
+    assert.ok(s.reached > before.reached, `not reached within 15 s (distance ${s.distance.toFixed(2)} m)`);
+  });
+
+  await check('value maps follow the Target character and read out under the pointer', async () => {
+    const canvas = page.locator('#value-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    const r0 = await page.evaluate(() => window.mvae.valueStatus().refreshes);
+    await page.waitForFunction((r) => window.mvae.valueStatus().refreshes >= r + 2, r0, { timeout: 10000 });
+    const box = await canvas.boundingBox();
+    await page.mouse.move(box.x + box.width * 0.2, box.y + box.height * 0.3);
+    const text = await page.locator('#value-readout').textContent();
+    assert.match(text, /value -?\d/, `hover readout: "${text}"`);
+    await canvas.screenshot({ path: `${out}/value.png` });
+    const v = await page.evaluate(() => window.mvae.valueStatus());
+    console.log(`  value maps: ${v.refreshMs.toFixed(1)} ms of critic per refresh (timed map ${v.timed ? 'on' : 'off'})`);
+  });
+
+  // Steer with `press` held (or a synthetic gamepad) for 3 s: the heading must come within 30° of
+  // where that direction points from the camera within 2 s and stay there.
+  async function steer(press, stick, speed) {
+    const canvas = page.locator('#joystick-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    const box = await canvas.boundingBox();
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2); // keys act while hovered
+    await page.evaluate((v) => {
+      const el = document.getElementById('joystick-speed');
+      el.value = v;
+      el.dispatchEvent(new Event('input'));
+    }, speed);
+    const want = await page.evaluate(([x, y]) => window.mvae.joystick.view_heading(x, y), stick);
+    await press(true);
+    const t0 = Date.now();
+    const samples = [];
+    while (Date.now() - t0 < 3000) {
+      await page.waitForTimeout(100);
+      const s = await cellStatus('joystick');
+      samples.push({ t: (Date.now() - t0) / 1000, off: Math.abs(deg(wrap(s.heading - want))), speed: s.speed, gamepad: s.gamepad });
+    }
+    await press(false);
+    const settled = samples.find((s) => s.off < 30);
+    const late = samples.filter((s) => s.t > 2);
+    return { settled: settled?.t ?? Infinity, worstLate: Math.max(...late.map((s) => s.off)), speed: late.reduce((a, s) => a + s.speed, 0) / late.length, gamepad: samples.at(-1).gamepad };
+  }
+
+  await check('Joystick: holding d turns the character to the camera\'s right within 2 s, at the slider\'s speed within 20 %', async () => {
+    await page.waitForFunction(() => window.mvae.status().cells.joystick?.steps > 5, null, { timeout: 20000 });
+    const speed = 1.5;
+    const r = await steer((down) => (down ? page.keyboard.down('d') : page.keyboard.up('d')), [1, 0], speed);
+    await page.locator('#joystick-canvas').screenshot({ path: `${out}/joystick.png` });
+    console.log(`  joystick keys: within 30° after ${r.settled.toFixed(1)} s, worst ${r.worstLate.toFixed(0)}° after 2 s, speed ${r.speed.toFixed(2)} of ${speed} m/s`);
+    assert.ok(r.settled <= 2 && r.worstLate < 30, JSON.stringify(r));
+    assert.ok(Math.abs(r.speed - speed) <= 0.2 * speed, `speed ${r.speed} for ${speed}`);
+  });
+
+  await check('Joystick: a gamepad\'s left stick steers the same way', async () => {
+    // First the other way with the keys, then the pad pushed right.
+    await steer((down) => (down ? page.keyboard.down('a') : page.keyboard.up('a')), [-1, 0], 1.5);
+    const pad = (x) => page.evaluate((x) => {
+      navigator.getGamepads = () => (x === null ? [] : [{ id: 'synthetic pad', connected: true, axes: [x, 0, 0, 0], buttons: [] }]);
+    }, x);
+    const r = await steer((down) => pad(down ? 1 : null), [1, 0], 1.5);
+    console.log(`  joystick gamepad: within 30° after ${r.settled.toFixed(1)} s, worst ${r.worstLate.toFixed(0)}° after 2 s`);
+    assert.equal(r.gamepad, 'synthetic pad');
+    assert.ok(r.settled <= 2 && r.worstLate < 30, JSON.stringify(r));
+  });
+
+  await check('variations: with p = 0 the characters move as one, with p = 0.2 they spread apart', async () => {
+    const canvas = page.locator('#variations-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    const spread = () => page.evaluate(() => {
+      const r = window.mvae.variationsRoots();
+      return Math.max(...r.map((a) => Math.max(...r.map((b) => Math.hypot(a[0] - b[0], a[1] - b[1])))));
+    });
+    const run = async (p) => {
+      await page.evaluate((p) => {
+        const el = document.getElementById('variations-p');
+        el.value = p;
+        el.dispatchEvent(new Event('input'));
+        window.mvae.variationsReset();
+      }, p);
+      await page.waitForFunction(() => window.mvae.status().cells.variations.steps > 0, null, { timeout: 5000 });
+      const s0 = (await cellStatus('variations')).steps;
+      await page.waitForFunction((s0) => window.mvae.status().cells.variations.steps >= s0 + 90, s0, { timeout: 20000 });
+      return spread();
+    };
+    const same = await run(0);
+    const apart = await run(0.2);
+    await canvas.screenshot({ path: `${out}/variations.png` });
+    console.log(`  variations: 4 characters after 3 s at most ${same.toFixed(3)} m apart with p = 0, ${apart.toFixed(2)} m with p = 0.2`);
+    assert.ok(same < 1e-3, `p = 0: ${same} m apart`);
+    assert.ok(apart > 0.1, `p = 0.2: only ${apart} m apart`);
+  });
+
   await check('no console errors or warnings', async () => {
     assert.deepEqual(consoleErrors, []);
     assert.deepEqual(consoleWarnings, []);

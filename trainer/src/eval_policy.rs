@@ -3,7 +3,7 @@
 //! same JSON), responsiveness to new directions (Joystick, Table 2), and for every task the foot
 //! skate (Table 1) with its ratio to the mocap's, the energy E and diverged characters.
 
-use crate::eval::{foot_joints, mean_skate_cm, mocap_skate_cm, stance_height, FootStep, SKATE_HEIGHT};
+use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use crate::train_policy::AnyTask;
 use anyhow::{Context, Result};
 use glam::Vec2;
@@ -49,22 +49,6 @@ const TARGET_TIME_LIMIT_S: f32 = 30.0;
 /// A new direction is met when the facing is within this of it (the paper's Table 2).
 const ON_HEADING: f32 = 5.0;
 
-/// The foot joints skate is measured on, their stance height in the mocap, and the mocap's skate.
-struct Feet {
-    joints: Vec<usize>,
-    stance: f32,
-    mocap_skate_cm: f64,
-}
-
-impl Feet {
-    fn of(data: &Dataset) -> Self {
-        let joints = foot_joints(&data.skeleton);
-        let stance = stance_height(data, &joints);
-        let mocap_skate_cm = mocap_skate_cm(data, &joints, stance, SKATE_HEIGHT);
-        Self { joints, stance, mocap_skate_cm }
-    }
-}
-
 /// Measures every task shares, gathered over the episodes.
 #[derive(Default)]
 struct Common {
@@ -78,7 +62,6 @@ struct Common {
 /// `watch` sees each step (after it) with the tasks as they were before it.
 fn run<T: Task>(model: &MotionModel, data: &Dataset, feet: &Feet, task: T, episodes: usize, seed: u64, mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>, mut watch: impl FnMut(&[T], &Envs<T>, &Step)) -> Common {
     let mut envs = Envs::new(model, data, task, episodes, seed);
-    let (stance, feet) = (feet.stance, &feet.joints);
     let layout = model.info.layout;
     let mut c = Common::default();
     let mut obs = Vec::new();
@@ -94,7 +77,7 @@ fn run<T: Task>(model: &MotionModel, data: &Dataset, feet: &Feet, task: T, episo
             if s.diverged[i] {
                 continue;
             }
-            c.feet.extend(feet.iter().map(|&f| FootStep::new(before[i][f], after[i][f], stance)));
+            c.feet.extend(feet.steps(&before[i], &after[i]));
             c.energy += energy(envs.chars.pose(i), &layout) as f64;
             c.frames += 1;
         }
@@ -255,7 +238,12 @@ struct JoystickMeasures {
     angle_error: f64,
     speed_error: f64,
     frames: usize,
+    /// Per bin of asked speed ([`SPEED_BIN`] m/s wide): the sum of actual speeds and frames.
+    speed_bins: Vec<(f64, usize)>,
 }
+
+/// Width of the asked-speed bins the actual speed is reported in (m/s).
+const SPEED_BIN: f32 = 0.5;
 
 impl JoystickMeasures {
     fn watch(&mut self, before: &[Joystick], e: &Envs<Joystick>, s: &Step) {
@@ -271,6 +259,12 @@ impl JoystickMeasures {
             let v = Vec2::new(e.chars.pose(i)[0], e.chars.pose(i)[1]).length() * FPS;
             self.speed_error += (v - before[i].speed).abs() as f64;
             self.frames += 1;
+            let bin = (before[i].speed / SPEED_BIN) as usize;
+            if self.speed_bins.len() <= bin {
+                self.speed_bins.resize(bin + 1, (0.0, 0));
+            }
+            self.speed_bins[bin].0 += v as f64;
+            self.speed_bins[bin].1 += 1;
             if let Some((n, left)) = self.pending[i].as_mut() {
                 *n += 1;
                 if rel.abs() < ON_HEADING.to_radians() {
@@ -295,6 +289,12 @@ impl JoystickMeasures {
             "seconds_to_new_direction_right": mean(&|x| !x.1),
             "mean_abs_direction_error_deg": self.angle_error / self.frames.max(1) as f64,
             "mean_abs_speed_error_m_per_s": self.speed_error / self.frames.max(1) as f64,
+            // What the character does at each asked speed: the decoder sets the reachable range.
+            "mean_speed_by_asked_speed": self.speed_bins.iter().enumerate().filter(|(_, b)| b.1 > 0).map(|(k, b)| json!({
+                "asked_m_per_s": [k as f32 * SPEED_BIN, (k + 1) as f32 * SPEED_BIN],
+                "mean_m_per_s": b.0 / b.1 as f64,
+                "frames": b.1,
+            })).collect::<Vec<_>>(),
         })
     }
 }

@@ -25,7 +25,7 @@ pub struct ClipPlayer {
 impl ClipPlayer {
     #[wasm_bindgen(constructor)]
     pub fn new(clips: &Clips) -> ClipPlayer {
-        let mut p = ClipPlayer { data: clips.0.clone(), clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), view: View::default(), steps: 0 };
+        let mut p = ClipPlayer { data: clips.data.clone(), clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), view: View::default(), steps: 0 };
         p.set_clip(0);
         p
     }

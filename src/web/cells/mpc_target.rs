@@ -6,6 +6,7 @@
 //! the state, the leader and its followers each run [`mpc_rollouts`] on a share of the samples,
 //! `apply_rollouts` merges them — and the page's cell takes each step with `sync`.
 
+use crate::web::meter::StepRate;
 use crate::web::view::{cell_view_methods, View};
 use crate::web::{draw, js_err, model_and_clips, now_ms, Clips, Model};
 use crate::character::Root;
@@ -32,12 +33,10 @@ const MAX_HORIZON: usize = 12;
 /// The first target: about 7 m ahead and to the left of the start, in view of the default camera.
 const FIRST_TARGET: Vec2 = Vec2::new(4.0, 6.0);
 /// New targets stay this close to the character, so one view frames both; the paper's arena
-/// (36 × 24 m) would often put them out of sight.
-const RESPAWN_RANGE: f32 = 8.0;
+/// (36 × 24 m) would often put them out of sight. The policy cells do the same.
+pub(crate) const RESPAWN_RANGE: f32 = 8.0;
 /// Root positions kept in the drawn trail (20 s).
 const TRAIL: usize = 600;
-/// Window of the control-rate readout (ms).
-const RATE_WINDOW_MS: f64 = 1000.0;
 
 #[wasm_bindgen]
 pub struct MpcTargetCell {
@@ -50,7 +49,7 @@ pub struct MpcTargetCell {
     horizon: usize,
     last: Vec<Rollouts>,
     trail: VecDeque<Vec2>,
-    step_times: VecDeque<f64>,
+    rate: StepRate,
     steps: u64,
     reached: u32,
     view: View,
@@ -89,7 +88,7 @@ impl MpcTargetCell {
             horizon: HORIZON,
             last: Vec::new(),
             trail: VecDeque::new(),
-            step_times: VecDeque::new(),
+            rate: StepRate::default(),
             steps: 0,
             reached: 0,
             view: View::default(),
@@ -168,10 +167,7 @@ impl MpcTargetCell {
 
     /// Control steps applied over the last second.
     pub fn steps_per_second(&self) -> f64 {
-        match (self.step_times.front(), self.step_times.back()) {
-            (Some(a), Some(b)) if b > a => (self.step_times.len() - 1) as f64 * 1000.0 / (b - a),
-            _ => 0.0,
-        }
+        self.rate.per_second()
     }
 
     pub fn error(&self) -> Option<String> {
@@ -231,11 +227,7 @@ impl MpcTargetCell {
         if self.trail.len() > TRAIL {
             self.trail.pop_front();
         }
-        let now = now_ms();
-        self.step_times.push_back(now);
-        while self.step_times.front().is_some_and(|t| now - t > RATE_WINDOW_MS) {
-            self.step_times.pop_front();
-        }
+        self.rate.record(now_ms());
         self.last = shares;
         self.steps += 1;
     }

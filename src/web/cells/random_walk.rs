@@ -155,8 +155,8 @@ impl RandomWalkCell {
     /// Top-down root trajectories of the last 300 steps; the mocap's own in blue, on top.
     pub fn draw_trajectories(&self, ctx: &CanvasRenderingContext2d, width: f64, height: f64) {
         let trails: Vec<Vec<Vec2>> = self.trails.iter().map(|t| t.iter().copied().collect()).collect();
-        let colours: Vec<&str> = (0..self.count).map(|i| draw::PALETTE[i % draw::PALETTE.len()].1).collect();
-        let mut series: Vec<(&[Vec2], &str)> = trails.iter().map(|t| t.as_slice()).zip(colours).collect();
+        let colours: Vec<String> = (0..self.count).map(|i| draw::css(draw::PALETTE[i % draw::PALETTE.len()].1, 1.0)).collect();
+        let mut series: Vec<(&[Vec2], &str)> = trails.iter().map(|t| t.as_slice()).zip(colours.iter().map(String::as_str)).collect();
         series.push((&self.mocap, "#1f77b4"));
         draw::top_down(ctx, width, height, &series);
     }

@@ -1,0 +1,130 @@
+//! Characters driven by a learned policy on a task (paper §5), as the policy cells show them:
+//! trails, and the energy E and foot skate of the last seconds (paper Table 1, Figure 7).
+
+use crate::web::meter::{Rolling, StepRate};
+use crate::web::{draw, js_err, now_ms, policy_for, Clips, PolicyFile};
+use crate::character::Root;
+use crate::controller::policy::Policy;
+use crate::env::{Envs, Step};
+use crate::foot_skate::{Feet, SKATE_HEIGHT};
+use crate::model::MotionModel;
+use crate::render::Projector;
+use crate::task::{energy, Task};
+use glam::{Vec2, Vec3};
+use std::collections::VecDeque;
+use std::rc::Rc;
+use wasm_bindgen::JsError;
+use web_sys::CanvasRenderingContext2d;
+
+/// Root positions kept in a trail (20 s).
+pub const TRAIL: usize = 600;
+/// Frames the live energy and skate readouts average over (5 s).
+const METER_FRAMES: usize = 150;
+
+pub struct PolicyRun<T: Task> {
+    pub envs: Envs<T>,
+    pub policy: Rc<Policy>,
+    feet: Rc<Feet>,
+    joints: Vec<Vec<Vec3>>,
+    pub trails: Vec<VecDeque<Vec2>>,
+    energy: Vec<Rolling>,
+    skate: Vec<Rolling>,
+    /// Probability of a random action per character and step (the paper's variations).
+    pub p_random: f32,
+    pub rate: StepRate,
+}
+
+impl<T: Task> PolicyRun<T> {
+    /// `n` characters doing copies of `task` with `policy`, which must be one for `T` on `model`.
+    pub fn new(model: &MotionModel, clips: &Clips, policy: &PolicyFile, task: T, n: usize, seed: u64) -> Result<Self, JsError> {
+        let policy = policy_for::<T>(policy, model)?;
+        let envs = Envs::new(model, &clips.data, task, n, seed);
+        let mut r = Self {
+            envs,
+            policy,
+            feet: clips.feet.clone(),
+            joints: Vec::new(),
+            trails: Vec::new(),
+            energy: Vec::new(),
+            skate: Vec::new(),
+            p_random: 0.0,
+            rate: StepRate::default(),
+        };
+        r.restart_meters(model);
+        Ok(r)
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Every character in `pose` at its root in `roots`, each task starting afresh.
+    pub fn place(&mut self, model: &MotionModel, pose: &[f32], roots: &[Root]) {
+        for (i, r) in roots.iter().enumerate() {
+            self.envs.place(model, i, pose, *r);
+        }
+        self.restart_meters(model);
+    }
+
+    fn restart_meters(&mut self, model: &MotionModel) {
+        let n = self.len();
+        self.joints = (0..n).map(|i| self.world_joints(model, i)).collect();
+        self.trails = (0..n).map(|i| VecDeque::from([self.envs.chars.roots[i].position])).collect();
+        self.energy = vec![Rolling::new(METER_FRAMES); n];
+        self.skate = vec![Rolling::new(METER_FRAMES); n];
+    }
+
+    fn world_joints(&self, model: &MotionModel, i: usize) -> Vec<Vec3> {
+        self.envs.chars.roots[i].world_joints(&model.info.layout, self.envs.chars.pose(i))
+    }
+
+    /// One control step of every character (a diverged one starts a new episode, as in training).
+    pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<Step, JsError> {
+        let s = self.envs.step_policy(model, &clips.data, &self.policy, self.p_random).map_err(js_err)?;
+        for i in 0..self.len() {
+            let joints = self.world_joints(model, i);
+            let trail = &mut self.trails[i];
+            if s.diverged[i] {
+                trail.clear();
+            } else {
+                let steps: Vec<f32> = self.feet.steps(&self.joints[i], &joints).map(|f| 100.0 * f.skate(SKATE_HEIGHT)).collect();
+                self.skate[i].push(steps.iter().sum::<f32>() / steps.len().max(1) as f32);
+                self.energy[i].push(energy(self.envs.chars.pose(i), &model.info.layout));
+            }
+            trail.push_back(self.envs.chars.roots[i].position);
+            if trail.len() > TRAIL {
+                trail.pop_front();
+            }
+            self.joints[i] = joints;
+        }
+        self.rate.record(now_ms());
+        Ok(s)
+    }
+
+    /// Mean energy E (paper §6.1, feet per frame) of character `i` over the last seconds.
+    pub fn energy(&self, i: usize) -> f32 {
+        self.energy[i].mean()
+    }
+
+    /// Foot skate of character `i` over the last seconds, as a multiple of the mocap's.
+    pub fn skate_over_mocap(&self, i: usize) -> f32 {
+        self.skate[i].mean() / self.feet.mocap_skate_cm as f32
+    }
+
+    pub fn root(&self, i: usize) -> Root {
+        self.envs.chars.roots[i]
+    }
+
+    /// Shadows, then trails and characters in palette colours from `colour`.
+    pub fn draw(&self, ctx: &CanvasRenderingContext2d, proj: &Projector, model: &MotionModel, colour: usize) {
+        for j in &self.joints {
+            draw::shadow(ctx, proj, j);
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            let trail: Vec<Vec2> = self.trails[i].iter().copied().collect();
+            let c = draw::PALETTE[(colour + i) % draw::PALETTE.len()].0;
+            draw::ground_path(ctx, proj, &trail, &draw::css(c, 1.0), 1.0);
+            draw::skeleton(ctx, proj, &model.info.skeleton, j, colour + i);
+        }
+    }
+}
