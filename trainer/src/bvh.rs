@@ -93,9 +93,17 @@ impl<'a> Tokens<'a> {
 
     fn number(&mut self, what: &str) -> Result<f32, BvhError> {
         let (line, t) = self.next(what)?;
-        t.parse().map_err(|_| self.err(line, format!("expected a number for {what}, found `{t}`")))
+        finite(t).ok_or_else(|| self.err(line, format!("expected a finite number for {what}, found `{t}`")))
     }
 }
+
+/// A finite number: `str::parse` also reads `nan` and `inf`, which no motion file means.
+fn finite(t: &str) -> Option<f32> {
+    t.parse::<f32>().ok().filter(|v| v.is_finite())
+}
+
+/// Joints nested deeper than this are an error rather than a deep recursion (skeletons have ~10).
+const MAX_DEPTH: usize = 64;
 
 impl Bvh {
     pub fn load(path: &Path) -> Result<Self, BvhError> {
@@ -113,7 +121,7 @@ impl Bvh {
         tk.expect("HIERARCHY")?;
         let mut joints = Vec::new();
         let line = tk.expect("ROOT")?;
-        parse_joint(&mut tk, &mut joints, None, line)?;
+        parse_joint(&mut tk, &mut joints, None, line, 0)?;
         if let Some(&(line, t)) = tk.items.get(tk.pos) {
             return Err(tk.err(line, format!("unexpected `{t}` after the hierarchy (a second ROOT is not supported)")));
         }
@@ -140,10 +148,14 @@ impl Bvh {
         if frames == 0 {
             return Err(BvhError { file: file.into(), line: fl, msg: "the clip has zero frames".into() });
         }
+        // Each frame is a line: a count beyond the file's lines is an error, not an allocation.
+        if frames > lines.len() - fl {
+            return Err(BvhError { file: file.into(), line: fl, msg: format!("`Frames: {frames}` but only {} lines follow", lines.len() - fl) });
+        }
         let (tl, time_line) = next_line("`Frame Time:`")?;
         let frame_time: f32 = time_line
             .strip_prefix("Frame Time:")
-            .and_then(|s| s.trim().parse().ok())
+            .and_then(|s| finite(s.trim()))
             .filter(|t: &f32| *t > 0.0)
             .ok_or_else(|| BvhError { file: file.into(), line: tl, msg: format!("expected `Frame Time: <seconds>`, found `{time_line}`") })?;
         let num_channels: usize = joints.iter().map(|j: &Joint| j.channels.len()).sum();
@@ -152,7 +164,7 @@ impl Bvh {
             let (ln, s) = next_line(&format!("frame {} of {frames} (truncated MOTION block)", f + 1))?;
             let before = motion.len();
             for tok in s.split_whitespace() {
-                let v: f32 = tok.parse().map_err(|_| BvhError { file: file.into(), line: ln, msg: format!("non-numeric value `{tok}` in frame {}", f + 1) })?;
+                let v = finite(tok).ok_or_else(|| BvhError { file: file.into(), line: ln, msg: format!("non-numeric or non-finite value `{tok}` in frame {}", f + 1) })?;
                 motion.push(v);
             }
             let got = motion.len() - before;
@@ -217,7 +229,10 @@ fn axis_rotation(axis: usize, a: f32) -> Mat3 {
     }
 }
 
-fn parse_joint(tk: &mut Tokens, joints: &mut Vec<Joint>, parent: Option<usize>, line: usize) -> Result<(), BvhError> {
+fn parse_joint(tk: &mut Tokens, joints: &mut Vec<Joint>, parent: Option<usize>, line: usize, depth: usize) -> Result<(), BvhError> {
+    if depth > MAX_DEPTH {
+        return Err(tk.err(line, format!("joints nested more than {MAX_DEPTH} deep")));
+    }
     let (_, name) = tk.next("joint name")?;
     tk.expect("{")?;
     tk.expect("OFFSET")?;
@@ -236,7 +251,7 @@ fn parse_joint(tk: &mut Tokens, joints: &mut Vec<Joint>, parent: Option<usize>, 
                     joints[me].channels.push(ch);
                 }
             }
-            "JOINT" => parse_joint(tk, joints, Some(me), l)?,
+            "JOINT" => parse_joint(tk, joints, Some(me), l, depth + 1)?,
             "END" => {
                 tk.expect("Site")?;
                 tk.expect("{")?;

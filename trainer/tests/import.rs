@@ -219,6 +219,38 @@ fn malformed_input_names_the_line() {
 }
 
 #[test]
+fn non_finite_numbers_huge_counts_and_broken_structure_are_errors() {
+    let good = circle_walk(3, 100.0);
+    let lines: Vec<&str> = good.lines().collect();
+    let motion = lines.iter().position(|l| *l == "MOTION").unwrap() + 1;
+    // `nan` and `inf` parse as f32 but are no motion.
+    for bad in ["nan", "inf", "-inf", "NaN"] {
+        let frame = lines[motion + 2].replacen("0.000000", bad, 1);
+        let mut text = lines.clone();
+        text[motion + 2] = &frame;
+        expect_error(&text.join("\n"), motion + 3, "non-finite");
+    }
+    expect_error(&good.replacen("OFFSET 0 12 0", "OFFSET 0 inf 0", 1), 12, "finite number");
+    expect_error(&good.replace("Frame Time: 0.0333333", "Frame Time: inf"), motion + 2, "Frame Time");
+    expect_error(&good.replace("Frame Time: 0.0333333", "Frame Time: -1"), motion + 2, "Frame Time");
+    // A count far beyond the file's lines is an error, not an allocation of that size.
+    expect_error(&good.replace("Frames: 3", "Frames: 999999999999"), motion + 1, "only");
+    // Missing sections and a second root.
+    expect_error(&good.replacen("HIERARCHY", "", 1), 2, "`HIERARCHY`");
+    let no_motion: Vec<&str> = lines[..motion - 1].to_vec();
+    expect_error(&no_motion.join("\n"), no_motion.len(), "no MOTION");
+    let hierarchy_end = motion - 1;
+    let mut two_roots = lines[..hierarchy_end].to_vec();
+    two_roots.extend_from_slice(&lines[1..hierarchy_end]);
+    two_roots.extend_from_slice(&lines[hierarchy_end..]);
+    expect_error(&two_roots.join("\n"), hierarchy_end + 1, "second ROOT");
+    // Nesting deeper than any skeleton: an error on the joint that goes too deep, no deep recursion.
+    let deep = format!("HIERARCHY\nROOT r\n{{\nOFFSET 0 0 0\n{}", "JOINT j\n{\nOFFSET 0 1 0\n".repeat(100_000));
+    let e = Bvh::parse(&deep, "deep.bvh").unwrap_err();
+    assert!(e.msg.contains("nested"), "{e}");
+}
+
+#[test]
 fn mismatched_hierarchy_is_an_error_unless_skipped() {
     let dir = tempfile::tempdir().unwrap();
     let good = write(&dir, "a.bvh", &circle_walk(10, 100.0));
