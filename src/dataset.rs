@@ -186,9 +186,16 @@ impl Dataset {
         if ranges.shape != [clips.len(), 2] {
             return Err(FileError::Shape { name: "clip_ranges".into(), got: ranges.shape.clone(), expected: vec![clips.len(), 2] });
         }
+        if clips.is_empty() {
+            return Err(FileError::Invalid("the dataset holds no clips".into()));
+        }
         for (c, r) in clips.iter_mut().zip(ranges.data.chunks_exact(2)) {
             if r[0] < 0 || r[0] > r[1] || r[1] as usize > n {
                 return Err(FileError::Invalid(format!("clip `{}` has range {r:?} outside {n} frames", c.name)));
+            }
+            // Every reader may take a clip's first and last frame.
+            if r[0] == r[1] {
+                return Err(FileError::Invalid(format!("clip `{}` has no frames", c.name)));
             }
             c.start = r[0] as usize;
             c.end = r[1] as usize;
@@ -197,7 +204,8 @@ impl Dataset {
         if skeleton.len() != layout.joints {
             return Err(FileError::Invalid(format!("{} joints in skeleton, {} in layout", skeleton.len(), layout.joints)));
         }
-        let fps = f.meta("fps")?.parse().map_err(|_| FileError::BadMeta { key: "fps".into(), msg: "not a number".into() })?;
+        let fps = f.meta("fps")?.parse().ok().filter(|v: &f32| v.is_finite() && *v > 0.0);
+        let fps = fps.ok_or_else(|| FileError::BadMeta { key: "fps".into(), msg: "not a positive number".into() })?;
         Ok(Self { layout, skeleton, frames: frames.data.clone(), clips, norm: Normalisation::read(&f, d)?, fps })
     }
 
@@ -246,6 +254,23 @@ mod tests {
         // Two steps from frame i need frames i+1, i+2 in the same clip.
         assert_eq!(d.rollout_starts(2, |_| true), vec![0, 1, 2, 5]);
         assert_eq!(d.rollout_starts(2, |c| c.start > 0), vec![5]);
+    }
+
+    #[test]
+    fn empty_clips_no_clips_and_bad_fps_are_errors() {
+        let d = tiny();
+        let mut empty = d.clone();
+        empty.clips[1].end = empty.clips[1].start;
+        empty.clips.truncate(2);
+        let e = Dataset::from_bytes(&empty.to_bytes()).err().expect("an empty clip");
+        assert!(e.to_string().contains("clip `b` has no frames"), "{e}");
+        let mut none = d.clone();
+        none.clips.clear();
+        assert!(Dataset::from_bytes(&none.to_bytes()).err().expect("no clips").to_string().contains("no clips"));
+        for fps in [0.0, -30.0, f32::INFINITY] {
+            let bad = Dataset { fps, ..d.clone() };
+            assert!(Dataset::from_bytes(&bad.to_bytes()).is_err(), "fps {fps}");
+        }
     }
 
     #[test]

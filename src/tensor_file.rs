@@ -48,13 +48,19 @@ impl TensorFile {
         for (name, view) in st.tensors() {
             let shape = view.shape().to_vec();
             let raw = view.data();
+            // No file this project writes holds NaN or infinity: one that does is corrupt, and
+            // would otherwise poison everything computed from it.
+            let finite = |data: Vec<f32>, name: String| match data.iter().all(|v| v.is_finite()) {
+                true => Ok((name, data)),
+                false => Err(FileError::Invalid(format!("tensor `{name}` holds a non-finite value"))),
+            };
             match view.dtype() {
                 Dtype::F32 => {
-                    let data = raw.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+                    let (name, data) = finite(raw.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(), name)?;
                     f32s.insert(name, Array { shape, data });
                 }
                 Dtype::F16 => {
-                    let data = raw.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32()).collect();
+                    let (name, data) = finite(raw.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32()).collect(), name)?;
                     f32s.insert(name, Array { shape, data });
                 }
                 Dtype::I64 => {
@@ -162,6 +168,22 @@ mod tests {
         assert_eq!(f.i64("i").unwrap().data, vec![7, -1]);
         assert_eq!(f.meta("k").unwrap(), "v");
         assert!(matches!(f.f32_shaped("a", &[4]), Err(FileError::Shape { .. })));
+    }
+
+    #[test]
+    fn non_finite_values_are_errors() {
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            for half in [false, true] {
+                let mut w = TensorFileWriter::default();
+                if half {
+                    w.f16("w", &[2], &[1.0, bad]);
+                } else {
+                    w.f32("w", &[2], &[1.0, bad]);
+                }
+                let e = TensorFile::from_bytes(&w.to_bytes()).err().expect("a non-finite value");
+                assert!(e.to_string().contains("`w` holds a non-finite"), "{e}");
+            }
+        }
     }
 
     #[test]
