@@ -47,6 +47,8 @@ fn malformed_worker_messages_are_errors() {
     let mut cell = MpcTargetCell::new(&model, &clips, 1).unwrap();
     let request = cell.plan_request();
     assert!(mpc_rollouts(&model, &request[1..], 10, 4, 0).is_err(), "a short state");
+    assert!(mpc_rollouts(&model, &request, 10, 0, 0).is_err(), "no steps");
+    assert!(mpc_rollouts(&model, &request, 0, 4, 0).is_err(), "no rollouts");
     let mut share = mpc_rollouts(&model, &request, 10, 4, 0).unwrap();
     share.pop();
     assert!(cell.apply_rollouts(shares(&[share.clone()])).is_err(), "a truncated share");

@@ -59,6 +59,9 @@ pub struct MpcTargetCell {
 /// Worker entry point: `n` rollouts of `horizon` steps for the state packed by `plan_request`.
 #[wasm_bindgen]
 pub fn mpc_rollouts(model: &Model, request: &[f32], n: usize, horizon: usize, seed: u32) -> Result<Vec<f32>, JsError> {
+    if !(1..=MAX_SAMPLES).contains(&n) || !(1..=MAX_HORIZON).contains(&horizon) {
+        return Err(JsError::new(&format!("{n} rollouts of {horizon} steps: expected 1–{MAX_SAMPLES} of 1–{MAX_HORIZON}")));
+    }
     let (pose, root, target) = unpack_state(request, model.0.frame_size()).map_err(js_err)?;
     let task = Target { target, ..Target::default() };
     let mut rng = SmallRng::seed_from_u64(seed as u64);
