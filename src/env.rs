@@ -6,6 +6,7 @@ use crate::character::Root;
 use crate::controller::policy::Policy;
 use crate::controller::{random_latents, Characters};
 use crate::dataset::Dataset;
+use crate::divergence::divergence;
 use crate::model::MotionModel;
 use crate::task::Task;
 use glam::Vec2;
@@ -16,8 +17,6 @@ use rand::{Rng, SeedableRng};
 pub const ACTION_SCALE: f32 = 4.0;
 /// Frames per episode (the authors' code; the paper says "typically 1000").
 pub const EPISODE_FRAMES: usize = 1200;
-/// A pose with a joint farther than this from the root (m) has diverged (as `trainer eval-mvae`).
-pub const MAX_JOINT_DISTANCE: f32 = 3.0;
 
 pub struct Envs<T: Task> {
     pub chars: Characters,
@@ -31,8 +30,8 @@ pub struct Envs<T: Task> {
 #[derive(Clone, Debug, Default)]
 pub struct Step {
     pub rewards: Vec<f32>,
-    /// The character's pose diverged (not finite, a joint more than [`MAX_JOINT_DISTANCE`] from
-    /// the root, or a reward that is not finite): the episode ended (a true terminal) and it was reset.
+    /// The character's pose diverged ([`crate::divergence`]) or its reward is not finite: the
+    /// episode ended (a true terminal) and it was reset.
     pub diverged: Vec<bool>,
 }
 
@@ -117,11 +116,10 @@ impl<T: Task> Envs<T> {
         let before = self.chars.roots.clone();
         self.chars.step(model, &z);
         let mut s = Step { rewards: vec![0.0; self.len()], diverged: vec![false; self.len()] };
-        let layout = model.info.layout;
+        let (layout, sk) = (model.info.layout, &model.info.skeleton);
         for i in 0..self.len() {
             let pose = self.chars.pose(i);
-            let far = (0..layout.joints).any(|j| !(layout.position(pose, j).length() <= MAX_JOINT_DISTANCE));
-            let reward = if far || !pose.iter().all(|v| v.is_finite()) || !self.chars.roots[i].position.is_finite() {
+            let reward = if divergence(sk, &layout, pose).is_some() || !self.chars.roots[i].position.is_finite() {
                 f32::NAN
             } else {
                 self.tasks[i].step(&before[i], &self.chars.roots[i], pose, &layout, &mut self.rng)

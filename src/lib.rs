@@ -10,6 +10,7 @@ pub mod character;
 pub mod controller;
 pub mod task;
 pub mod dataset;
+pub mod divergence;
 pub mod env;
 pub mod foot_skate;
 pub mod model;

@@ -32,7 +32,7 @@ fn a_synced_cell_shows_what_the_planning_cell_computed() {
         let request = leader.plan_request();
         let parts = vec![mpc_rollouts(&model, &request, 60, 4, step).unwrap(), mpc_rollouts(&model, &request, 40, 4, step + 100).unwrap()];
         leader.apply_rollouts(shares(&parts)).unwrap();
-        page.sync(&leader.plan_request(), leader.reached(), shares(&parts)).unwrap();
+        page.sync(&leader.plan_request(), leader.reached(), leader.resets(), shares(&parts)).unwrap();
         assert_eq!(page.plan_request(), leader.plan_request(), "step {step}");
         assert_eq!(page.target(), leader.target());
     }
@@ -52,7 +52,7 @@ fn malformed_worker_messages_are_errors() {
     let mut share = mpc_rollouts(&model, &request, 10, 4, 0).unwrap();
     share.pop();
     assert!(cell.apply_rollouts(shares(&[share.clone()])).is_err(), "a truncated share");
-    assert!(cell.sync(&request[..request.len() - 1], 0, shares(&[])).is_err(), "a short synced state");
+    assert!(cell.sync(&request[..request.len() - 1], 0, 0, shares(&[])).is_err(), "a short synced state");
     assert_eq!(cell.steps(), 0.0, "nothing was applied");
 }
 
@@ -132,4 +132,20 @@ fn target_cell_runs_one_or_both_policies_and_keeps_a_target_when_asked() {
     assert!(r["reached"].as_u64().unwrap() >= 1, "{r}");
     assert_eq!(r["target"], first, "the target stays where it was");
     assert!(r["energy"].as_f64().unwrap() > 0.0 && r["skateOverMocap"].as_f64().unwrap() > 0.0, "{r}");
+}
+
+/// A character whose pose stops being finite is put back on its feet where it stood, and counted.
+#[wasm_bindgen_test]
+fn a_diverged_character_is_reset_and_counted() {
+    let (model, clips) = load();
+    let mut cell = MpcTargetCell::new(&model, &clips, 1).unwrap();
+    cell.set_samples(20);
+    let mut state = cell.plan_request();
+    state[5] = f32::NAN; // a joint position of the pose
+    cell.sync(&state, 0, 0, shares(&[])).unwrap();
+    let steps = cell.steps();
+    cell.step();
+    assert_eq!(cell.resets(), 1);
+    assert!(cell.plan_request().iter().all(|v| v.is_finite()), "the reset pose is finite");
+    assert_eq!(cell.steps(), steps + 1.0, "the step was taken");
 }

@@ -270,7 +270,7 @@ class MpcWorkers {
   sync(mpc) {
     this.epoch += 1;
     this.workers[0].postMessage({
-      type: 'sync', epoch: this.epoch, state: mpc.plan_request(), reached: mpc.reached(),
+      type: 'sync', epoch: this.epoch, state: mpc.plan_request(), reached: mpc.reached(), resets: mpc.resets(),
       samples: mpc.samples(), horizon: mpc.horizon(),
     });
   }
@@ -386,13 +386,15 @@ async function start(wasm) {
     }, { value: walk.count(), max: wasm.RandomWalkCell.max_count() });
     $('gating-char').max = walk.count();
     slider('gating-char', (i) => walk.select(i - 1));
-    const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps() }), [
+    const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps(), resets: walk.resets() }), [
       $('walk-plot'),
       $('gating-canvas'),
     ]);
     const plot = context2d($('walk-plot'));
     const gating = context2d($('gating-canvas'));
+    const walkResets = readout($('walk-readout'), () => (walk.resets() ? `${walk.resets()} character(s) reset after a diverged pose` : ''));
     walkCell.afterDraw = (shown) => {
+      walkResets();
       if (shown(plot.canvas)) walk.draw_trajectories(plot, plot.canvas.width, plot.canvas.height);
       if (shown(gating.canvas)) walk.draw_gating(gating, gating.canvas.width, gating.canvas.height);
     };
@@ -411,7 +413,7 @@ async function start(wasm) {
       pool = null;
       if (k > 0) {
         const p = new MpcWorkers(k, modelBytes, clipBytes, (m) => {
-          mpc.sync(m.state, m.reached, m.shares);
+          mpc.sync(m.state, m.reached, m.resets, m.shares);
           if (state.cells.mpc) state.cells.mpc.dirty = true;
         });
         await p.ready;
@@ -447,12 +449,12 @@ async function start(wasm) {
       distance: mpc.distance(),
       target: Array.from(mpc.target()),
       reached: mpc.reached(),
+      resets: mpc.resets(),
       samples: mpc.samples(),
       horizon: mpc.horizon(),
       workers: pool?.size ?? 0,
       workerKernel: pool?.kernel ?? null,
       workerKernelFallback: pool?.kernelFallback ?? null,
-      error: mpc.error() ?? null,
     }));
     mpcCell.onClick = (x, y) => {
       mpc.click(x, y);
@@ -462,6 +464,7 @@ async function start(wasm) {
     mpcCell.afterDraw = throttle(READOUT_MS, () => {
       $('mpc-readout').textContent =
         `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
+        (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') +
         ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}`;
     });
 
@@ -492,7 +495,8 @@ async function start(wasm) {
       const fmt = (v, d) => (v == null ? '–' : v.toFixed(d));
       targetCell.afterDraw = readout($('target-readout'), () =>
         rows().map((r) => `${r.label}: targets reached ${r.reached} · ${fmt(r.secondsPerTarget, 1)} s per target · ` +
-          `E ${fmt(r.energy, 3)} · foot skate ${fmt(r.skateOverMocap, 2)}× the mocap's`).join('\n') +
+          `E ${fmt(r.energy, 3)} · foot skate ${fmt(r.skateOverMocap, 2)}× the mocap's` +
+          (r.diverged ? ` · ${r.diverged} reset(s) after a diverged pose` : '')).join('\n') +
         ` · ${target.steps_per_second().toFixed(1)} control steps/s`);
       window.mvae.target = target;
 
@@ -564,7 +568,7 @@ async function start(wasm) {
         const r = JSON.parse(joystick.readout());
         $('joystick-gamepad').textContent = joystickCell.gamepad ? `gamepad: ${joystickCell.gamepad}` : 'no gamepad';
         return `heading off by ${deg(r.offset)}° · speed ${(r.speed ?? 0).toFixed(2)} of ${r.desiredSpeed.toFixed(2)} m/s · ` +
-          `${joystick.steps_per_second().toFixed(1)} control steps/s`;
+          `${joystick.steps_per_second().toFixed(1)} control steps/s` + (r.diverged ? ` · ${r.diverged} reset(s) after a diverged pose` : '');
       });
       window.mvae.joystick = joystick;
     }

@@ -107,7 +107,7 @@ function lead(cell, ports, maxOwed) {
         owed += 1;
       } else {
         cell.apply_rollouts(shares);
-        self.postMessage({ type: 'step', epoch, state: cell.plan_request(), reached: cell.reached(), shares }, shares.map((s) => s.buffer));
+        self.postMessage({ type: 'step', epoch, state: cell.plan_request(), reached: cell.reached(), resets: cell.resets(), shares }, shares.map((s) => s.buffer));
       }
     } catch (err) {
       fail(err);
@@ -125,7 +125,7 @@ function lead(cell, ports, maxOwed) {
       stale = busy;
       cell.set_samples(m.samples);
       cell.set_horizon(m.horizon);
-      cell.sync(m.state, m.reached, []);
+      cell.sync(m.state, m.reached, m.resets, []);
     }
   };
 }

@@ -21,7 +21,8 @@ impl View {
     /// Clear the canvas, move the camera to `focus` if following, draw the ground; returns the projector.
     pub fn begin(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32, focus: Vec2) -> Projector {
         self.size = (width, height);
-        if self.follow {
+        // A non-finite focus (a character that diverged this frame) leaves the camera where it was.
+        if self.follow && focus.is_finite() {
             self.camera.target = Vec3::new(focus.x, LOOK_AT_HEIGHT, focus.y);
         }
         let proj = Projector::new(&self.camera, width, height);

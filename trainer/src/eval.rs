@@ -11,6 +11,7 @@ use glam::{Quat, Vec2, Vec3};
 use mvae::character::Root;
 use mvae::controller::Characters;
 use mvae::dataset::Dataset;
+use mvae::divergence::{bone_error, divergence, MAX_BONE_ERROR, MAX_JOINT_DISTANCE};
 use mvae::foot_skate::{calibrated_threshold, foot_joints, mean_skate_cm, stance_height, FootStep, SKATE_HEIGHT};
 use mvae::model::Encoder;
 use mvae::pose::PoseLayout;
@@ -29,10 +30,6 @@ use std::time::Instant;
 pub const PAPER_MOCAP_SKATE_CM: f64 = 0.10;
 /// Root speed above which a frame counts as running (the data's walks stay below it).
 pub const RUNNING_SPEED: f32 = 2.0;
-/// A walk has diverged when its pose is non-finite, its mean bone-length error exceeds this
-/// (metres), or a joint is farther than [`DIVERGED_JOINT_DISTANCE`] from the root.
-pub const DIVERGED_BONE_ERROR: f32 = 0.10;
-pub use mvae::env::MAX_JOINT_DISTANCE as DIVERGED_JOINT_DISTANCE;
 /// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding).
 const SPEED_BIN: f32 = 0.25;
 
@@ -48,28 +45,6 @@ pub struct EvalOptions {
 impl Default for EvalOptions {
     fn default() -> Self {
         Self { starts: 64, frames: 10_000, diversity_starts: 8, diversity_walks: 8, diversity_frames: 300, seed: 7 }
-    }
-}
-
-/// Mean |bone length − skeleton bone length| over the bones of one frame (metres).
-fn bone_error(sk: &Skeleton, joints: &[Vec3]) -> f32 {
-    let bones: Vec<f32> = (0..sk.len())
-        .filter(|&j| sk.parents[j] >= 0)
-        .map(|j| ((joints[j] - joints[sk.parents[j] as usize]).length() - sk.bone_lengths[j]).abs())
-        .collect();
-    bones.iter().sum::<f32>() / bones.len().max(1) as f32
-}
-
-/// Why a pose counts as diverged, if it does (see [`DIVERGED_BONE_ERROR`]).
-pub fn divergence(sk: &Skeleton, layout: &PoseLayout, pose: &[f32], joints: &[Vec3]) -> Option<&'static str> {
-    if pose.iter().any(|v| !v.is_finite()) {
-        Some("non-finite pose")
-    } else if bone_error(sk, joints) > DIVERGED_BONE_ERROR {
-        Some("bone-length error")
-    } else if (0..layout.joints).any(|j| layout.position(pose, j).length() > DIVERGED_JOINT_DISTANCE) {
-        Some("joint far from the root")
-    } else {
-        None
     }
 }
 
@@ -284,7 +259,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             }
             let pose = chars.pose(i);
             let joints = chars.roots[i].world_joints(&d.layout, pose);
-            if let Some(why) = divergence(sk, &d.layout, pose, &joints) {
+            if let Some(why) = divergence(sk, &d.layout, pose) {
                 diverged[i] = Some((frame + 1, why));
                 continue;
             }
@@ -302,7 +277,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
         chars.random_walk_step(model, &mut rng);
         for (i, ok) in alive.iter_mut().enumerate() {
             let pose = chars.pose(i);
-            *ok &= divergence(sk, &d.layout, pose, &chars.roots[i].world_joints(&d.layout, pose)).is_none();
+            *ok &= divergence(sk, &d.layout, pose).is_none();
         }
     }
     // Mean pairwise root distance among the walks of each start that did not diverge.
@@ -342,7 +317,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
         "diverged_walks": n_diverged,
         "diverged_definition": format!(
             "non-finite pose, mean bone-length error above {} cm, or a joint farther than {} m from the root",
-            100.0 * DIVERGED_BONE_ERROR, DIVERGED_JOINT_DISTANCE
+            100.0 * MAX_BONE_ERROR, MAX_JOINT_DISTANCE
         ),
         "diverged": diverged.iter().enumerate().filter_map(|(i, d)| d.map(|(f, why)| json!({ "walk": i, "frame": f, "reason": why }))).collect::<Vec<_>>(),
         "model_over_mocap": {
@@ -496,25 +471,6 @@ mod tests {
         walk.body.extend(vec![(1.2, 0.02); 5]);
         walk.body.push((0.1, 0.0));
         assert!((gliding_fraction(&walk, &floor) - 0.5).abs() < 1e-9);
-    }
-
-    #[test]
-    fn divergence_names_its_reason() {
-        let layout = PoseLayout::new(2);
-        let sk = Skeleton { names: vec!["Hips".into(), "Head".into()], parents: vec![-1, 0], bone_lengths: vec![0.0, 0.5] };
-        let mut pose = vec![0.0; layout.dim()];
-        pose[layout.positions().start + 4] = 0.5; // head 0.5 m above the hips
-        let joints = |p: &[f32]| (0..2).map(|j| layout.position(p, j)).collect::<Vec<_>>();
-        assert_eq!(divergence(&sk, &layout, &pose, &joints(&pose)), None);
-        let mut long = pose.clone();
-        long[layout.positions().start + 4] = 0.7;
-        assert_eq!(divergence(&sk, &layout, &long, &joints(&long)), Some("bone-length error"));
-        let mut far = pose.clone();
-        far[layout.positions().start] = 3.5;
-        far[layout.positions().start + 3] = 3.5;
-        assert_eq!(divergence(&sk, &layout, &far, &joints(&far)), Some("joint far from the root"));
-        pose[0] = f32::NAN;
-        assert_eq!(divergence(&sk, &layout, &pose, &joints(&pose)), Some("non-finite pose"));
     }
 
     #[test]

@@ -10,9 +10,10 @@ use crate::web::meter::StepRate;
 use crate::web::view::{cell_view_methods, View};
 use crate::web::{draw, js_err, model_and_clips, now_ms, Clips, Model};
 use crate::character::Root;
-use crate::controller::mpc::{best, pack_state, rollouts, unpack_state, AllDiverged, Rollouts};
+use crate::controller::mpc::{best, pack_state, rollouts, unpack_state, Rollouts};
 use crate::controller::Characters;
 use crate::dataset::Dataset;
+use crate::divergence::divergence;
 use crate::task::Target;
 use crate::model::MotionModel;
 use glam::Vec2;
@@ -52,8 +53,9 @@ pub struct MpcTargetCell {
     rate: StepRate,
     steps: u64,
     reached: u32,
+    /// Characters reset because their pose diverged ([`crate::divergence`]).
+    resets: u32,
     view: View,
-    error: Option<String>,
 }
 
 /// Worker entry point: `n` rollouts of `horizon` steps for the state packed by `plan_request`.
@@ -94,8 +96,8 @@ impl MpcTargetCell {
             rate: StepRate::default(),
             steps: 0,
             reached: 0,
+            resets: 0,
             view: View::default(),
-            error: None,
         };
         c.reset();
         Ok(c)
@@ -103,11 +105,16 @@ impl MpcTargetCell {
 
     /// Restart at the arena centre from a running start pose (a third into the first clip).
     pub fn reset(&mut self) {
-        let pose = self.clips.frame(self.clips.clips[0].mid_motion());
-        self.chars = Characters::new(&self.model, &[pose], vec![Root::default()]);
+        self.restart_at(Root::default());
         self.trail.clear();
         self.last.clear();
         self.steps = 0;
+    }
+
+    /// The start pose at `root`.
+    fn restart_at(&mut self, root: Root) {
+        let pose = self.clips.frame(self.clips.clips[0].mid_motion());
+        self.chars = Characters::new(&self.model, &[pose], vec![root]);
     }
 
     pub fn set_samples(&mut self, n: usize) {
@@ -168,13 +175,13 @@ impl MpcTargetCell {
         self.reached
     }
 
+    pub fn resets(&self) -> u32 {
+        self.resets
+    }
+
     /// Control steps applied over the last second.
     pub fn steps_per_second(&self) -> f64 {
         self.rate.per_second()
-    }
-
-    pub fn error(&self) -> Option<String> {
-        self.error.clone()
     }
 
     /// The current state for workers: pose, root (x, z, heading), target (x, z).
@@ -185,18 +192,20 @@ impl MpcTargetCell {
     /// Merge the workers' shares (arrays from [`mpc_rollouts`]) and apply the best first latent.
     pub fn apply_rollouts(&mut self, shares: Array) -> Result<(), JsError> {
         let shares = unpack_shares(&shares, self.model.latent_size())?;
-        self.apply(shares).map_err(|e| JsError::new(&e))
+        self.apply(shares);
+        Ok(())
     }
 
     /// Take over a state from another instance (`plan_request`'s packing, targets reached and
     /// the shares it planned with) as one control step: the page shows what its planning
     /// worker computed, and a new planning worker starts from what the page shows.
-    pub fn sync(&mut self, state: &[f32], reached: u32, shares: Array) -> Result<(), JsError> {
+    pub fn sync(&mut self, state: &[f32], reached: u32, resets: u32, shares: Array) -> Result<(), JsError> {
         let (pose, root, target) = unpack_state(state, self.model.frame_size()).map_err(js_err)?;
         let shares = unpack_shares(&shares, self.model.latent_size())?;
         self.chars = Characters::new(&self.model, &[pose], vec![root]);
         self.task.target = target;
         self.reached = reached;
+        self.resets = resets;
         self.record_step(shares);
         Ok(())
     }
@@ -206,14 +215,22 @@ impl MpcTargetCell {
         let seed = self.rng.random();
         let mut rng = SmallRng::seed_from_u64(seed);
         let r = rollouts(&self.model, self.chars.pose(0), self.chars.roots[0], &self.task, self.samples, self.horizon, &mut rng);
-        if let Err(e) = self.apply(vec![r]) {
-            self.error = Some(e);
-        }
+        self.apply(vec![r]);
     }
 
-    fn apply(&mut self, shares: Vec<Rollouts>) -> Result<(), String> {
-        let (_, z) = best(&shares, self.model.latent_size()).ok_or(AllDiverged.to_string())?;
-        self.chars.step(&self.model, &z);
+    fn apply(&mut self, shares: Vec<Rollouts>) {
+        // No best rollout means every one diverged: the state itself is broken, and is reset below.
+        let planned = best(&shares, self.model.latent_size());
+        if let Some((_, z)) = &planned {
+            self.chars.step(&self.model, z);
+        }
+        let r = self.chars.roots[0];
+        let broken = divergence(&self.model.info.skeleton, &self.model.info.layout, self.chars.pose(0)).is_some();
+        if planned.is_none() || broken || !(r.position.is_finite() && r.heading.is_finite()) {
+            // Back to the start pose where it stood (or at the origin if even the root was lost).
+            self.restart_at(if r.position.is_finite() && r.heading.is_finite() { r } else { Root::default() });
+            self.resets += 1;
+        }
         let root = self.chars.roots[0];
         if self.task.reached(&root) {
             // As in the paper's task: a new target once this one is reached.
@@ -221,7 +238,6 @@ impl MpcTargetCell {
             self.task.respawn(&root, &mut self.rng);
         }
         self.record_step(shares);
-        Ok(())
     }
 
     /// Bookkeeping after the character moved: trail, step rate, the rollouts to draw.

@@ -6,6 +6,7 @@ use crate::web::{draw, model_and_clips, Clips, Model};
 use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
+use crate::divergence::divergence;
 use crate::model::MotionModel;
 use glam::Vec2;
 use rand::rngs::SmallRng;
@@ -41,6 +42,8 @@ pub struct RandomWalkCell {
     selected: usize,
     view: View,
     steps: u64,
+    /// Characters reset because their pose diverged ([`crate::divergence`]).
+    resets: u32,
 }
 
 #[wasm_bindgen]
@@ -62,6 +65,7 @@ impl RandomWalkCell {
             selected: 0,
             view: View::default(),
             steps: 0,
+            resets: 0,
         };
         c.set_start(0, START_AT);
         Ok(c)
@@ -112,6 +116,10 @@ impl RandomWalkCell {
         self.steps = 0;
     }
 
+    pub fn resets(&self) -> u32 {
+        self.resets
+    }
+
     pub fn select(&mut self, i: usize) {
         self.selected = i.min(self.count - 1);
     }
@@ -120,6 +128,14 @@ impl RandomWalkCell {
         self.chars.random_walk_step(&self.model, &mut self.rng);
         let e = self.model.info.config.num_experts;
         for i in 0..self.count {
+            let r = self.chars.roots[i];
+            if divergence(&self.model.info.skeleton, &self.model.info.layout, self.chars.pose(i)).is_some() || !(r.position.is_finite() && r.heading.is_finite()) {
+                // Back to the start pose where it stood (or at the origin if even the root was lost).
+                let root = if r.position.is_finite() && r.heading.is_finite() { r } else { Root::default() };
+                self.chars.place(&self.model, i, self.clips.frame(self.start), root);
+                self.trails[i] = VecDeque::from([root.position]);
+                self.resets += 1;
+            }
             let t = &mut self.trails[i];
             t.push_back(self.chars.roots[i].position);
             if t.len() > TRAIL + 1 {
