@@ -24,13 +24,20 @@ const TOUCH_STICK_PX = 60;
 
 const state = { loaded: [], lastError: null, paused: false, speed: 1, cells: {} };
 
-// Errors from wasm (panic hook) and from here end up in the page, never a blank canvas.
+// Errors from wasm (panic hook), the workers and here end up in the page, never a blank canvas:
+// each message once, with a count when it repeats (a failing step repeats every tick), and at
+// most MAX_ERRORS different ones.
+const MAX_ERRORS = 20;
+const errors = new Map();
 window.mvaeReportError = (msg) => {
   state.lastError = String(msg);
+  if (!errors.has(state.lastError) && errors.size >= MAX_ERRORS) return;
+  const n = (errors.get(state.lastError) ?? 0) + 1;
+  errors.set(state.lastError, n);
   const e = $('error');
   e.hidden = false;
-  e.textContent += state.lastError + '\n';
-  console.error(msg);
+  e.textContent = [...errors].map(([m, k]) => (k > 1 ? `${m} (×${k})` : m)).join('\n');
+  if (n === 1) console.error(msg);
 };
 window.addEventListener('error', (ev) => window.mvaeReportError(ev.message));
 window.addEventListener('unhandledrejection', (ev) => window.mvaeReportError(ev.reason?.message ?? ev.reason));
@@ -416,15 +423,34 @@ async function start(wasm) {
           mpc.sync(m.state, m.reached, m.resets, m.shares);
           if (state.cells.mpc) state.cells.mpc.dirty = true;
         });
-        await p.ready;
+        try {
+          await p.ready;
+        } catch (err) {
+          p.terminate();
+          throw err;
+        }
         if (generation !== poolGeneration) return p.terminate(); // replaced while starting
         p.sync(mpc);
         pool = p;
       }
     };
+    // Workers that cannot start (no module workers, a blocked script) leave planning on this
+    // thread, with the reason in the cell's readout.
+    let workersNote = '';
+    const trySetWorkers = async (k) => {
+      try {
+        await setWorkers(k);
+        workersNote = '';
+      } catch (err) {
+        pool?.terminate();
+        pool = null;
+        workersSel.value = '0';
+        workersNote = ` (workers failed to start: ${err.message ?? err})`;
+      }
+    };
     workersSel.value = String(maxWorkers);
-    workersSel.addEventListener('change', () => setWorkers(Number(workersSel.value)).catch((e) => window.mvaeReportError(e.message)));
-    await setWorkers(maxWorkers);
+    workersSel.addEventListener('change', () => trySetWorkers(Number(workersSel.value)));
+    await trySetWorkers(maxWorkers);
     slider('mpc-n', (n) => {
       mpc.set_samples(n);
       pool?.sync(mpc);
@@ -465,7 +491,7 @@ async function start(wasm) {
       $('mpc-readout').textContent =
         `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
         (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') +
-        ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}`;
+        ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}${workersNote}`;
     });
 
     // 3.–6. Learned control: the policies run on this thread (a step is two small networks and
@@ -591,5 +617,21 @@ async function start(wasm) {
   }
 }
 
-if (window.wasmBindings) start(window.wasmBindings);
+/** Does this browser run wasm SIMD (simd128), which the module is built with? */
+function hasSimd() {
+  const body = [0x00, 0xfd, 0x0c, ...new Array(16).fill(0), 0x0b]; // v128.const 0, end
+  const bytes = [
+    0x00, 0x61, 0x73, 0x6d, 0x01, 0x00, 0x00, 0x00, // header
+    0x01, 0x05, 0x01, 0x60, 0x00, 0x01, 0x7b, // type () -> v128
+    0x03, 0x02, 0x01, 0x00, // one function of that type
+    0x0a, body.length + 2, 0x01, body.length, ...body, // its code
+  ];
+  return typeof WebAssembly === 'object' && WebAssembly.validate(new Uint8Array(bytes));
+}
+
+if (!hasSimd()) {
+  // The module would fail to compile and the page would stay at "loading…".
+  setStatus('this browser cannot run the page: it needs WebAssembly SIMD (Chrome or Edge 91+, Firefox 89+, Safari 16.4+)');
+  state.unsupported = true;
+} else if (window.wasmBindings) start(window.wasmBindings);
 else window.addEventListener('TrunkApplicationStarted', () => start(window.wasmBindings));

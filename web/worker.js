@@ -55,6 +55,10 @@ function split(n, speeds) {
 let wasm = null;
 let model = null;
 const fail = (err) => self.postMessage({ type: 'error', message: String(err?.message ?? err) });
+// The module's panic hook reports through `window.mvaeReportError`, which a worker lacks: here
+// it goes to the page as an error message.
+self.window = self;
+self.mvaeReportError = (message) => fail(message);
 
 function follow(port) {
   port.onmessage = (e) => {

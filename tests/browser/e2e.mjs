@@ -261,6 +261,46 @@ try {
     assert.ok(apart > 0.1, `p = 0.2: only ${apart} m apart`);
   });
 
+  // Degraded browsers, each a fresh page: the reason is shown instead of a page stuck loading.
+  await check('without WebAssembly SIMD the page says so instead of loading forever', async () => {
+    const p = await browser.newPage();
+    await p.addInitScript(() => {
+      WebAssembly.validate = () => false;
+    });
+    await p.goto(url);
+    await p.waitForFunction(() => /SIMD/.test(document.getElementById('status')?.textContent), null, { timeout: 20000 });
+    await p.close();
+  });
+
+  await check('when Web Workers cannot start, the MPC plans on the main thread and says why', async () => {
+    const p = await browser.newPage({ viewport: { width: 1100, height: 1400 } });
+    const errors = [];
+    p.on('pageerror', (e) => errors.push(e.message));
+    await p.addInitScript(() => {
+      window.Worker = class {
+        constructor() {
+          throw new Error('workers blocked by the test');
+        }
+      };
+    });
+    await p.goto(url);
+    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
+    await p.waitForFunction(() => window.mvae.status().cells.mpc.controlSteps > 5, null, { timeout: 20000 });
+    const s = await p.evaluate(() => window.mvae.status().cells.mpc);
+    assert.equal(s.workers, 0);
+    await p.waitForFunction(() => /workers failed to start: workers blocked/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 5000 });
+    assert.deepEqual(errors, []);
+    // A repeating error (a worker failing every tick) shows once, with its count.
+    const box = await p.evaluate(() => {
+      for (let i = 0; i < 3; i++) window.mvaeReportError('MPC worker: the same failure');
+      window.mvaeReportError('another failure');
+      return document.getElementById('error').textContent;
+    });
+    assert.equal(box, 'MPC worker: the same failure (×3)\nanother failure');
+    await p.close();
+  });
+
   await check('no console errors or warnings', async () => {
     assert.deepEqual(consoleErrors, []);
     assert.deepEqual(consoleWarnings, []);
