@@ -2,7 +2,7 @@
 //! the MVAE training step.
 
 use crate::train::{default_shards, TrainConfig, Trainer};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use mvae::dataset::Dataset;
 use mvae::model::MvaeConfig;
 use std::path::PathBuf;
@@ -20,8 +20,7 @@ pub struct BenchDecoderArgs {
 /// `trainer bench-decoder`.
 pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
     let BenchDecoderArgs { model, clips } = args;
-    let m = mvae::model::MotionModel::from_bytes(&std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?)?;
-    let clips = Dataset::load(&clips).map_err(anyhow::Error::msg)?;
+    let (m, clips) = crate::io::load_model_and_data(&model, &clips)?;
     for batch in [1usize, 200] {
         let iters = if batch == 1 { 4000 } else { 100 };
         let prev = candle_core::Tensor::zeros((batch, m.frame_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
@@ -104,8 +103,7 @@ pub fn policy(args: BenchPolicyArgs) -> Result<()> {
     use mvae::controller::policy::PolicyConfig;
     use mvae::env::Envs;
     use mvae::task::Target;
-    let model = mvae::model::MotionModel::from_bytes(&std::fs::read(&args.mvae).with_context(|| format!("reading {}", args.mvae.display()))?)?;
-    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
+    let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.dataset)?;
     let policy = PolicyConfig { hidden: args.hidden.clone(), ..PolicyConfig::paper(Envs::<Target>::observation_size(&model), model.latent_size()) };
     let mut ppo = Ppo::new(policy, PpoConfig::default())?;
     for _ in 0..args.updates {

@@ -426,9 +426,8 @@ pub struct EvalMvaeArgs {
 /// `trainer eval-mvae`: the report as JSON on stdout.
 pub fn run(args: EvalMvaeArgs) -> Result<()> {
     let EvalMvaeArgs { model, dataset, json, walks, frames, against } = args;
-    let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
+    let (m, data) = crate::io::load_model_and_data(&model, &dataset)?;
     let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
-    let m = mvae::model::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
     let t = Instant::now();
     let opts = EvalOptions { starts: walks, frames, ..Default::default() };
     let mut report = evaluate(&m, &data, &opts)?;
@@ -444,8 +443,10 @@ pub fn run(args: EvalMvaeArgs) -> Result<()> {
         _ => serde_json::json!("needs a training checkpoint (it keeps the encoder and the held-out clips)"),
     };
     if let Some(other) = against {
-        let bytes = std::fs::read(&other).with_context(|| format!("reading {}", other.display()))?;
-        let o = mvae::model::MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", other.display()))?;
+        let o = crate::io::load_model(&other)?;
+        if o.info.layout != m.info.layout || o.latent_size() != m.latent_size() {
+            bail!("{} and {} describe different poses or latents: nothing to compare", other.display(), model.display());
+        }
         report["against"] = compare(&m, &o, &data, walks, &[30, 100, 300], 11)?;
         report["against"]["model"] = serde_json::json!(other.display().to_string());
     }

@@ -145,9 +145,8 @@ impl Targets {
 
 pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     let read = |p: &PathBuf| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
-    let model = MotionModel::from_bytes(&read(&args.mvae)?).with_context(|| format!("loading {}", args.mvae.display()))?;
+    let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.dataset)?;
     let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
-    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
     let task_name = args.task.as_str();
     policy.info.check(task_name, &model).with_context(|| format!("{}", args.policy.display()))?;
     let energy_weight = policy.training.as_ref().and_then(|t| t["energy_weight"].as_f64()).unwrap_or(0.8) as f32;

@@ -1,7 +1,25 @@
 //! File helpers shared by the subcommands.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
+use mvae::dataset::Dataset;
+use mvae::model::MotionModel;
 use std::path::Path;
+
+/// A model file (or checkpoint), with the file named in any error.
+pub fn load_model(path: &Path) -> Result<MotionModel> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", path.display()))
+}
+
+/// A model and a dataset (or clips file) that must describe poses the same way.
+pub fn load_model_and_data(model: &Path, data: &Path) -> Result<(MotionModel, Dataset)> {
+    let m = load_model(model)?;
+    let d = Dataset::load(data).map_err(anyhow::Error::msg)?;
+    if d.layout != m.info.layout {
+        bail!("{} and {} have different pose layouts ({} and {} joints)", data.display(), model.display(), d.layout.joints, m.info.layout.joints);
+    }
+    Ok((m, d))
+}
 
 /// Write `bytes` to `path` atomically: a kill leaves either the old file or the new one, never half.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

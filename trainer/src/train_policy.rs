@@ -84,12 +84,7 @@ impl AnyTask {
 }
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
-    let model = MotionModel::from_bytes(&std::fs::read(&args.mvae).with_context(|| format!("reading {}", args.mvae.display()))?)
-        .with_context(|| format!("loading {}", args.mvae.display()))?;
-    let data = Dataset::load(&args.files.dataset).map_err(anyhow::Error::msg)?;
-    if data.layout != model.info.layout {
-        bail!("{} and {} have different pose layouts", args.files.dataset.display(), args.mvae.display());
-    }
+    let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.files.dataset)?;
     match AnyTask::parse(&args.task, args.energy_weight)? {
         AnyTask::Target(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
         AnyTask::TimedTarget(t) => train(&args, &model, &data, t, Some(args.energy_weight)),

@@ -191,3 +191,26 @@ fn mismatched_hierarchy_is_an_error_unless_skipped() {
     assert_eq!(r.dataset.clips.len(), 1);
     assert_eq!(r.skipped.len(), 1);
 }
+
+#[test]
+fn a_model_and_a_dataset_of_different_skeletons_are_an_error_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = import(&[write(&dir, "a.bvh", &circle_walk(30, 200.0))], &ImportOptions::default(), false).unwrap().dataset;
+    let cfg = mvae::model::MvaeConfig { latent_size: 4, hidden_size: 8, num_experts: 2, gate_hidden_size: 8, ..mvae::model::MvaeConfig::paper(data.layout.dim()) };
+    let t = trainer::train::Trainer::new(&data, cfg, trainer::train::TrainConfig { batch_size: 4, shards: 1, ..Default::default() }).unwrap();
+    let model = dir.path().join("m.safetensors");
+    std::fs::write(&model, t.export_decoder(false)).unwrap();
+    let same = dir.path().join("same.safetensors");
+    std::fs::write(&same, data.to_bytes()).unwrap();
+    assert!(trainer::io::load_model_and_data(&model, &same).is_ok());
+    let one_joint = mvae::dataset::Dataset::new(
+        PoseLayout::new(1),
+        mvae::skeleton::Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] },
+        vec![(data.clips[0].clone(), vec![vec![0.0; PoseLayout::new(1).dim()]; 3])],
+        30.0,
+    );
+    let other = dir.path().join("other.safetensors");
+    std::fs::write(&other, one_joint.to_bytes()).unwrap();
+    let e = trainer::io::load_model_and_data(&model, &other).err().expect("different layouts").to_string();
+    assert!(e.contains("other.safetensors") && e.contains("m.safetensors") && e.contains("different pose layouts"), "{e}");
+}
