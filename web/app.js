@@ -126,7 +126,11 @@ function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
     // A cell with a touch stick (`cell.touchStick`) steers with touch drags instead of orbiting.
     drag = { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, moved: false, stick: e.pointerType === 'touch' && !!cell.touchStick };
     cell.dirty = true;
-    canvas.setPointerCapture(e.pointerId);
+    try {
+      canvas.setPointerCapture(e.pointerId);
+    } catch {
+      // An event without an active pointer behind it (synthetic, or already lifted): no capture.
+    }
     state.focus = name;
   });
   canvas.addEventListener('pointermove', (e) => {

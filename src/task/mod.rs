@@ -3,9 +3,8 @@
 //! machinery (many characters, resets) is [`crate::env`].
 //!
 //! Units are metres, radians and frames (30 Hz). Rewards are computed in **feet per frame**, as
-//! in the authors' code, so that the paper's weights (the 20 bonus, the 0.8 energy penalty) keep
-//! the balance they were tuned with; the Joystick's speed error is in feet per second (its file
-//! says why).
+//! in the authors' code, so that the paper's weights (the 20 bonus, the 0.8 energy penalty, the
+//! Joystick's speed error) keep the balance they were tuned with.
 
 pub mod joystick;
 pub mod target;

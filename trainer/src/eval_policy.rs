@@ -237,6 +237,8 @@ struct JoystickMeasures {
     angle_error: f64,
     speed_error: f64,
     frames: usize,
+    /// New directions asked (each is met, or not before the next one comes).
+    changes: usize,
     /// Per bin of asked speed ([`SPEED_BIN`] m/s wide): the sum of actual speeds and frames.
     speed_bins: Vec<(f64, usize)>,
 }
@@ -273,6 +275,7 @@ impl JoystickMeasures {
             }
             if t.direction != before[i].direction {
                 self.pending[i] = Some((0, rel > 0.0));
+                self.changes += 1;
             }
         }
     }
@@ -284,6 +287,8 @@ impl JoystickMeasures {
         };
         json!({
             "seconds_to_new_direction": mean(&|_| true),
+            // The times above are of the directions met before the next one came (4 s later).
+            "new_directions_met": self.times.len() as f64 / self.changes.max(1) as f64,
             "seconds_to_new_direction_left": mean(&|x| x.1),
             "seconds_to_new_direction_right": mean(&|x| !x.1),
             "mean_abs_direction_error_deg": self.angle_error / self.frames.max(1) as f64,
