@@ -230,19 +230,18 @@ try {
   });
 
   await check('Joystick: a gamepad\'s left stick steers the same way', async () => {
-    // First the other way with the keys, then the pad pushed right.
-    await steer((down) => (down ? page.keyboard.down('a') : page.keyboard.up('a')), [-1, 0], 1.5);
-    const pad = (x) => page.evaluate((x) => {
-      navigator.getGamepads = () => (x === null ? [] : [{ id: 'synthetic pad', connected: true, axes: [x, 0, 0, 0], buttons: [] }]);
-    }, x);
-    const r = await steer((down) => pad(down ? 1 : null), [1, 0], 1.5);
+    // From the right turn above, the pad pushed 70 % forward: a left turn, at a speed by the push.
+    const pad = (y) => page.evaluate((y) => {
+      navigator.getGamepads = () => (y === null ? [] : [{ id: 'synthetic pad', connected: true, axes: [0, y, 0, 0], buttons: [] }]);
+    }, y);
+    const r = await steer((down) => pad(down ? -0.7 : null), [0, 1], 1.5);
     console.log(`  joystick gamepad: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s`);
     assert.equal(r.gamepad, 'synthetic pad');
     assert.ok(r.settled <= 2, JSON.stringify(r));
   });
 
   await check('Joystick: a touch drag on the canvas is a virtual stick', async () => {
-    // Dragged 80 px up (forward, away from the camera) from where the finger went down.
+    // Dragged 80 px to the right of where the finger went down: a right turn from the pad's heading.
     const touch = (type, dx, dy) => page.evaluate(([type, dx, dy]) => {
       const c = document.getElementById('joystick-canvas');
       const r = c.getBoundingClientRect();
@@ -252,9 +251,9 @@ try {
     const r = await steer(async (down) => {
       if (down) {
         await touch('pointerdown', 0, 0);
-        await touch('pointermove', 0, -80);
-      } else await touch('pointerup', 0, -80);
-    }, [0, 1], 1.5);
+        await touch('pointermove', 80, 0);
+      } else await touch('pointerup', 80, 0);
+    }, [1, 0], 1.5);
     console.log(`  joystick touch: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s`);
     assert.ok(r.settled <= 2, JSON.stringify(r));
   });
