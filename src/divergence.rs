@@ -3,6 +3,7 @@
 //! (the page's cells and the policy environments reset such a character to a mocap pose; the
 //! evaluations count it), so one bad prediction never poisons a camera, a plot or a gradient.
 
+use crate::character::Root;
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
 use glam::Vec3;
@@ -38,6 +39,21 @@ pub fn divergence(sk: &Skeleton, layout: &PoseLayout, pose: &[f32]) -> Option<&'
     }
 }
 
+/// Whether a character in `pose` at `root` has diverged: its pose ([`divergence`]) or its root
+/// stopped being a body or a place.
+pub fn character_diverged(sk: &Skeleton, layout: &PoseLayout, pose: &[f32], root: &Root) -> bool {
+    divergence(sk, layout, pose).is_some() || !(root.position.is_finite() && root.heading.is_finite())
+}
+
+/// Where a diverged character starts again: where it stood, or the origin if its root was lost too.
+pub fn restart_root(root: Root) -> Root {
+    if root.position.is_finite() && root.heading.is_finite() {
+        root
+    } else {
+        Root::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -58,5 +74,19 @@ mod tests {
         assert_eq!(divergence(&sk, &layout, &far), Some("joint far from the root"));
         pose[0] = f32::NAN;
         assert_eq!(divergence(&sk, &layout, &pose), Some("non-finite pose"));
+    }
+
+    #[test]
+    fn a_lost_root_diverges_and_restarts_at_the_origin() {
+        let layout = PoseLayout::new(1);
+        let sk = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
+        let pose = vec![0.0; layout.dim()];
+        let here = Root::new(glam::Vec2::new(1.0, 2.0), 0.5);
+        assert!(!character_diverged(&sk, &layout, &pose, &here));
+        assert_eq!(restart_root(here), here);
+        let lost = Root::new(glam::Vec2::new(f32::NAN, 2.0), 0.5);
+        assert!(character_diverged(&sk, &layout, &pose, &lost));
+        assert_eq!(restart_root(lost), Root::default());
+        assert!(character_diverged(&sk, &layout, &pose, &Root::new(glam::Vec2::ZERO, f32::INFINITY)));
     }
 }

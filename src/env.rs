@@ -6,7 +6,7 @@ use crate::character::Root;
 use crate::controller::policy::Policy;
 use crate::controller::{random_latents, Characters};
 use crate::dataset::Dataset;
-use crate::divergence::divergence;
+use crate::divergence::character_diverged;
 use crate::model::MotionModel;
 use crate::task::Task;
 use glam::Vec2;
@@ -119,7 +119,7 @@ impl<T: Task> Envs<T> {
         let (layout, sk) = (model.info.layout, &model.info.skeleton);
         for i in 0..self.len() {
             let pose = self.chars.pose(i);
-            let reward = if divergence(sk, &layout, pose).is_some() || !self.chars.roots[i].position.is_finite() {
+            let reward = if character_diverged(sk, &layout, pose, &self.chars.roots[i]) {
                 f32::NAN
             } else {
                 self.tasks[i].step(&before[i], &self.chars.roots[i], pose, &layout, &mut self.rng)

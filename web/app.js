@@ -320,8 +320,7 @@ async function loadPolicy(wasm, name, infoEl) {
 
 /** Readout text written at most every READOUT_MS (new text lays out the page again). */
 function readout(el, text) {
-  const update = throttle(READOUT_MS, () => (el.textContent = text()));
-  return update;
+  return throttle(READOUT_MS, () => (el.textContent = text()));
 }
 
 /**
@@ -491,12 +490,10 @@ async function start(wasm) {
       pool?.sync(mpc);
     };
     window.mvae.mpc = mpc; // for tests and the console
-    mpcCell.afterDraw = throttle(READOUT_MS, () => {
-      $('mpc-readout').textContent =
-        `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
-        (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') +
-        ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}${workersNote}`;
-    });
+    mpcCell.afterDraw = readout($('mpc-readout'), () =>
+      `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
+      (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') +
+      ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}${workersNote}`);
 
     // 3.–6. Learned control: the policies run on this thread (a step is two small networks and
     // one decoder call at batch 1).

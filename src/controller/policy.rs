@@ -156,8 +156,6 @@ impl Policy {
     pub fn value(&self, obs: &[f32], batch: usize) -> candle_core::Result<Vec<f32>> {
         self.net.value(&self.tensor(obs, batch)?)?.to_vec1()
     }
-
-
 }
 
 /// The critic for one pose and many task feature vectors (the value map over target positions,

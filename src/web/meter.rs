@@ -23,9 +23,9 @@ impl Rolling {
         }
     }
 
-    /// NaN before the first value.
-    pub fn mean(&self) -> f32 {
-        (self.sum / self.values.len() as f64) as f32
+    /// None before the first value.
+    pub fn mean(&self) -> Option<f32> {
+        (!self.values.is_empty()).then(|| (self.sum / self.values.len() as f64) as f32)
     }
 
     pub fn clear(&mut self) {

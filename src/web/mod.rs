@@ -103,10 +103,6 @@ impl PolicyFile {
         Policy::from_bytes(bytes).map(|p| PolicyFile(Rc::new(p))).map_err(|e| js_err(format!("policy file: {e}")))
     }
 
-    pub fn task(&self) -> String {
-        self.0.info.task.clone()
-    }
-
     /// A one-line description for the page: networks and training budget.
     pub fn describe(&self) -> String {
         let hidden: Vec<String> = self.0.info.config.hidden.iter().map(|h| h.to_string()).collect();
@@ -133,6 +129,11 @@ pub(crate) fn model_and_clips(model: &Model, clips: &Clips) -> Result<(Rc<Motion
         return Err(JsError::new("the clips and the model have different pose layouts"));
     }
     Ok((model.0.clone(), clips.data.clone()))
+}
+
+/// The pose the controlled characters start from: a third into the first clip, mid-motion.
+pub(crate) fn start_pose(clips: &Dataset) -> &[f32] {
+    clips.frame(clips.clips[0].mid_motion())
 }
 
 /// Milliseconds from the page's clock.

@@ -426,8 +426,10 @@ pub struct EvalMvaeArgs {
 /// `trainer eval-mvae`: the report as JSON on stdout.
 pub fn run(args: EvalMvaeArgs) -> Result<()> {
     let EvalMvaeArgs { model, dataset, json, walks, frames, against } = args;
-    let (m, data) = crate::io::load_model_and_data(&model, &dataset)?;
+    let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
+    let m = MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
+    crate::io::same_layout(&m, &model, &data, &dataset)?;
     let t = Instant::now();
     let opts = EvalOptions { starts: walks, frames, ..Default::default() };
     let mut report = evaluate(&m, &data, &opts)?;

@@ -15,10 +15,17 @@ pub fn load_model(path: &Path) -> Result<MotionModel> {
 pub fn load_model_and_data(model: &Path, data: &Path) -> Result<(MotionModel, Dataset)> {
     let m = load_model(model)?;
     let d = Dataset::load(data).map_err(anyhow::Error::msg)?;
+    same_layout(&m, model, &d, data)?;
+    Ok((m, d))
+}
+
+/// An error naming both files unless model `m` (from `model`) and dataset `d` (from `data`)
+/// describe poses the same way.
+pub fn same_layout(m: &MotionModel, model: &Path, d: &Dataset, data: &Path) -> Result<()> {
     if d.layout != m.info.layout {
         bail!("{} and {} have different pose layouts ({} and {} joints)", data.display(), model.display(), d.layout.joints, m.info.layout.joints);
     }
-    Ok((m, d))
+    Ok(())
 }
 
 /// Write `bytes` to `path` atomically: a kill leaves either the old file or the new one, never half.

@@ -4,7 +4,7 @@
 use super::policy_run::PolicyRun;
 use crate::web::meter::Rolling;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::pose::wrap_angle;
@@ -45,7 +45,7 @@ impl JoystickCell {
 
     /// Restart at the origin from a running start pose, asked to keep going the way it faces.
     pub fn reset(&mut self) {
-        let pose = self.clips.data.frame(self.clips.data.clips[0].mid_motion()).to_vec();
+        let pose = start_pose(&self.clips.data).to_vec();
         let root = Root::default();
         self.run.place(&self.model, &pose, &[root]);
         self.run.envs.tasks[0].direction = root.heading;
@@ -92,7 +92,7 @@ impl JoystickCell {
             "heading": root.heading,
             "direction": t.direction,
             "offset": wrap_angle(t.direction - root.heading),
-            "speed": if self.speed.mean().is_finite() { Some(self.speed.mean()) } else { None },
+            "speed": self.speed.mean(),
             "desiredSpeed": t.speed,
             "position": root.position.to_array(),
             "diverged": self.run.envs.diverged,
@@ -108,6 +108,7 @@ impl JoystickCell {
         let root = self.run.root(0);
         let proj = self.view.begin(ctx, width, height, root.position);
         let t = &self.run.envs.tasks[0];
+        let speed = self.speed.mean().unwrap_or(0.0);
         // Desired direction (red) and actual facing (blue) from the character's feet.
         for (heading, colour) in [(t.direction, "#d62728"), (root.heading, "#1f77b4")] {
             let tip = root.position + ARROW * Vec2::new(heading.sin(), heading.cos());
@@ -121,14 +122,14 @@ impl JoystickCell {
         ctx.set_fill_style_str("rgba(0,0,0,0.08)");
         ctx.fill_rect(x, y, w, h);
         ctx.set_fill_style_str("rgba(31,119,180,0.8)");
-        ctx.fill_rect(x, y, w * frac(self.speed.mean().max(0.0)), h);
+        ctx.fill_rect(x, y, w * frac(speed), h);
         ctx.set_fill_style_str("rgba(0,0,0,0.15)");
         ctx.fill_rect(x + w * frac(lo), y + h - 2.0, w * (frac(hi) - frac(lo)), 2.0);
         ctx.set_fill_style_str("#d62728");
         ctx.fill_rect(x + w * frac(t.speed) - 1.0, y - 4.0, 2.0, h + 8.0);
         ctx.set_fill_style_str("#444");
         ctx.set_font("12px sans-serif");
-        let _ = ctx.fill_text(&format!("speed {:.1} m/s, asked {:.1}", self.speed.mean().max(0.0), t.speed), x, y - 8.0);
+        let _ = ctx.fill_text(&format!("speed {speed:.1} m/s, asked {:.1}", t.speed), x, y - 8.0);
     }
 }
 

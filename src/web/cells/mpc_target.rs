@@ -8,12 +8,12 @@
 
 use crate::web::meter::StepRate;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, js_err, model_and_clips, now_ms, Clips, Model};
+use crate::web::{draw, js_err, model_and_clips, now_ms, start_pose, Clips, Model};
 use crate::character::Root;
 use crate::controller::mpc::{best, pack_state, rollouts, unpack_state, Rollouts};
 use crate::controller::Characters;
 use crate::dataset::Dataset;
-use crate::divergence::divergence;
+use crate::divergence::{character_diverged, restart_root};
 use crate::task::Target;
 use crate::model::MotionModel;
 use glam::Vec2;
@@ -113,7 +113,7 @@ impl MpcTargetCell {
 
     /// The start pose at `root`.
     fn restart_at(&mut self, root: Root) {
-        let pose = self.clips.frame(self.clips.clips[0].mid_motion());
+        let pose = start_pose(&self.clips);
         self.chars = Characters::new(&self.model, &[pose], vec![root]);
     }
 
@@ -224,11 +224,9 @@ impl MpcTargetCell {
         if let Some((_, z)) = &planned {
             self.chars.step(&self.model, z);
         }
-        let r = self.chars.roots[0];
-        let broken = divergence(&self.model.info.skeleton, &self.model.info.layout, self.chars.pose(0)).is_some();
-        if planned.is_none() || broken || !(r.position.is_finite() && r.heading.is_finite()) {
-            // Back to the start pose where it stood (or at the origin if even the root was lost).
-            self.restart_at(if r.position.is_finite() && r.heading.is_finite() { r } else { Root::default() });
+        let (m, root) = (&self.model.info, self.chars.roots[0]);
+        if planned.is_none() || character_diverged(&m.skeleton, &m.layout, self.chars.pose(0), &root) {
+            self.restart_at(restart_root(root));
             self.resets += 1;
         }
         let root = self.chars.roots[0];

@@ -5,7 +5,7 @@ use crate::web::meter::{Rolling, StepRate};
 use crate::web::{draw, js_err, now_ms, policy_for, Clips, PolicyFile};
 use crate::character::Root;
 use crate::controller::policy::Policy;
-use crate::env::{Envs, Step};
+use crate::env::Envs;
 use crate::foot_skate::{Feet, SKATE_HEIGHT};
 use crate::model::MotionModel;
 use crate::render::Projector;
@@ -23,10 +23,10 @@ const METER_FRAMES: usize = 150;
 
 pub struct PolicyRun<T: Task> {
     pub envs: Envs<T>,
-    pub policy: Rc<Policy>,
+    policy: Rc<Policy>,
     feet: Rc<Feet>,
     joints: Vec<Vec<Vec3>>,
-    pub trails: Vec<VecDeque<Vec2>>,
+    trails: Vec<VecDeque<Vec2>>,
     energy: Vec<Rolling>,
     skate: Vec<Rolling>,
     /// Probability of a random action per character and step (the paper's variations).
@@ -79,7 +79,7 @@ impl<T: Task> PolicyRun<T> {
     }
 
     /// One control step of every character (a diverged one starts a new episode, as in training).
-    pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<Step, JsError> {
+    pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<(), JsError> {
         let s = self.envs.step_policy(model, &clips.data, &self.policy, self.p_random).map_err(js_err)?;
         for i in 0..self.len() {
             let joints = self.world_joints(model, i);
@@ -98,17 +98,17 @@ impl<T: Task> PolicyRun<T> {
             self.joints[i] = joints;
         }
         self.rate.record(now_ms());
-        Ok(s)
+        Ok(())
     }
 
     /// Mean energy E (paper §6.1, feet per frame) of character `i` over the last seconds.
-    pub fn energy(&self, i: usize) -> f32 {
+    pub fn energy(&self, i: usize) -> Option<f32> {
         self.energy[i].mean()
     }
 
     /// Foot skate of character `i` over the last seconds, as a multiple of the mocap's.
-    pub fn skate_over_mocap(&self, i: usize) -> f32 {
-        self.skate[i].mean() / self.feet.mocap_skate_cm as f32
+    pub fn skate_over_mocap(&self, i: usize) -> Option<f32> {
+        self.skate[i].mean().map(|s| s / self.feet.mocap_skate_cm as f32)
     }
 
     pub fn root(&self, i: usize) -> Root {

@@ -6,7 +6,7 @@ use crate::web::{draw, model_and_clips, Clips, Model};
 use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
-use crate::divergence::divergence;
+use crate::divergence::{character_diverged, restart_root};
 use crate::model::MotionModel;
 use glam::Vec2;
 use rand::rngs::SmallRng;
@@ -128,10 +128,9 @@ impl RandomWalkCell {
         self.chars.random_walk_step(&self.model, &mut self.rng);
         let e = self.model.info.config.num_experts;
         for i in 0..self.count {
-            let r = self.chars.roots[i];
-            if divergence(&self.model.info.skeleton, &self.model.info.layout, self.chars.pose(i)).is_some() || !(r.position.is_finite() && r.heading.is_finite()) {
-                // Back to the start pose where it stood (or at the origin if even the root was lost).
-                let root = if r.position.is_finite() && r.heading.is_finite() { r } else { Root::default() };
+            let (m, r) = (&self.model.info, self.chars.roots[i]);
+            if character_diverged(&m.skeleton, &m.layout, self.chars.pose(i), &r) {
+                let root = restart_root(r);
                 self.chars.place(&self.model, i, self.clips.frame(self.start), root);
                 self.trails[i] = VecDeque::from([root.position]);
                 self.resets += 1;

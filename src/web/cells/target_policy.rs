@@ -5,7 +5,7 @@
 use super::mpc_target::RESPAWN_RANGE;
 use super::policy_run::PolicyRun;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::task::{Target, FPS};
@@ -99,7 +99,7 @@ impl TargetPolicyCell {
     /// Every character restarts at the origin from a running start pose, facing +z, the first
     /// target ahead of it; side by side when both run.
     pub fn reset(&mut self) {
-        let pose = self.clips.data.frame(self.clips.data.clips[0].mid_motion()).to_vec();
+        let pose = start_pose(&self.clips.data).to_vec();
         let shown: Vec<usize> = self.shown().collect();
         for (slot, &k) in shown.iter().enumerate() {
             let x = if shown.len() > 1 { 0.75 - 1.5 * slot as f32 } else { 0.0 };
@@ -167,8 +167,8 @@ impl TargetPolicyCell {
                     "distance": t.distance(&r.run.root(0)),
                     "target": t.target.to_array(),
                     "root": [r.run.root(0).position.x, r.run.root(0).position.y, r.run.root(0).heading],
-                    "energy": finite(r.run.energy(0)),
-                    "skateOverMocap": finite(r.run.skate_over_mocap(0)),
+                    "energy": r.run.energy(0),
+                    "skateOverMocap": r.run.skate_over_mocap(0),
                     "diverged": r.run.envs.diverged,
                 })
             })
@@ -211,11 +211,6 @@ impl TargetPolicyCell {
             self.runners[k].run.draw(ctx, &proj, &self.model, k);
         }
     }
-}
-
-/// JSON has no NaN (a meter before its first frame).
-fn finite(v: f32) -> Option<f32> {
-    v.is_finite().then_some(v)
 }
 
 cell_view_methods!(TargetPolicyCell);

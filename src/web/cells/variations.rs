@@ -6,7 +6,7 @@
 use super::mpc_target::RESPAWN_RANGE;
 use super::policy_run::PolicyRun;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::task::Target;
@@ -90,7 +90,7 @@ impl VariationsCell {
 
     /// All characters at the origin in the same pose, the first target ahead.
     pub fn reset(&mut self) {
-        let pose = self.clips.data.frame(self.clips.data.clips[0].mid_motion()).to_vec();
+        let pose = start_pose(&self.clips.data).to_vec();
         self.run.place(&self.model, &pose, &vec![Root::default(); self.run.len()]);
         self.run.p_random = self.p_random;
         self.set_target(FIRST_TARGET);
