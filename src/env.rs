@@ -3,20 +3,18 @@
 //! steps every character. PPO training and the page's policy cells run the same code.
 
 use crate::character::Root;
+use crate::controller::hierarchy::LowLevel;
 use crate::controller::policy::Policy;
 use crate::controller::{random_latents, Characters};
 use crate::dataset::Dataset;
 use crate::divergence::character_diverged;
 use crate::model::MotionModel;
 use crate::task::Task;
-use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
 /// z = ACTION_SCALE · a (the authors' `action_scale`): actions within ±1 reach ±4 σ of the prior.
 pub const ACTION_SCALE: f32 = 4.0;
-/// Frames per episode (the authors' code; the paper says "typically 1000").
-pub const EPISODE_FRAMES: usize = 1200;
 
 pub struct Envs<T: Task> {
     pub chars: Characters,
@@ -30,9 +28,11 @@ pub struct Envs<T: Task> {
 #[derive(Clone, Debug, Default)]
 pub struct Step {
     pub rewards: Vec<f32>,
-    /// The character's pose diverged ([`crate::divergence`]) or its reward is not finite: the
-    /// episode ended (a true terminal) and it was reset.
+    /// The character's pose diverged ([`crate::divergence`]) or its reward is not finite.
     pub diverged: Vec<bool>,
+    /// The episode ended (a true terminal): it diverged or the task ended it ([`Task::ended`]);
+    /// the character was reset.
+    pub terminal: Vec<bool>,
 }
 
 impl<T: Task> Envs<T> {
@@ -58,11 +58,20 @@ impl<T: Task> Envs<T> {
         model.frame_size() + T::FEATURES
     }
 
-    /// A new episode for character `i`: a random mocap frame of any clip (mirrors included) at the
-    /// origin with a random facing (paper §5; the authors' code starts from one fixed pose).
+    /// Action width of a policy for `task`: the latent, or a hierarchical task's targets.
+    pub fn action_size(task: &T, model: &MotionModel) -> usize {
+        if task.low_level().is_some() {
+            LowLevel::ACTION
+        } else {
+            model.latent_size()
+        }
+    }
+
+    /// A new episode for character `i`: a random mocap frame of any clip (mirrors included) where
+    /// the task starts it (paper §5; the authors' code starts from one fixed pose).
     pub fn reset(&mut self, model: &MotionModel, data: &Dataset, i: usize) {
         let frame = self.rng.random_range(0..data.num_frames());
-        let root = Root::new(Vec2::ZERO, self.rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
+        let root = self.tasks[i].start(&mut self.rng);
         self.place(model, i, data.frame(frame), root);
     }
 
@@ -93,12 +102,12 @@ impl<T: Task> Envs<T> {
     }
 
     /// One step under `policy`: each character takes its mean action or, with probability
-    /// `p_random`, a random one (the prior's `z ~ N(0, I)`, as the action `z / 4`: the paper's
+    /// `p_random`, a random latent (the prior's `z ~ N(0, I)`, as the action `z / 4`: the paper's
     /// variations, §6.3, which do not say which distribution).
     pub fn step_policy(&mut self, model: &MotionModel, data: &Dataset, policy: &Policy, p_random: f32) -> candle_core::Result<Step> {
         let mut obs = Vec::new();
         self.observe(&mut obs);
-        let mut actions = policy.act(&obs, self.len())?;
+        let mut actions = self.latent_actions(&policy.act(&obs, self.len())?)?;
         if p_random > 0.0 {
             for a in actions.chunks_exact_mut(model.latent_size()) {
                 if self.rng.random::<f32>() < p_random {
@@ -107,15 +116,30 @@ impl<T: Task> Envs<T> {
                 }
             }
         }
-        Ok(self.step(model, data, &actions))
+        Ok(self.step_latent(model, data, &actions))
     }
 
-    /// Apply `actions` (`n × Z`, clamped to ±1, scaled to z) for one frame and score it.
+    /// A policy's actions as latent actions: themselves, or through the task's low level.
+    fn latent_actions(&self, actions: &[f32]) -> candle_core::Result<Vec<f32>> {
+        match self.tasks.first().and_then(|t| t.low_level()) {
+            Some(low) => low.actions(&self.chars, actions),
+            None => Ok(actions.to_vec()),
+        }
+    }
+
+    /// Apply a policy's `actions` (`n ×` [`Envs::action_size`]) for one frame and score it.
     pub fn step(&mut self, model: &MotionModel, data: &Dataset, actions: &[f32]) -> Step {
+        let latent = self.latent_actions(actions).expect("the low-level policy's shapes were checked when it was loaded");
+        self.step_latent(model, data, &latent)
+    }
+
+    /// Apply latent actions (`n × Z`, clamped to ±1, scaled to z) for one frame and score it.
+    pub fn step_latent(&mut self, model: &MotionModel, data: &Dataset, actions: &[f32]) -> Step {
         let z: Vec<f32> = actions.iter().map(|a| a.clamp(-1.0, 1.0) * ACTION_SCALE).collect();
         let before = self.chars.roots.clone();
         self.chars.step(model, &z);
-        let mut s = Step { rewards: vec![0.0; self.len()], diverged: vec![false; self.len()] };
+        let n = self.len();
+        let mut s = Step { rewards: vec![0.0; n], diverged: vec![false; n], terminal: vec![false; n] };
         let (layout, sk) = (model.info.layout, &model.info.skeleton);
         for i in 0..self.len() {
             let pose = self.chars.pose(i);
@@ -126,9 +150,13 @@ impl<T: Task> Envs<T> {
             };
             if reward.is_finite() {
                 s.rewards[i] = reward;
+                s.terminal[i] = self.tasks[i].ended();
             } else {
                 self.diverged += 1;
                 s.diverged[i] = true;
+                s.terminal[i] = true;
+            }
+            if s.terminal[i] {
                 self.reset(model, data, i);
             }
         }

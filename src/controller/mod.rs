@@ -2,6 +2,7 @@
 //! [`Characters`] is the shared state they act on: a batch of characters, each a current pose and a
 //! root in the world.
 
+pub mod hierarchy;
 pub mod mpc;
 pub mod policy;
 

@@ -41,6 +41,7 @@ impl PolicyConfig {
 }
 
 /// Actor and critic (separate trunks) and the log standard deviation of the actions.
+#[derive(Clone)]
 pub struct ActorCritic {
     actor: Vec<Dense>,
     critic: Vec<Dense>,
@@ -109,15 +110,16 @@ impl PolicyInfo {
         f.meta_json("policy")
     }
 
-    /// An error unless this policy was trained for `task` on `model`.
-    pub fn check(&self, task: &str, model: &MotionModel) -> Result<()> {
+    /// An error unless this policy was trained for `task` on `model`, with `action` outputs (the
+    /// latent, or a hierarchical task's targets).
+    pub fn check(&self, task: &str, action: usize, model: &MotionModel) -> Result<()> {
         if self.task != task {
             return Err(FileError::Invalid(format!("the policy was trained for the {} task, not {task}", self.task)));
         }
         if self.decoder != model.file_hash {
             return Err(FileError::Invalid(format!("the policy was trained with decoder {}, this model is {}", self.decoder, model.file_hash)));
         }
-        if self.pose != model.frame_size() || self.config.action != model.latent_size() {
+        if self.pose != model.frame_size() || self.config.action != action {
             return Err(FileError::Invalid("the policy's pose or action size does not match the model".into()));
         }
         Ok(())
@@ -125,6 +127,7 @@ impl PolicyInfo {
 }
 
 /// A trained policy file (docs/formats.md).
+#[derive(Clone)]
 pub struct Policy {
     pub info: PolicyInfo,
     pub net: ActorCritic,

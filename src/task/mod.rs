@@ -7,18 +7,27 @@
 //! Joystick's speed error) keep the balance they were tuned with.
 
 pub mod joystick;
+pub mod maze;
+pub mod path;
 pub mod target;
 pub mod timed_target;
 
 pub use joystick::Joystick;
+pub use maze::Maze;
+pub use path::PathFollower;
 pub use target::Target;
 pub use timed_target::TimedTarget;
 
 use crate::character::Root;
+use crate::controller::hierarchy::LowLevel;
 use crate::pose::PoseLayout;
+use glam::Vec2;
 use rand::rngs::SmallRng;
+use rand::Rng;
 
 pub const FOOT: f32 = 0.3048;
+/// Frames per episode of most tasks (the authors' code; the paper says "typically 1000").
+pub const EPISODE_FRAMES: usize = 1200;
 /// Frames per second of the data and the simulation.
 pub const FPS: f32 = 30.0;
 
@@ -28,6 +37,12 @@ pub trait Task: Clone {
     const NAME: &'static str;
     /// How many numbers the task adds to the pose in the observation.
     const FEATURES: usize;
+    /// Frames per episode (the Maze's are 1500).
+    const EPISODE_FRAMES: usize = EPISODE_FRAMES;
+    /// Where a new episode puts the character: by default the origin with a random facing.
+    fn start(&mut self, rng: &mut SmallRng) -> Root {
+        Root::new(Vec2::ZERO, rng.random_range(-std::f32::consts::PI..std::f32::consts::PI))
+    }
     /// A new episode with the character at `root`.
     fn reset(&mut self, root: &Root, rng: &mut SmallRng);
     /// The task's observation (root space), `FEATURES` numbers.
@@ -38,6 +53,15 @@ pub trait Task: Clone {
     /// Targets reached (or commands met) so far in this episode, for progress readouts.
     fn successes(&self) -> usize {
         0
+    }
+    /// The last step ended the episode (the Maze's wall contact): a true terminal.
+    fn ended(&self) -> bool {
+        false
+    }
+    /// The hierarchical tasks' low-level controller: the policy then acts on its targets
+    /// ([`LowLevel::ACTION`] numbers) rather than on the latent.
+    fn low_level(&self) -> Option<&LowLevel> {
+        None
     }
 }
 

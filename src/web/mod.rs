@@ -19,6 +19,7 @@ use crate::controller::policy::Policy;
 use crate::dataset::Dataset;
 use crate::foot_skate::Feet;
 use crate::model::MotionModel;
+use crate::env::Envs;
 use crate::task::Task;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
@@ -118,8 +119,8 @@ impl PolicyFile {
 }
 
 /// The policy, checked to be one for task `T` on `model`.
-pub(crate) fn policy_for<T: Task>(policy: &PolicyFile, model: &MotionModel) -> Result<Rc<Policy>, JsError> {
-    policy.0.info.check(T::NAME, model).map_err(|e| js_err(format!("policy file: {e}")))?;
+pub(crate) fn policy_for<T: Task>(policy: &PolicyFile, task: &T, model: &MotionModel) -> Result<Rc<Policy>, JsError> {
+    policy.0.info.check(T::NAME, Envs::action_size(task, model), model).map_err(|e| js_err(format!("policy file: {e}")))?;
     Ok(policy.0.clone())
 }
 

@@ -12,7 +12,9 @@ use mvae::controller::policy::Policy;
 use mvae::dataset::Dataset;
 use mvae::env::{Envs, Step, ACTION_SCALE};
 use mvae::model::MotionModel;
-use mvae::task::{energy, Joystick, Target, Task, FPS};
+use mvae::controller::random_latents;
+use mvae::task::path::Path;
+use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use serde_json::{json, Value};
@@ -21,9 +23,12 @@ use std::path::PathBuf;
 /// Command-line arguments of `trainer eval-policy`.
 #[derive(clap::Args)]
 pub struct EvalPolicyArgs {
-    /// target, timed-target or joystick.
+    /// target, timed-target, joystick, path or maze.
     #[arg(long)]
     pub task: String,
+    /// The Maze's low-level controller (a Target policy).
+    #[arg(long, default_value = "assets/target.safetensors")]
+    pub low_level: PathBuf,
     #[arg(long)]
     pub policy: PathBuf,
     #[arg(long, default_value = "assets/mvae.safetensors")]
@@ -31,7 +36,7 @@ pub struct EvalPolicyArgs {
     /// Start poses: any frame of this dataset.
     #[arg(long)]
     pub dataset: PathBuf,
-    /// Episodes of 1200 frames, run side by side.
+    /// Episodes (1200 frames, the Maze's 1500), run side by side; the Path's on each path.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
     /// Episodes of the MPC baseline (Target tasks; each control step plans 200 × 4 rollouts).
@@ -67,7 +72,7 @@ fn run<T: Task>(model: &MotionModel, data: &Dataset, feet: &Feet, task: T, episo
     let mut obs = Vec::new();
     let joints = |e: &Envs<T>| (0..e.len()).map(|i| e.chars.roots[i].world_joints(&layout, e.chars.pose(i))).collect::<Vec<_>>();
     let mut before = joints(&envs);
-    for _ in 0..mvae::env::EPISODE_FRAMES {
+    for _ in 0..T::EPISODE_FRAMES {
         envs.observe(&mut obs);
         let a = act(&envs, &obs);
         let tasks = envs.tasks.clone();
@@ -148,7 +153,6 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.dataset)?;
     let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
     let task_name = args.task.as_str();
-    policy.info.check(task_name, &model).with_context(|| format!("{}", args.policy.display()))?;
     let energy_weight = policy.training.as_ref().and_then(|t| t["energy_weight"].as_f64()).unwrap_or(0.8) as f32;
     let t0 = std::time::Instant::now();
     let feet = Feet::of(&data);
@@ -157,12 +161,17 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         "task": args.task,
         "policy": args.policy.display().to_string(),
         "episodes": args.episodes,
-        "frames_per_episode": mvae::env::EPISODE_FRAMES,
         "mocap_foot_skate_cm_per_frame": mocap_skate,
         "training": policy.training,
     });
-    match AnyTask::parse(task_name, energy_weight)? {
+    let task = AnyTask::parse(task_name, energy_weight, &args.low_level, &model)?;
+    let check = |action: usize, frames: usize| -> Result<Value> {
+        policy.info.check(task_name, action, &model).with_context(|| format!("{}", args.policy.display()))?;
+        Ok(json!(frames))
+    };
+    match task {
         AnyTask::Target(t) => {
+            report["frames_per_episode"] = check(Envs::action_size(&t, &model), Target::EPISODE_FRAMES)?;
             report["policy_result"] = target_eval(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes));
             let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
             report["mpc_result"] = target_eval(&model, &data, &feet, t, args.mpc_episodes, args.seed, mpc);
@@ -174,6 +183,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             };
         }
         AnyTask::TimedTarget(t) => {
+            report["frames_per_episode"] = check(Envs::action_size(&t, &model), TimedTarget::EPISODE_FRAMES)?;
             let mut targets = Targets::default();
             let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
                 let b: Vec<&Target> = before.iter().map(|t| &t.target).collect();
@@ -183,9 +193,40 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             report["policy_result"] = merge(common_json(&c, mocap_skate), targets.json(args.episodes));
         }
         AnyTask::Joystick(t) => {
+            report["frames_per_episode"] = check(Envs::action_size(&t, &model), Joystick::EPISODE_FRAMES)?;
             let mut j = JoystickMeasures::default();
             let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
             report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
+        }
+        AnyTask::Path(t) => {
+            report["frames_per_episode"] = check(Envs::action_size(&t, &model), PathFollower::EPISODE_FRAMES)?;
+            // The trained figure 8, then two it never saw at the same pace: a circle and a figure 8 of half the size.
+            let lap = t.path.len();
+            let paths = [("figure_8", (*t.path).clone()), ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed())), ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2))];
+            for (name, path) in paths {
+                let task = PathFollower { path: path.into(), ..t.clone() };
+                let mut m = PathMeasures::default();
+                let c = run(&model, &data, &feet, task, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
+                report["policy_result"][name] = merge(common_json(&c, mocap_skate), m.json());
+            }
+        }
+        AnyTask::Maze(t) => {
+            report["frames_per_episode"] = check(Envs::action_size(&t, &model), Maze::EPISODE_FRAMES)?;
+            let mut m = MazeMeasures::default();
+            let c = run(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
+            report["policy_result"] = merge(common_json(&c, mocap_skate), m.json(&t));
+            // The baseline: the paper's random walk (z ~ N(0, I)) in the same maze from the same starts.
+            let mut rng = SmallRng::seed_from_u64(args.seed);
+            let random = |e: &Envs<Maze>, _: &[f32]| random_latents(&mut rng, e.len() * model.latent_size()).iter().map(|z| z / ACTION_SCALE).collect();
+            let mut r = MazeMeasures::default();
+            let flat = Maze { low_level: None, ..t.clone() };
+            let c = run(&model, &data, &feet, flat, args.episodes, args.seed, random, |before, e, s| r.watch(before, e, s));
+            report["random_walk_result"] = merge(common_json(&c, mocap_skate), r.json(&t));
+            let sectors = |k: &str| report[k]["sectors_per_episode"].as_f64();
+            report["policy_over_random_walk_sectors"] = match (sectors("policy_result"), sectors("random_walk_result")) {
+                (Some(p), Some(r)) if r > 0.0 => json!(p / r),
+                _ => Value::Null,
+            };
         }
     }
     println!("{}", serde_json::to_string_pretty(&report)?);
@@ -299,6 +340,76 @@ impl JoystickMeasures {
                 "mean_m_per_s": b.0 / b.1 as f64,
                 "frames": b.1,
             })).collect::<Vec<_>>(),
+        })
+    }
+}
+
+/// Distance to the moving target (Table 1's Path column and the paper's Figure 9).
+#[derive(Default)]
+struct PathMeasures {
+    /// Per frame and character: the distance to the frame's target after the step, metres.
+    distances: Vec<f32>,
+}
+
+impl PathMeasures {
+    fn watch(&mut self, before: &[PathFollower], e: &Envs<PathFollower>, s: &Step) {
+        for i in 0..e.len() {
+            if !s.terminal[i] {
+                self.distances.push(before[i].distance(&e.chars.roots[i]));
+            }
+        }
+    }
+
+    fn json(&mut self) -> Value {
+        self.distances.sort_by(f32::total_cmp);
+        let n = self.distances.len().max(1);
+        let within = self.distances.iter().filter(|&&d| d < 2.0 * FOOT).count();
+        json!({
+            "mean_distance_ft": self.distances.iter().sum::<f32>() / FOOT / n as f32,
+            "p95_distance_ft": self.distances.get(n * 95 / 100).copied().unwrap_or(f32::NAN) / FOOT,
+            "frames_within_2_ft": within as f64 / n as f64,
+        })
+    }
+}
+
+/// Exploration per episode, counted up to each character's first episode's end.
+#[derive(Default)]
+struct MazeMeasures {
+    /// Per character: frames so far, or `None` once its first episode ended.
+    running: Vec<Option<usize>>,
+    /// Per finished episode: sectors visited, frames, whether a wall ended it.
+    episodes: Vec<(usize, usize, bool)>,
+}
+
+impl MazeMeasures {
+    fn watch(&mut self, before: &[Maze], e: &Envs<Maze>, s: &Step) {
+        if self.running.is_empty() {
+            self.running = vec![Some(0); e.len()];
+        }
+        for i in 0..e.len() {
+            let Some(frames) = self.running[i].as_mut() else { continue };
+            *frames += 1;
+            if s.terminal[i] {
+                // The task was reset; the step's own new sector (if any) is not counted.
+                self.episodes.push((before[i].visits, *frames, !s.diverged[i]));
+                self.running[i] = None;
+            } else if *frames == Maze::EPISODE_FRAMES {
+                self.episodes.push((e.tasks[i].visits, *frames, false));
+                self.running[i] = None;
+            }
+        }
+    }
+
+    fn json(&self, maze: &Maze) -> Value {
+        let n = self.episodes.len().max(1) as f64;
+        let mut sectors: Vec<usize> = self.episodes.iter().map(|e| e.0).collect();
+        sectors.sort();
+        json!({
+            "sectors_per_episode": sectors.iter().sum::<usize>() as f64 / n,
+            "p5_sectors_per_episode": sectors.get(sectors.len() * 5 / 100).copied(),
+            "sectors": maze.visited.len(),
+            "episodes_ended_by_a_wall": self.episodes.iter().filter(|e| e.2).count() as f64 / n,
+            "mean_episode_seconds": self.episodes.iter().map(|e| e.1).sum::<usize>() as f64 / n / FPS as f64,
         })
     }
 }

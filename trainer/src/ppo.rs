@@ -19,7 +19,8 @@ use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use mvae::controller::policy::{ActorCritic, PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
-use mvae::env::{Envs, EPISODE_FRAMES};
+use mvae::env::Envs;
+use mvae::task::EPISODE_FRAMES;
 use mvae::model::MotionModel;
 use mvae::task::{Task, FPS};
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
@@ -216,7 +217,7 @@ fn collect_group<T: Task>(net: &PolicyNet, p: &[f32], model: &MotionModel, data:
         r.actions.extend_from_slice(&action);
         let s = envs.step(model, data, &action);
         rewards[t * n..(t + 1) * n].copy_from_slice(&s.rewards);
-        terminal[t * n..(t + 1) * n].copy_from_slice(&s.diverged);
+        terminal[t * n..(t + 1) * n].copy_from_slice(&s.terminal);
     }
     r.reward_sum = rewards.iter().map(|&x| x as f64).sum();
     r.successes = envs.tasks.iter().map(|t| t.successes()).sum();

@@ -10,16 +10,21 @@ use mvae::controller::policy::{PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::env::Envs;
 use mvae::model::MotionModel;
-use mvae::task::{Joystick, Target, Task, TimedTarget};
+use mvae::controller::hierarchy::LowLevel;
+use mvae::controller::policy::Policy;
+use mvae::task::{Joystick, Maze, PathFollower, Target, Task, TimedTarget};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Command-line arguments of `trainer train-policy`.
 #[derive(clap::Args)]
 pub struct TrainPolicyArgs {
-    /// target, timed-target or joystick.
+    /// target, timed-target, joystick, path or maze.
     #[arg(long)]
     pub task: String,
+    /// The Maze's low-level controller: a Target policy for the same decoder.
+    #[arg(long, default_value = "assets/target.safetensors")]
+    pub low_level: PathBuf,
     /// The decoder (the page's file; the policy records its hash).
     #[arg(long, default_value = "assets/mvae.safetensors")]
     pub mvae: PathBuf,
@@ -28,7 +33,8 @@ pub struct TrainPolicyArgs {
     /// Stop after this many simulated frames (the paper: 1e8).
     #[arg(long, default_value_t = 20_000_000)]
     pub frames: u64,
-    /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7).
+    /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7);
+    /// the Path follower's is 0.75 × it, as in the authors' code.
     #[arg(long, default_value_t = 0.8)]
     pub energy_weight: f32,
     #[arg(long, default_value_t = 100)]
@@ -70,25 +76,39 @@ pub enum AnyTask {
     Target(Target),
     TimedTarget(TimedTarget),
     Joystick(Joystick),
+    Path(PathFollower),
+    Maze(Maze),
 }
 
 impl AnyTask {
-    pub fn parse(name: &str, energy_weight: f32) -> Result<Self> {
+    /// `low_level` is read for the Maze only.
+    pub fn parse(name: &str, energy_weight: f32, low_level: &Path, model: &MotionModel) -> Result<Self> {
         Ok(match name {
             "target" => Self::Target(Target { energy_weight, ..Target::default() }),
             "timed-target" => Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() }),
             "joystick" => Self::Joystick(Joystick::default()),
-            _ => bail!("unknown task `{name}`: target, timed-target or joystick"),
+            // The authors' code weights the Path's energy term 0.75 × the Target's.
+            "path" => Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, ..PathFollower::default() }),
+            "maze" => {
+                let read = || -> Result<LowLevel> {
+                    let bytes = std::fs::read(low_level)?;
+                    Ok(LowLevel::new(Policy::from_bytes(&bytes)?, model)?)
+                };
+                Self::Maze(Maze::new(Some(read().with_context(|| format!("the Maze's low-level controller {}", low_level.display()))?)))
+            }
+            _ => bail!("unknown task `{name}`: target, timed-target, joystick, path or maze"),
         })
     }
 }
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.files.dataset)?;
-    match AnyTask::parse(&args.task, args.energy_weight)? {
+    match AnyTask::parse(&args.task, args.energy_weight, &args.low_level, &model)? {
         AnyTask::Target(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
         AnyTask::TimedTarget(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
         AnyTask::Joystick(t) => train(&args, &model, &data, t, None),
+        AnyTask::Path(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
+        AnyTask::Maze(t) => train(&args, &model, &data, t, None),
     }
 }
 
@@ -96,12 +116,12 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
     let (mut ppo, info) = if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
-        info.check(T::NAME, model).context("resuming")?;
+        info.check(T::NAME, Envs::action_size(&task, model), model).context("resuming")?;
         println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
         (p, info)
     } else {
-        let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, hidden: args.hidden.clone(), seed: args.seed, ..PpoConfig::default() };
-        let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action: model.latent_size(), hidden: args.hidden.clone() };
+        let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
+        let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action: Envs::action_size(&task, model), hidden: args.hidden.clone() };
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         (Ppo::new(policy, cfg)?, info)
     };

@@ -37,7 +37,7 @@ pub struct PolicyRun<T: Task> {
 impl<T: Task> PolicyRun<T> {
     /// `n` characters doing copies of `task` with `policy`, which must be one for `T` on `model`.
     pub fn new(model: &MotionModel, clips: &Clips, policy: &PolicyFile, task: T, n: usize, seed: u64) -> Result<Self, JsError> {
-        let policy = policy_for::<T>(policy, model)?;
+        let policy = policy_for(policy, &task, model)?;
         let envs = Envs::new(model, &clips.data, task, n, seed);
         let mut r = Self {
             envs,
@@ -84,7 +84,7 @@ impl<T: Task> PolicyRun<T> {
         for i in 0..self.len() {
             let joints = self.world_joints(model, i);
             let trail = &mut self.trails[i];
-            if s.diverged[i] {
+            if s.terminal[i] {
                 trail.clear();
             } else {
                 let steps: Vec<f32> = self.feet.steps(&self.joints[i], &joints).map(|f| 100.0 * f.skate(SKATE_HEIGHT)).collect();
