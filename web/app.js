@@ -12,7 +12,7 @@ const MAX_FRAME_S = 0.25;
 // Readouts are rewritten at most this often (ms): new text lays out and paints the page again.
 const READOUT_MS = 200;
 // Fixed seeds: a reload shows the same walks and the same targets.
-const SEEDS = { walk: 1, mpc: 2, target: 3, joystick: 4, variations: 5 };
+const SEEDS = { walk: 1, mpc: 2, target: 3, joystick: 4, variations: 5, path: 6, maze: 7 };
 // The value maps are recomputed every this many steps of the Target cell (2 Hz at 30 Hz).
 const VALUE_REFRESH_STEPS = 15;
 // Critic evaluations per frame while a refresh is under way (two maps of 41 × 41 take 8 frames).
@@ -122,9 +122,16 @@ function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
   cell.hovered = false;
   canvas.addEventListener('pointerenter', () => (cell.hovered = true));
   canvas.addEventListener('pointerleave', () => (cell.hovered = false));
+  const canvasXY = (e) => {
+    const r = canvas.getBoundingClientRect();
+    return [((e.clientX - r.left) * canvas.width) / r.width, ((e.clientY - r.top) * canvas.height) / r.height];
+  };
   canvas.addEventListener('pointerdown', (e) => {
-    // A cell with a touch stick (`cell.touchStick`) steers with touch drags instead of orbiting.
-    drag = { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, moved: false, stick: e.pointerType === 'touch' && !!cell.touchStick };
+    // A cell with a touch stick (`cell.touchStick`) steers with touch drags instead of orbiting;
+    // one with a pen that is on (`cell.pen`: active(), down/move(x, y), up()) draws with drags.
+    const pen = !!cell.pen?.active();
+    drag = { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, moved: false, pen, stick: !pen && e.pointerType === 'touch' && !!cell.touchStick };
+    if (pen) cell.pen.down(...canvasXY(e));
     cell.dirty = true;
     try {
       canvas.setPointerCapture(e.pointerId);
@@ -137,17 +144,16 @@ function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
     if (!drag) return;
     const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
     if (Math.abs(dx) + Math.abs(dy) > 2) drag.moved = true;
-    if (drag.stick) cell.touchStick((e.clientX - drag.x0) / TOUCH_STICK_PX, (drag.y0 - e.clientY) / TOUCH_STICK_PX);
+    if (drag.pen) cell.pen.move(...canvasXY(e));
+    else if (drag.stick) cell.touchStick((e.clientX - drag.x0) / TOUCH_STICK_PX, (drag.y0 - e.clientY) / TOUCH_STICK_PX);
     else sim.orbit(dx, dy);
     cell.dirty = true;
     drag.x = e.clientX;
     drag.y = e.clientY;
   });
   const endDrag = (e) => {
-    if (drag && !drag.moved && cell.onClick) {
-      const r = canvas.getBoundingClientRect();
-      cell.onClick(((e.clientX - r.left) * canvas.width) / r.width, ((e.clientY - r.top) * canvas.height) / r.height);
-    }
+    if (drag?.pen) cell.pen.up();
+    else if (drag && !drag.moved && cell.onClick) cell.onClick(...canvasXY(e));
     if (drag?.stick) cell.touchStick(0, 0);
     drag = null;
   };
@@ -495,14 +501,16 @@ async function start(wasm) {
       (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') +
       ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}${workersNote}`);
 
-    // 3.–6. Learned control: the policies run on this thread (a step is two small networks and
+    // 3.–8. Learned control: the policies run on this thread (a step is two small networks and
     // one decoder call at batch 1).
     const targetInfo = $('target-info');
-    const [targetPolicy, noEnergyPolicy, timedPolicy, joystickPolicy] = [
+    const [targetPolicy, noEnergyPolicy, timedPolicy, joystickPolicy, pathPolicy, mazePolicy] = [
       await loadPolicy(wasm, 'target', targetInfo),
       await loadPolicy(wasm, 'target-noenergy', targetInfo),
       await loadPolicy(wasm, 'timed-target', $('value-readout')),
       await loadPolicy(wasm, 'joystick', $('joystick-readout')),
+      await loadPolicy(wasm, 'path', $('path-readout')),
+      await loadPolicy(wasm, 'maze', $('maze-readout')),
     ];
     if (targetPolicy) {
       const target = new wasm.TargetPolicyCell(model, clips, targetPolicy, 'with the energy penalty', SEEDS.target);
@@ -600,7 +608,70 @@ async function start(wasm) {
       window.mvae.joystick = joystick;
     }
 
-    // 8. Mocap playback.
+    if (pathPolicy) {
+      const path = new wasm.PathFollowerCell(model, clips, pathPolicy, SEEDS.path);
+      const [lo, hi] = Array.from(wasm.PathFollowerCell.rate_range());
+      const rateEl = $('path-rate');
+      rateEl.min = lo;
+      slider('path-rate', (r) => path.set_rate(r), { value: 1, max: hi }, (v) => `${Number(v).toFixed(2)}×`);
+      const drawBox = $('path-draw');
+      const followBox = $('path-follow');
+      drawBox.addEventListener('change', () => {
+        path.set_drawing(drawBox.checked);
+        followBox.checked = !drawBox.checked;
+        path.set_follow(followBox.checked);
+      });
+      $('path-figure8').addEventListener('click', () => path.use_figure_eight());
+      $('path-variations').addEventListener('change', (e) => path.set_variations(e.target.checked));
+      followBox.addEventListener('change', () => path.set_follow(followBox.checked));
+      const pathCell = addCell('path', $('path-canvas'), path, () => ({
+        steps: path.steps(),
+        controlStepsPerSecond: path.steps_per_second(),
+        drawing: path.drawing(),
+        ...JSON.parse(path.readout()),
+      }));
+      let penNote = '';
+      pathCell.pen = {
+        active: () => path.drawing(),
+        down: (x, y) => path.pen_down(x, y),
+        move: (x, y) => path.pen_move(x, y),
+        up: () => {
+          penNote = path.pen_up();
+          pathCell.dirty = true;
+        },
+      };
+      const fmt = (v, d) => (v == null ? '–' : v.toFixed(d));
+      pathCell.afterDraw = readout($('path-readout'), () => {
+        const r = JSON.parse(path.readout());
+        return (penNote ? `${penNote} · ` : '') +
+          `${fmt(r.pathDistance, 2)} m from the path (last 5 s), ${fmt(r.meanPathDistance, 2)} m since the start · ` +
+          `${fmt(r.targetDistance, 2)} m behind the target, within 2 ft of it ${fmt(100 * (r.withinReach ?? 0), 0)}% of the time · ` +
+          `target at ${r.pathSpeed.toFixed(2)} m/s, a lap in ${(r.pathSeconds / r.rate).toFixed(0)} s · ` +
+          `E ${fmt(r.energy, 3)} · foot skate ${fmt(r.skateOverMocap, 2)}× the mocap's · ${path.steps_per_second().toFixed(1)} control steps/s` +
+          (r.diverged ? ` · ${r.diverged} reset(s) after a diverged pose` : '');
+      });
+      window.mvae.path = path;
+    }
+    if (mazePolicy && targetPolicy) {
+      const maze = new wasm.MazeCell(model, clips, mazePolicy, targetPolicy, SEEDS.maze);
+      $('maze-above').addEventListener('change', (e) => maze.set_view_from_above(e.target.checked));
+      const mazeCell = addCell('maze', $('maze-canvas'), maze, () => ({
+        controlStepsPerSecond: maze.steps_per_second(),
+        ...JSON.parse(maze.readout()),
+      }));
+      $('maze-drop').addEventListener('click', () => maze.drop_next_click());
+      mazeCell.onClick = (x, y) => maze.click(x, y);
+      mazeCell.afterDraw = readout($('maze-readout'), () => {
+        const r = JSON.parse(maze.readout());
+        return (r.dropping ? 'click inside the maze to drop the character · ' : '') +
+          `${r.sectors} sectors in ${r.seconds.toFixed(0)} s this episode` +
+          (r.episodes ? ` · ${r.episodes} episode(s) before, ${r.meanSectors.toFixed(0)} sectors each, ${r.endedByWall} ended by a wall` : '') +
+          ` · ${maze.steps_per_second().toFixed(1)} control steps/s` + (r.diverged ? ` · ${r.diverged} reset(s) after a diverged pose` : '');
+      });
+      window.mvae.maze = maze;
+    }
+
+    // 10. Mocap playback.
     const player = new wasm.ClipPlayer(clips);
     const select = $('playback-clip');
     clipNames.forEach((n, i) => select.add(new Option(n, i)));

@@ -7,6 +7,7 @@ pub mod mpc;
 pub mod policy;
 
 use crate::character::Root;
+use crate::divergence::{character_diverged, restart_root};
 use crate::model::Condition;
 use crate::model::MotionModel;
 use rand::rngs::SmallRng;
@@ -58,6 +59,17 @@ impl Characters {
         cond.copy_from_slice(pose);
         model.info.norm.normalise(cond);
         self.roots[i] = root;
+    }
+
+    /// If character `i` diverged ([`crate::divergence`]), start it again in `pose` where it
+    /// stood (or at the origin if its root was lost too); says whether it did.
+    pub fn restart_if_diverged(&mut self, model: &MotionModel, i: usize, pose: &[f32]) -> bool {
+        let (m, root) = (&model.info, self.roots[i]);
+        let diverged = character_diverged(&m.skeleton, &m.layout, self.pose(i), &root);
+        if diverged {
+            self.place(model, i, pose, restart_root(root));
+        }
+        diverged
     }
 
     /// Advance every character by one decoder step with latents `z` (`B × Z`, row major).

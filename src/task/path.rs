@@ -96,6 +96,18 @@ impl Path {
         self.samples[i].lerp(self.samples[(i + 1) % n], t - i as f32)
     }
 
+    /// Distance from `p` to the nearest point of the path.
+    pub fn distance(&self, p: Vec2) -> f32 {
+        let n = self.samples.len();
+        (0..n)
+            .map(|i| {
+                let (a, b) = (self.samples[i], self.samples[(i + 1) % n]);
+                let e = b - a;
+                p.distance(a + e * ((p - a).dot(e) / e.length_squared().max(1e-12)).clamp(0.0, 1.0))
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// Mean speed of the lap, m/s.
     pub fn mean_speed(&self) -> f32 {
         let n = self.samples.len();
@@ -144,20 +156,27 @@ impl PathFollower {
     pub fn distance(&self, root: &Root) -> f32 {
         root.position.distance(self.target())
     }
+
+    /// The path's clock at `time` and where a character starts then: on the path, facing along
+    /// it; the target leads by [`LEAD`] frames.
+    pub fn start_at(&mut self, time: f32) -> Root {
+        self.time = time.rem_euclid(self.path.len() as f32);
+        let d = self.ahead(GAP) - self.target();
+        Root::new(self.path.at(self.time), d.x.atan2(d.y))
+    }
 }
 
 impl Task for PathFollower {
     const NAME: &'static str = "path";
     const FEATURES: usize = 2 * POINTS;
 
-    /// On the path at a random time, facing along it (the paper: both matter for learning the
-    /// whole path); the target leads by [`LEAD`] frames.
+    /// At a random time of the path (the paper: starting anywhere, facing along the path, is
+    /// what lets it learn the whole path).
     fn start(&mut self, rng: &mut SmallRng) -> Root {
-        self.time = rng.random_range(0.0..self.path.len() as f32);
-        let at = self.path.at(self.time);
-        let d = self.ahead(GAP) - self.target();
-        Root::new(at, d.x.atan2(d.y))
+        let t = rng.random_range(0.0..self.path.len() as f32);
+        self.start_at(t)
     }
+
 
     fn reset(&mut self, _root: &Root, _rng: &mut SmallRng) {
         self.on_target = 0;
@@ -220,6 +239,9 @@ mod tests {
         // Interpolation wraps round the lap.
         assert!(p.at(239.5).distance(Vec2::new(0.0, 0.025)) < 1e-4, "{}", p.at(239.5));
         assert!(p.at(-0.5).distance(p.at(239.5)) < 1e-5);
+        // 1 m outside the first side; inside, 0.5 m from the closing side.
+        assert!((p.distance(Vec2::new(2.0, -1.0)) - 1.0).abs() < 1e-5);
+        assert!((p.distance(Vec2::new(0.5, 1.0)) - 0.5).abs() < 1e-5);
     }
 
     #[test]

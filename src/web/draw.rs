@@ -185,6 +185,26 @@ pub fn ground_marker(ctx: &Ctx, proj: &Projector, at: Vec2, radius: f32, colour:
     ctx.fill();
 }
 
+/// World polygons filled in one colour with one fill (visited sectors, wall faces); a polygon
+/// with a corner behind the camera is left out.
+pub fn polygons<P: IntoIterator<Item = Vec3>>(ctx: &Ctx, proj: &Projector, polys: impl IntoIterator<Item = P>, colour: &str) {
+    ctx.set_fill_style_str(colour);
+    ctx.begin_path();
+    for poly in polys {
+        let pts: Option<Vec<_>> = poly.into_iter().map(|p| proj.project(p)).collect();
+        let Some(pts) = pts else { continue };
+        for (k, q) in pts.iter().enumerate() {
+            if k == 0 {
+                ctx.move_to(q.x as f64, q.y as f64);
+            } else {
+                ctx.line_to(q.x as f64, q.y as f64);
+            }
+        }
+        ctx.close_path();
+    }
+    ctx.fill();
+}
+
 /// Top-down plot of ground paths (world x, z), scaled to fit; `series` are (points, colour), drawn
 /// in order. Plot lines are 1 px wide: without a GPU the canvas draws those as hairlines, which cost
 /// a fraction of wider strokes on the cores the MPC workers plan on.

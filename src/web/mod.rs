@@ -11,6 +11,8 @@ pub use cells::mocap_player::ClipPlayer;
 pub use cells::mpc_target::{mpc_rollouts, MpcTargetCell};
 pub use cells::random_walk::RandomWalkCell;
 pub use cells::joystick::JoystickCell;
+pub use cells::maze::MazeCell;
+pub use cells::path_follower::PathFollowerCell;
 pub use cells::target_policy::TargetPolicyCell;
 pub use cells::value_function::ValueFunctionCell;
 pub use cells::variations::VariationsCell;

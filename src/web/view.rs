@@ -45,7 +45,8 @@ impl View {
 }
 
 /// The methods every cell exports for its view and step count, forwarded to its `view` and
-/// `steps` fields: `set_follow(on)`, `orbit(dx, dy)`, `zoom(steps)`, `steps()`.
+/// `steps` fields: `set_follow(on)`, `orbit(dx, dy)`, `zoom(steps)`, `screen_position(x, z)`,
+/// `steps()`.
 macro_rules! cell_view_methods {
     ($cell:ty) => {
         #[wasm_bindgen::prelude::wasm_bindgen]
@@ -61,6 +62,12 @@ macro_rules! cell_view_methods {
 
             pub fn zoom(&mut self, steps: f32) {
                 self.view.camera.zoom(steps);
+            }
+
+            /// Canvas pixel of the ground point (x, z) in the last drawn frame (empty if behind
+            /// the camera).
+            pub fn screen_position(&self, x: f32, z: f32) -> Vec<f32> {
+                self.view.screen_of(glam::Vec3::new(x, 0.0, z)).map_or(Vec::new(), |p| vec![p.x, p.y])
             }
 
             /// Steps taken since the last reset.

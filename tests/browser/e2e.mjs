@@ -1,6 +1,7 @@
 // Real-browser test: open the built page (dist/ served on 127.0.0.1) in headless Debian Chromium,
 // wait for it to load, and check what a person would see. Screenshots go to test-output/.
-// Usage: node tests/browser/e2e.mjs http://127.0.0.1:PORT/
+// Usage: node tests/browser/e2e.mjs http://127.0.0.1:PORT/ (E2E_ONLY=regex runs the checks whose
+// names match, while working on them).
 import { launchChromium } from './chromium.mjs';
 import { mkdirSync } from 'node:fs';
 import assert from 'node:assert/strict';
@@ -12,7 +13,9 @@ mkdirSync(out, { recursive: true });
 const browser = await launchChromium();
 let failures = 0;
 let passes = 0;
+const only = process.env.E2E_ONLY ? new RegExp(process.env.E2E_ONLY, 'i') : null;
 async function check(name, fn) {
+  if (only && !only.test(name)) return;
   try {
     await fn();
     passes++;
@@ -256,6 +259,61 @@ try {
     }, [1, 0], 1.5);
     console.log(`  joystick touch: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s`);
     assert.ok(r.settled <= 2, JSON.stringify(r));
+  });
+
+  await check('Path follower: a path drawn with the mouse is followed within 1 m on average', async () => {
+    const canvas = page.locator('#path-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    await page.waitForFunction(() => window.mvae.status().cells.path?.steps > 5, null, { timeout: 20000 });
+    await page.locator('#path-draw').check();
+    await page.waitForTimeout(300); // a frame drawn from above
+    // An ellipse about the canvas centre: about 18 × 11 m from the drawing view's height.
+    const box = await canvas.boundingBox();
+    const k = box.width / (await canvas.evaluate((c) => c.width));
+    const at = (a) => [box.x + box.width / 2 + 110 * k * Math.cos(a), box.y + box.height / 2 + 70 * k * Math.sin(a)];
+    await page.mouse.move(...at(0));
+    await page.mouse.down();
+    for (let i = 1; i <= 72; i++) await page.mouse.move(...at((i / 72) * 2 * Math.PI * 0.97));
+    await page.mouse.up();
+    const drawn = await cellStatus('path');
+    assert.ok(drawn.pathSeconds > 15 && drawn.pathSeconds < 60 && drawn.steps < 30, `the drawing did not become the path: ${JSON.stringify(drawn)}`);
+    const s0 = drawn.steps;
+    await page.waitForFunction((s0) => window.mvae.status().cells.path.steps >= s0 + 600, s0, { timeout: 60000 });
+    const r = await cellStatus('path');
+    await canvas.screenshot({ path: `${out}/path.png` });
+    console.log(`  path: drawn lap ${r.pathSeconds.toFixed(0)} s; after 20 s ${r.meanPathDistance.toFixed(2)} m from it on average ` +
+      `(${r.pathDistance.toFixed(2)} m over the last 5 s), within 2 ft of the target ${(100 * r.withinReach).toFixed(0)}% of frames, ` +
+      `${r.controlStepsPerSecond.toFixed(1)} control steps/s`);
+    assert.ok(r.meanPathDistance < 1.0, `${r.meanPathDistance.toFixed(2)} m from the drawn path on average`);
+    await page.locator('#path-draw').uncheck();
+  });
+
+  await check('Maze runner: it explores new sectors, and a drop puts it where the click was', async () => {
+    const canvas = page.locator('#maze-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    await page.waitForFunction(() => window.mvae.status().cells.maze?.steps > 5, null, { timeout: 20000 });
+    const s0 = await cellStatus('maze');
+    await page.waitForFunction((s0) => window.mvae.status().cells.maze.steps >= s0 + 150, s0.steps, { timeout: 30000 });
+    const s1 = await cellStatus('maze');
+    assert.ok(s1.sectors > s0.sectors || s1.episodes > s0.episodes, `no new sector in 5 s: ${JSON.stringify(s1)}`);
+    // Between the outer wall and the first inner one, 3 m from both.
+    const p = [-70 * 0.3048, -70 * 0.3048];
+    await page.locator('#maze-drop').click();
+    await page.keyboard.press(' ');
+    await page.waitForTimeout(200);
+    const px = await page.evaluate((p) => Array.from(window.mvae.maze.screen_position(p[0], p[1])), p);
+    const [w, h] = await canvas.evaluate((c) => [c.width, c.height]);
+    assert.ok(px.length === 2 && px[0] > 0 && px[0] < w && px[1] > 0 && px[1] < h, `the drop point is not on the canvas: ${px}`);
+    const box = await canvas.boundingBox();
+    const k = box.width / w;
+    await page.mouse.click(box.x + px[0] * k, box.y + px[1] * k);
+    const d = await cellStatus('maze');
+    await page.keyboard.press(' ');
+    const miss = Math.hypot(d.position[0] - p[0], d.position[1] - p[1]);
+    await page.waitForTimeout(3000);
+    await canvas.screenshot({ path: `${out}/maze.png` });
+    console.log(`  maze: ${s1.sectors} sectors after ${s1.seconds.toFixed(0)} s, dropped ${miss.toFixed(2)} m from the click, ${s1.controlStepsPerSecond.toFixed(1)} control steps/s`);
+    assert.ok(miss < 0.2 && !d.dropping && d.seconds < 0.1, `dropped at ${d.position}, ${miss.toFixed(2)} m from the click`);
   });
 
   await check('variations: with p = 0 the characters move as one, with p = 0.2 they spread apart', async () => {

@@ -2,8 +2,10 @@
 //! page's clock says so and draws into its canvas (`web/app.js` wires them to the page).
 
 pub mod joystick;
+pub mod maze;
 pub mod mocap_player;
 pub mod mpc_target;
+pub mod path_follower;
 pub mod policy_run;
 pub mod random_walk;
 pub mod target_policy;

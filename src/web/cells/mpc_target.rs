@@ -158,11 +158,6 @@ impl MpcTargetCell {
         vec![r.position.x, r.position.y, r.heading]
     }
 
-    /// Canvas pixel of the ground point (x, z) in the last drawn frame (empty if behind the camera).
-    pub fn screen_position(&self, x: f32, z: f32) -> Vec<f32> {
-        self.view.screen_of(glam::Vec3::new(x, 0.0, z)).map_or(Vec::new(), |p| vec![p.x, p.y])
-    }
-
     pub fn target(&self) -> Vec<f32> {
         self.task.target.to_array().to_vec()
     }

@@ -5,7 +5,7 @@ use crate::web::meter::{Rolling, StepRate};
 use crate::web::{draw, js_err, now_ms, policy_for, Clips, PolicyFile};
 use crate::character::Root;
 use crate::controller::policy::Policy;
-use crate::env::Envs;
+use crate::env::{Envs, Step};
 use crate::foot_skate::{Feet, SKATE_HEIGHT};
 use crate::model::MotionModel;
 use crate::render::Projector;
@@ -78,8 +78,9 @@ impl<T: Task> PolicyRun<T> {
         self.envs.chars.roots[i].world_joints(&model.info.layout, self.envs.chars.pose(i))
     }
 
-    /// One control step of every character (a diverged one starts a new episode, as in training).
-    pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<(), JsError> {
+    /// One control step of every character (one whose episode ended starts a new one, as in
+    /// training).
+    pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<Step, JsError> {
         let s = self.envs.step_policy(model, &clips.data, &self.policy, self.p_random).map_err(js_err)?;
         for i in 0..self.len() {
             let joints = self.world_joints(model, i);
@@ -98,7 +99,7 @@ impl<T: Task> PolicyRun<T> {
             self.joints[i] = joints;
         }
         self.rate.record(now_ms());
-        Ok(())
+        Ok(s)
     }
 
     /// Mean energy E (paper §6.1, feet per frame) of character `i` over the last seconds.

@@ -6,7 +6,6 @@ use crate::web::{draw, model_and_clips, Clips, Model};
 use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
-use crate::divergence::{character_diverged, restart_root};
 use crate::model::MotionModel;
 use glam::Vec2;
 use rand::rngs::SmallRng;
@@ -128,11 +127,8 @@ impl RandomWalkCell {
         self.chars.random_walk_step(&self.model, &mut self.rng);
         let e = self.model.info.config.num_experts;
         for i in 0..self.count {
-            let (m, r) = (&self.model.info, self.chars.roots[i]);
-            if character_diverged(&m.skeleton, &m.layout, self.chars.pose(i), &r) {
-                let root = restart_root(r);
-                self.chars.place(&self.model, i, self.clips.frame(self.start), root);
-                self.trails[i] = VecDeque::from([root.position]);
+            if self.chars.restart_if_diverged(&self.model, i, self.clips.frame(self.start)) {
+                self.trails[i] = VecDeque::from([self.chars.roots[i].position]);
                 self.resets += 1;
             }
             let t = &mut self.trails[i];

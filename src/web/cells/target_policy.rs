@@ -191,11 +191,6 @@ impl TargetPolicyCell {
         r.run.envs.tasks[0].local_target(&r.run.root(0)).to_array().to_vec()
     }
 
-    /// Canvas pixel of the ground point (x, z) in the last drawn frame (empty if behind the camera).
-    pub fn screen_position(&self, x: f32, z: f32) -> Vec<f32> {
-        self.view.screen_of(glam::Vec3::new(x, 0.0, z)).map_or(Vec::new(), |p| vec![p.x, p.y])
-    }
-
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
         let r = self.first_shown();
         let focus = (r.run.root(0).position + r.run.envs.tasks[0].target) * 0.5;
