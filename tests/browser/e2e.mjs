@@ -286,6 +286,13 @@ try {
       `${r.controlStepsPerSecond.toFixed(1)} control steps/s`);
     assert.ok(r.meanPathDistance < 1.0, `${r.meanPathDistance.toFixed(2)} m from the drawn path on average`);
     await page.locator('#path-draw').uncheck();
+    // The paper's variations: four characters on the same path, from the same start.
+    await page.locator('#path-variations').check();
+    await page.waitForFunction(() => window.mvae.status().cells.path.steps >= 60, null, { timeout: 20000 });
+    const v = await cellStatus('path');
+    await canvas.screenshot({ path: `${out}/path-variations.png` });
+    assert.equal(v.characters, 4);
+    assert.ok(v.meanPathDistance < 2.0, `variations: the first character ${v.meanPathDistance.toFixed(2)} m from the path`);
   });
 
   await check('Maze runner: it explores new sectors, and a drop puts it where the click was', async () => {
