@@ -79,7 +79,8 @@ fn run<T: Task>(model: &MotionModel, data: &Dataset, feet: &Feet, task: T, episo
         let s = envs.step(model, data, &a);
         let after = joints(&envs);
         for i in 0..envs.len() {
-            if s.diverged[i] {
+            // An ended episode's character was moved to a new start: no step of its feet to measure.
+            if s.terminal[i] {
                 continue;
             }
             c.feet.extend(feet.steps(&before[i], &after[i]));
@@ -409,6 +410,8 @@ impl MazeMeasures {
             "p5_sectors_per_episode": sectors.get(sectors.len() * 5 / 100).copied(),
             "sectors": maze.visited.len(),
             "episodes_ended_by_a_wall": self.episodes.iter().filter(|e| e.2).count() as f64 / n,
+            // Starts are only 2 ft clear of the walls: some end before anything could turn.
+            "episodes_ended_by_a_wall_within_2_s": self.episodes.iter().filter(|e| e.2 && e.1 <= 2 * FPS as usize).count() as f64 / n,
             "mean_episode_seconds": self.episodes.iter().map(|e| e.1).sum::<usize>() as f64 / n / FPS as f64,
         })
     }
