@@ -299,10 +299,16 @@ try {
     const canvas = page.locator('#maze-canvas');
     await canvas.scrollIntoViewIfNeeded();
     await page.waitForFunction(() => window.mvae.status().cells.maze?.steps > 5, null, { timeout: 20000 });
-    const s0 = await cellStatus('maze');
-    await page.waitForFunction((s0) => window.mvae.status().cells.maze.steps >= s0 + 150, s0.steps, { timeout: 30000 });
-    const s1 = await cellStatus('maze');
-    assert.ok(s1.sectors > s0.sectors || s1.episodes > s0.episodes, `no new sector in 5 s: ${JSON.stringify(s1)}`);
+    // A fresh episode enters new sectors (1.5 m each) within seconds; a policy revisiting old ones
+    // for a while, or a wall ending an episode, is not a failure.
+    await page.evaluate(() => window.mvae.maze.reset());
+    let s1 = await cellStatus('maze');
+    const t0 = Date.now();
+    while (s1.sectors < 3 && Date.now() - t0 < 20000) {
+      await page.waitForTimeout(200);
+      s1 = await cellStatus('maze');
+    }
+    assert.ok(s1.sectors >= 3, `fewer than 3 sectors in any episode for 20 s: ${JSON.stringify(s1)}`);
     // Between the outer wall and the first inner one, 3 m from both.
     const p = [-70 * 0.3048, -70 * 0.3048];
     await page.locator('#maze-drop').click();
