@@ -8,7 +8,7 @@
 //! wall's half thickness (0.5 ft, plus the code's 1 cm) of it, its ends included. The policy acts
 //! through the frozen Target policy ([`LowLevel`]), which the paper found the task needs.
 
-use super::{Task, FOOT};
+use super::{segment_distance, Task, FOOT};
 use crate::character::Root;
 use crate::controller::hierarchy::LowLevel;
 use crate::pose::PoseLayout;
@@ -27,7 +27,7 @@ pub const RAY_LENGTH: f32 = 50.0 * FOOT;
 /// How close a joint may come to a wall's centre line.
 pub const HALF_THICKNESS: f32 = 0.5 * FOOT + 0.01;
 /// Starting places keep the root this far from every wall.
-const START_CLEARANCE: f32 = 2.0 * FOOT;
+pub const START_CLEARANCE: f32 = 2.0 * FOOT;
 
 /// Wall segments on the ground (world x, z), metres.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,14 +53,7 @@ impl Walls {
 
     /// Distance from `p` to the nearest wall (segments with their ends).
     pub fn distance(&self, p: Vec2) -> f32 {
-        self.segments
-            .iter()
-            .map(|&[a, b]| {
-                let e = b - a;
-                let u = ((p - a).dot(e) / e.length_squared().max(1e-12)).clamp(0.0, 1.0);
-                p.distance(a + u * e)
-            })
-            .fold(f32::INFINITY, f32::min)
+        self.segments.iter().map(|&[a, b]| segment_distance(p, a, b)).fold(f32::INFINITY, f32::min)
     }
 
     /// Distance along the unit direction `dir` from `origin` to the first wall, at most `max`.

@@ -65,6 +65,12 @@ pub trait Task: Clone {
     }
 }
 
+/// Distance from `p` to the segment `a`–`b` (its ends included).
+pub fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let e = b - a;
+    p.distance(a + e * ((p - a).dot(e) / e.length_squared().max(1e-12)).clamp(0.0, 1.0))
+}
+
 /// The paper's energy E of one frame (§6.1): root velocity² + turning² + the mean over joints of
 /// their velocity², per frame, lengths in feet.
 pub fn energy(pose: &[f32], layout: &PoseLayout) -> f32 {

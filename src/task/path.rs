@@ -7,7 +7,7 @@
 //! 1800 frames (60 s), 1.55 m/s on average, 1.05–2.25 m/s, slowing into the turns as the paper's
 //! does. Other paths (a circle, a user's drawing) are resampled to a constant speed.
 
-use super::{energy, Task, FOOT, FPS};
+use super::{energy, segment_distance, Task, FOOT, FPS};
 use crate::character::Root;
 use crate::pose::PoseLayout;
 use glam::Vec2;
@@ -99,13 +99,7 @@ impl Path {
     /// Distance from `p` to the nearest point of the path.
     pub fn distance(&self, p: Vec2) -> f32 {
         let n = self.samples.len();
-        (0..n)
-            .map(|i| {
-                let (a, b) = (self.samples[i], self.samples[(i + 1) % n]);
-                let e = b - a;
-                p.distance(a + e * ((p - a).dot(e) / e.length_squared().max(1e-12)).clamp(0.0, 1.0))
-            })
-            .fold(f32::INFINITY, f32::min)
+        (0..n).map(|i| segment_distance(p, self.samples[i], self.samples[(i + 1) % n])).fold(f32::INFINITY, f32::min)
     }
 
     /// Mean speed of the lap, m/s.
@@ -144,7 +138,7 @@ impl PathFollower {
     }
 
     /// The path's point `frames` ahead of the target, in the path's time.
-    fn ahead(&self, frames: f32) -> Vec2 {
+    pub fn ahead(&self, frames: f32) -> Vec2 {
         self.path.at(self.time + self.rate * (LEAD + frames))
     }
 

@@ -8,7 +8,7 @@ use crate::web::{draw, js_err, model_and_clips, start_pose, Clips, Model, Policy
 use crate::character::Root;
 use crate::controller::hierarchy::LowLevel;
 use crate::model::MotionModel;
-use crate::task::maze::{RAYS, SECTORS};
+use crate::task::maze::{RAYS, SECTORS, START_CLEARANCE};
 use crate::task::{Maze, Task, FPS};
 use glam::{Vec2, Vec3};
 use rand::rngs::SmallRng;
@@ -19,8 +19,6 @@ use web_sys::CanvasRenderingContext2d;
 
 /// Height of the drawn walls (m).
 const WALL_HEIGHT: f32 = 1.0;
-/// A dropped character keeps this far from the walls (m), as a new episode's start does.
-const DROP_CLEARANCE: f32 = 0.61;
 /// The view from above: the camera's distance (m), seeing the whole 49 m maze, walls square to
 /// the canvas.
 const ABOVE_DISTANCE: f32 = 66.0;
@@ -101,11 +99,11 @@ impl MazeCell {
     }
 
     /// Drop the character at the ground point under canvas pixel `(x, y)`, facing as it did,
-    /// if that is inside the maze and clear of its walls.
+    /// if that is inside the maze and as clear of its walls as a new episode's start.
     pub fn click(&mut self, x: f32, y: f32) -> bool {
         let walls = self.run.envs.tasks[0].walls.clone();
         match self.view.ground_at(x, y) {
-            Some(p) if self.dropping && p.abs().max_element() < walls.half_extent && walls.distance(p) >= DROP_CLEARANCE => {
+            Some(p) if self.dropping && p.abs().max_element() < walls.half_extent && walls.distance(p) >= START_CLEARANCE => {
                 self.dropping = false;
                 let heading = self.run.root(0).heading;
                 self.place(Root::new(p, heading));

@@ -7,7 +7,7 @@ use crate::web::meter::Rolling;
 use crate::web::view::{cell_view_methods, View};
 use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::model::MotionModel;
-use crate::task::path::{Path, GAP, LEAD, POINTS};
+use crate::task::path::{Path, GAP, POINTS};
 use crate::task::{PathFollower, FPS};
 use glam::Vec2;
 use std::rc::Rc;
@@ -215,8 +215,7 @@ impl PathFollowerCell {
         draw::ground_path(ctx, &proj, &loop_, "rgba(31,119,180,0.8)", 2.0);
         let t = &self.run.envs.tasks[0];
         for k in 1..POINTS {
-            let p = self.path.at(t.time + t.rate * (LEAD + GAP * k as f32));
-            draw::ground_marker(ctx, &proj, p, 0.06, "rgba(31,119,180,0.9)");
+            draw::ground_marker(ctx, &proj, t.ahead(GAP * k as f32), 0.06, "rgba(31,119,180,0.9)");
         }
         draw::ground_marker(ctx, &proj, t.target(), t.reach_radius, "rgba(214,39,40,0.25)");
         draw::ground_marker(ctx, &proj, t.target(), 0.08, "#d62728");
