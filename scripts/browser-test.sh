@@ -6,3 +6,5 @@ export PATH="$HOME/.cargo/bin:$PATH"
 trunk build --release
 source scripts/lib/serve-dist.sh
 node tests/browser/e2e.mjs "$url"
+# The reliability soak, short: every cell running for a minute, memory flat, nothing reported.
+node tests/browser/soak.mjs "$url" 60

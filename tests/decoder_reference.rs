@@ -40,7 +40,7 @@ fn fixture_matches_the_native_decoder() {
 fn fast_decoder_matches_candle() {
     let model = MotionModel::from_bytes(MODEL).unwrap();
     let clips = Dataset::from_bytes(CLIPS).unwrap();
-    let fast = mvae::model::FastDecoder::new(&model.decoder).unwrap();
+    let fast: mvae::model::FastDecoder = mvae::model::FastDecoder::new(&model.decoder).unwrap();
     let (mut prev, mut z) = reference_inputs(&model, &clips);
     // An odd batch exercises the kernel's edge rows.
     prev.extend_from_within(..model.frame_size());
@@ -58,4 +58,9 @@ fn fast_decoder_matches_candle() {
 #[test]
 fn mpc_shortcuts_match_the_full_decoder() {
     assert_shortcuts_match(&MotionModel::from_bytes(MODEL).unwrap(), &Dataset::from_bytes(CLIPS).unwrap());
+}
+
+#[test]
+fn int16_decoder_stays_close_to_f32() {
+    assert_int16_close(&MotionModel::from_bytes(MODEL).unwrap(), &Dataset::from_bytes(CLIPS).unwrap());
 }

@@ -10,7 +10,7 @@ use mvae::character::Root;
 use mvae::controller::mpc::control_step;
 use mvae::controller::Characters;
 use mvae::dataset::Dataset;
-use mvae::model::Condition;
+use mvae::model::{Condition, Precision};
 use mvae::pose::PoseLayout;
 use mvae::task::Target;
 use mvae::tensor_file::TensorFile;
@@ -48,6 +48,13 @@ fn mpc_shortcuts_match_the_full_decoder() {
     assert_shortcuts_match(&model, &clips);
 }
 
+/// The integer kernel's wasm lanes (`i32x4.dot_i16x8_s`) against the f32 decoder.
+#[wasm_bindgen_test]
+fn int16_decoder_stays_close_to_f32() {
+    let (model, clips) = load();
+    assert_int16_close(&model, &clips);
+}
+
 fn walk(model: &MotionModel, clips: &Dataset, seed: u64) -> Vec<f32> {
     let mut chars = Characters::new(model, &[clips.frame(10), clips.frame(10)], vec![Root::default(); 2]);
     let mut rng = SmallRng::seed_from_u64(seed);
@@ -75,7 +82,7 @@ fn closest_approaches(model: &MotionModel, start: &[f32], task: &Target, n: usiz
     let mut closest = vec![f32::INFINITY; n];
     for _ in 0..240 {
         if mpc {
-            control_step(model, &mut chars, task, 200, 4, &mut rng).unwrap();
+            control_step(model, &mut chars, task, 200, 4, Precision::F32, &mut rng).unwrap();
         } else {
             chars.random_walk_step(model, &mut rng);
         }

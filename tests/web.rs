@@ -30,7 +30,7 @@ fn a_synced_cell_shows_what_the_planning_cell_computed() {
     assert_ne!(leader.target(), first);
     for step in 0..5 {
         let request = leader.plan_request();
-        let parts = vec![mpc_rollouts(&model, &request, 60, 4, step).unwrap(), mpc_rollouts(&model, &request, 40, 4, step + 100).unwrap()];
+        let parts = vec![mpc_rollouts(&model, &request, 60, 4, true, step).unwrap(), mpc_rollouts(&model, &request, 40, 4, true, step + 100).unwrap()];
         leader.apply_rollouts(shares(&parts)).unwrap();
         page.sync(&leader.plan_request(), leader.reached(), leader.resets(), shares(&parts)).unwrap();
         assert_eq!(page.plan_request(), leader.plan_request(), "step {step}");
@@ -46,10 +46,10 @@ fn malformed_worker_messages_are_errors() {
     let (model, clips) = load();
     let mut cell = MpcTargetCell::new(&model, &clips, 1).unwrap();
     let request = cell.plan_request();
-    assert!(mpc_rollouts(&model, &request[1..], 10, 4, 0).is_err(), "a short state");
-    assert!(mpc_rollouts(&model, &request, 10, 0, 0).is_err(), "no steps");
-    assert!(mpc_rollouts(&model, &request, 0, 4, 0).is_err(), "no rollouts");
-    let mut share = mpc_rollouts(&model, &request, 10, 4, 0).unwrap();
+    assert!(mpc_rollouts(&model, &request[1..], 10, 4, false, 0).is_err(), "a short state");
+    assert!(mpc_rollouts(&model, &request, 10, 0, false, 0).is_err(), "no steps");
+    assert!(mpc_rollouts(&model, &request, 0, 4, false, 0).is_err(), "no rollouts");
+    let mut share = mpc_rollouts(&model, &request, 10, 4, false, 0).unwrap();
     share.pop();
     assert!(cell.apply_rollouts(shares(&[share.clone()])).is_err(), "a truncated share");
     assert!(cell.sync(&request[..request.len() - 1], 0, 0, shares(&[])).is_err(), "a short synced state");

@@ -49,6 +49,7 @@ window.mvae = {
     paused: state.paused,
     speed: state.speed,
     lastError: state.lastError,
+    wasmMemoryBytes: window.wasmBindings?.wasm_memory_bytes(),
     cells: Object.fromEntries(Object.entries(state.cells).map(([k, c]) => [k, c.status()])),
   }),
 };
@@ -288,7 +289,7 @@ class MpcWorkers {
     this.epoch += 1;
     this.workers[0].postMessage({
       type: 'sync', epoch: this.epoch, state: mpc.plan_request(), reached: mpc.reached(), resets: mpc.resets(),
-      samples: mpc.samples(), horizon: mpc.horizon(),
+      samples: mpc.samples(), horizon: mpc.horizon(), int16: mpc.int16(),
     });
   }
   terminate() {
@@ -423,6 +424,7 @@ async function start(wasm) {
     for (let k = 1; k <= maxWorkers; k++) workersSel.add(new Option(String(k), k));
     let pool = null;
     let poolGeneration = 0;
+    let leaderMemoryBytes = null; // the leader worker's wasm memory, for the soak test
     const setWorkers = async (k) => {
       const generation = ++poolGeneration;
       pool?.terminate();
@@ -430,6 +432,7 @@ async function start(wasm) {
       if (k > 0) {
         const p = new MpcWorkers(k, modelBytes, clipBytes, (m) => {
           mpc.sync(m.state, m.reached, m.resets, m.shares);
+          leaderMemoryBytes = m.memory;
           if (state.cells.mpc) state.cells.mpc.dirty = true;
         });
         try {
@@ -468,6 +471,11 @@ async function start(wasm) {
       mpc.set_horizon(h);
       pool?.sync(mpc);
     }, { value: mpc.horizon(), max: wasm.MpcTargetCell.max_horizon() });
+    $('mpc-int16').checked = mpc.int16();
+    $('mpc-int16').addEventListener('change', (e) => {
+      mpc.set_int16(e.target.checked);
+      pool?.sync(mpc);
+    });
     const mpcSim = {
       step: () => (pool ? pool.tick() : mpc.step()),
       draw: (...a) => mpc.draw(...a),
@@ -481,12 +489,14 @@ async function start(wasm) {
     const mpcCell = addCell('mpc', $('mpc-canvas'), mpcSim, () => ({
       controlSteps: mpc.steps(),
       controlStepsPerSecond: mpc.steps_per_second(),
+      leaderWorkerMemoryBytes: pool ? leaderMemoryBytes : null,
       distance: mpc.distance(),
       target: Array.from(mpc.target()),
       reached: mpc.reached(),
       resets: mpc.resets(),
       samples: mpc.samples(),
       horizon: mpc.horizon(),
+      int16: mpc.int16(),
       workers: pool?.size ?? 0,
       workerKernel: pool?.kernel ?? null,
       workerKernelFallback: pool?.kernelFallback ?? null,

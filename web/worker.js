@@ -65,7 +65,7 @@ function follow(port) {
     const m = e.data;
     try {
       const t0 = performance.now();
-      const out = wasm.mpc_rollouts(model, m.request, m.n, m.h, m.seed);
+      const out = wasm.mpc_rollouts(model, m.request, m.n, m.h, m.int16, m.seed);
       port.postMessage({ id: m.id, out, ms: performance.now() - t0 }, [out.buffer]);
     } catch (err) {
       port.postMessage({ id: m.id, error: String(err?.message ?? err) });
@@ -87,21 +87,21 @@ function lead(cell, ports, maxOwed) {
       else q.resolve(share);
     };
   });
-  const share = (port, request, n, h) => new Promise((resolve, reject) => {
+  const share = (port, request, n, h, int16) => new Promise((resolve, reject) => {
     const id = nextId++;
     pending.set(id, { resolve, reject });
-    port.postMessage({ id, request, n, h, seed: seed++ });
+    port.postMessage({ id, request, n, h, int16, seed: seed++ });
   });
   async function controlStep() {
     busy = true;
     owed -= 1;
     try {
       const request = cell.plan_request();
-      const h = cell.horizon();
+      const [h, int16] = [cell.horizon(), cell.int16()];
       const counts = split(cell.samples(), speeds);
-      const theirs = ports.map((p, i) => share(p, request, counts[i + 1], h));
+      const theirs = ports.map((p, i) => share(p, request, counts[i + 1], h, int16));
       const t0 = performance.now();
-      const mine = { out: wasm.mpc_rollouts(model, request, counts[0], h, seed++), ms: performance.now() - t0 };
+      const mine = { out: wasm.mpc_rollouts(model, request, counts[0], h, int16, seed++), ms: performance.now() - t0 };
       const done = [mine, ...(await Promise.all(theirs))];
       done.forEach((d, i) => (speeds[i] = (1 - SPEED_SMOOTHING) * speeds[i] + (SPEED_SMOOTHING * counts[i]) / Math.max(d.ms, 0.1)));
       const shares = done.map((d) => d.out);
@@ -111,7 +111,7 @@ function lead(cell, ports, maxOwed) {
         owed += 1;
       } else {
         cell.apply_rollouts(shares);
-        self.postMessage({ type: 'step', epoch, state: cell.plan_request(), reached: cell.reached(), resets: cell.resets(), shares }, shares.map((s) => s.buffer));
+        self.postMessage({ type: 'step', epoch, state: cell.plan_request(), reached: cell.reached(), resets: cell.resets(), shares, memory: wasm.wasm_memory_bytes() }, shares.map((s) => s.buffer));
       }
     } catch (err) {
       fail(err);
@@ -129,6 +129,7 @@ function lead(cell, ports, maxOwed) {
       stale = busy;
       cell.set_samples(m.samples);
       cell.set_horizon(m.horizon);
+      cell.set_int16(m.int16);
       cell.sync(m.state, m.reached, m.resets, []);
     }
   };

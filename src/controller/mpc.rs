@@ -6,7 +6,7 @@
 
 use super::{random_latents, Characters};
 use crate::character::Root;
-use crate::model::Condition;
+use crate::model::{Condition, Precision};
 use crate::pose::PoseLayout;
 use crate::task::Target;
 use crate::model::MotionModel;
@@ -64,10 +64,10 @@ pub fn unpack_state(v: &[f32], frame_size: usize) -> Result<(&[f32], Root, Vec2)
     Ok((pose, Root::new(Vec2::new(s[0], s[1]), s[2]), Vec2::new(s[3], s[4])))
 }
 
-/// `n` rollouts of `horizon` steps with `z ~ N(0, I)` from one character state. Only roots matter
-/// here, so the decoder is asked for whole poses only where a later step is conditioned on them;
-/// the first step's shared pose enters the decoder once.
-pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, n: usize, horizon: usize, rng: &mut SmallRng) -> Rollouts {
+/// `n` rollouts of `horizon` steps with `z ~ N(0, I)` from one character state, decoded in
+/// `precision`. Only roots matter here, so the decoder is asked for whole poses only where a
+/// later step is conditioned on them; the first step's shared pose enters the decoder once.
+pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, n: usize, horizon: usize, precision: Precision, rng: &mut SmallRng) -> Rollouts {
     let (zdim, f) = (model.latent_size(), model.frame_size());
     let rv = PoseLayout::ROOT_VELOCITY.len();
     let mut cond = pose.to_vec();
@@ -80,13 +80,13 @@ pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, n:
         let z = random_latents(rng, n * zdim);
         let c = if h == 0 { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
         let velocities = if h + 1 < horizon {
-            let (next, _) = model.decode_slices(c, &z, n);
+            let (next, _) = model.decode_slices_in(precision, c, &z, n);
             let mut v: Vec<f32> = next.chunks_exact(f).flat_map(|p| &p[PoseLayout::ROOT_VELOCITY]).copied().collect();
             model.info.norm.denormalise_leading(&mut v, rv);
             cond = next;
             v
         } else {
-            model.decode_root_velocities(c, &z, n)
+            model.decode_root_velocities(precision, c, &z, n)
         };
         for (i, (r, v)) in roots.iter_mut().zip(velocities.chunks_exact(rv)).enumerate() {
             let before = *r;
@@ -126,9 +126,10 @@ impl std::fmt::Display for AllDiverged {
 
 impl std::error::Error for AllDiverged {}
 
-/// One control step on one character: plan with `samples × horizon` rollouts, apply the best first latent.
-pub fn control_step(model: &MotionModel, chars: &mut Characters, task: &Target, samples: usize, horizon: usize, rng: &mut SmallRng) -> Result<Rollouts, AllDiverged> {
-    let r = rollouts(model, chars.pose(0), chars.roots[0], task, samples, horizon, rng);
+/// One control step on one character: plan with `samples × horizon` rollouts in `precision`,
+/// apply the best first latent (in f32).
+pub fn control_step(model: &MotionModel, chars: &mut Characters, task: &Target, samples: usize, horizon: usize, precision: Precision, rng: &mut SmallRng) -> Result<Rollouts, AllDiverged> {
+    let r = rollouts(model, chars.pose(0), chars.roots[0], task, samples, horizon, precision, rng);
     let (_, z) = best([&r], model.latent_size()).ok_or(AllDiverged)?;
     chars.step(model, &z);
     Ok(r)

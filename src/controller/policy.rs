@@ -6,7 +6,7 @@
 //! This is the definition of names and shapes; the trainer's written-out backward pass
 //! (`trainer/src/mlp.rs`) is tested against it.
 
-use crate::model::fast_decoder::PackedLayer;
+use crate::model::fast_decoder::{Layer, PackedLayer};
 use crate::model::mvae::{Dense, RawLayer};
 use crate::model::motion_model::tensors_with_prefix;
 use crate::model::MotionModel;
@@ -188,7 +188,7 @@ impl ValueMap {
 
     /// The values of `pose` (feature units) with each row of `features`.
     pub fn values(&self, pose: &[f32], features: &[f32]) -> Vec<f32> {
-        let k = self.features.inn;
+        let k = self.features.inn();
         let rows = features.len() / k;
         let (mut base, mut h, mut y) = (Vec::new(), Vec::new(), Vec::new());
         let mut x = pose[..self.pose].to_vec();

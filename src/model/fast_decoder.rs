@@ -6,6 +6,10 @@
 //! batch ([`Condition::Shared`]) enters the first layers once instead of per row, and
 //! [`FastDecoder::root_velocities`] computes only the root-velocity outputs of the last layer.
 //! The same kernel runs the policy critic's value maps (`crate::controller::policy::ValueMap`).
+//!
+//! The decoder's structure is generic over its [`Layer`]s: f32 ([`PackedLayer`]) for every pose
+//! that is shown or applied, 16-bit integers ([`Int16Layer`], twice the multiply-adds per
+//! simd128 instruction) for the MPC's rollouts, where only the ranking of candidates matters.
 
 use super::mvae::{Decoder, MvaeConfig, RawLayer};
 use crate::pose::PoseLayout;
@@ -42,6 +46,39 @@ mod lanes {
     pub unsafe fn store(p: *mut f32, v: V) {
         v128_store(p as *mut v128, v)
     }
+    #[inline(always)]
+    pub fn mul(a: V, b: V) -> V {
+        f32x4_mul(a, b)
+    }
+    /// Eight `i16` (weights, or an input pair repeated) and four `i32` sums.
+    pub type W = v128;
+    pub type I = v128;
+    #[inline(always)]
+    pub fn zero() -> I {
+        i32x4_splat(0)
+    }
+    /// `acc + (a₀b₀ + a₁b₁, …)`: pairs of 16-bit products summed into 32-bit lanes (one
+    /// `i32x4.dot_i16x8_s`: 8 multiply-adds where `f32x4` does 4).
+    #[inline(always)]
+    pub fn dot_add(acc: I, a: W, b: W) -> I {
+        i32x4_add(acc, i32x4_dot_i16x8(a, b))
+    }
+    /// # Safety
+    /// `p` must point at eight readable `i16`.
+    #[inline(always)]
+    pub unsafe fn load_w(p: *const i16) -> W {
+        v128_load(p as *const v128)
+    }
+    /// # Safety
+    /// `p` must point at two readable `i16`.
+    #[inline(always)]
+    pub unsafe fn splat_pair(p: *const i16) -> W {
+        v128_load32_splat(p as *const u32)
+    }
+    #[inline(always)]
+    pub fn to_f32(v: I) -> V {
+        f32x4_convert_i32x4(v)
+    }
 }
 
 /// The same four lanes with SSE, part of every x86-64 CPU, for native use (the trainer's
@@ -67,6 +104,33 @@ mod lanes {
     pub unsafe fn store(p: *mut f32, v: V) {
         _mm_storeu_ps(p, v)
     }
+    #[inline(always)]
+    pub fn mul(a: V, b: V) -> V {
+        // SAFETY: SSE2 is in the x86-64 baseline, as for every function here.
+        unsafe { _mm_mul_ps(a, b) }
+    }
+    pub type W = __m128i;
+    pub type I = __m128i;
+    #[inline(always)]
+    pub fn zero() -> I {
+        unsafe { _mm_setzero_si128() }
+    }
+    #[inline(always)]
+    pub fn dot_add(acc: I, a: W, b: W) -> I {
+        unsafe { _mm_add_epi32(acc, _mm_madd_epi16(a, b)) }
+    }
+    #[inline(always)]
+    pub unsafe fn load_w(p: *const i16) -> W {
+        _mm_loadu_si128(p as *const __m128i)
+    }
+    #[inline(always)]
+    pub unsafe fn splat_pair(p: *const i16) -> W {
+        _mm_set1_epi32((p as *const i32).read_unaligned())
+    }
+    #[inline(always)]
+    pub fn to_f32(v: I) -> V {
+        unsafe { _mm_cvtepi32_ps(v) }
+    }
 }
 
 /// Portable lanes for other hosts.
@@ -89,6 +153,33 @@ mod lanes {
     pub unsafe fn store(p: *mut f32, v: V) {
         (p as *mut V).write_unaligned(v)
     }
+    #[inline(always)]
+    pub fn mul(a: V, b: V) -> V {
+        [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
+    }
+    pub type W = [i16; 8];
+    pub type I = [i32; 4];
+    #[inline(always)]
+    pub fn zero() -> I {
+        [0; 4]
+    }
+    #[inline(always)]
+    pub fn dot_add(acc: I, a: W, b: W) -> I {
+        std::array::from_fn(|k| acc[k] + a[2 * k] as i32 * b[2 * k] as i32 + a[2 * k + 1] as i32 * b[2 * k + 1] as i32)
+    }
+    #[inline(always)]
+    pub unsafe fn load_w(p: *const i16) -> W {
+        (p as *const W).read_unaligned()
+    }
+    #[inline(always)]
+    pub unsafe fn splat_pair(p: *const i16) -> W {
+        let (a, b) = (*p, *p.add(1));
+        [a, b, a, b, a, b, a, b]
+    }
+    #[inline(always)]
+    pub fn to_f32(v: I) -> V {
+        v.map(|x| x as f32)
+    }
 }
 
 use lanes::*;
@@ -100,18 +191,51 @@ const NR: usize = 8;
 /// broadcasts fit; a 6 × 2 block spilled to the stack and ran at two thirds of this speed.
 const MR: usize = 4;
 
-/// A dense layer, `y = b + x · W`, with `W [inn, cols]` packed in panels of [`NR`] columns, each
-/// panel `[inn, NR]` contiguous so the inner loop reads memory in order. Columns are padded with
-/// zeros to a multiple of `NR`; outputs keep that padded width.
-pub(crate) struct PackedLayer {
-    pub(crate) inn: usize,
+/// The arithmetic of a decoder: [`PackedLayer`] (f32) or [`Int16Layer`] (16-bit integers,
+/// for the MPC's rollouts, which only rank latents; the applied step stays f32).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Precision {
+    #[default]
+    F32,
+    Int16,
+}
+
+/// A dense layer `y = b + x · W` as the decoder runs it.
+pub trait Layer: Sized {
+    fn new(l: &RawLayer) -> Self;
+    fn inn(&self) -> usize;
+    /// Output columns, and the row width of the outputs (padded to a multiple of [`NR`]).
+    fn cols(&self) -> usize;
+    fn width(&self) -> usize;
+    fn bias(&self) -> &[f32];
+    /// `y = base + x [rows, inputs] · W[..inputs]`, where `x`'s rows are `xs ≥ inputs` apart:
+    /// only the first `inputs` rows of `W`, added to `base` (one row of `width`).
+    fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>);
+
+    /// `y [rows, width] = x [rows, inn] · W + b`.
+    fn forward(&self, x: &[f32], xs: usize, rows: usize, y: &mut Vec<f32>) {
+        self.forward_partial(x, xs, rows, self.inn(), self.bias(), y)
+    }
+}
+
+/// What both layer kinds check of a `forward_partial` call.
+fn check_partial(inn: usize, width: usize, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32]) {
+    assert!(inputs <= inn && inputs <= xs && base.len() == width);
+    assert!(rows == 0 || x.len() >= (rows - 1) * xs + inputs, "input of {} numbers for {rows} rows of {inputs}", x.len());
+}
+
+/// A dense layer with `W [inn, cols]` packed in panels of [`NR`] columns, each panel `[inn, NR]`
+/// contiguous so the inner loop reads memory in order. Columns are padded with zeros to a
+/// multiple of `NR`; outputs keep that padded width.
+pub struct PackedLayer {
+    inn: usize,
     cols: usize,
     panels: Vec<f32>,
     bias: Vec<f32>,
 }
 
-impl PackedLayer {
-    pub(crate) fn new(l: &RawLayer) -> Self {
+impl Layer for PackedLayer {
+    fn new(l: &RawLayer) -> Self {
         let (inn, cols) = (l.in_dim, l.bias.len());
         let np = cols.div_ceil(NR);
         let mut panels = vec![0.0; np * inn * NR];
@@ -125,22 +249,25 @@ impl PackedLayer {
         Self { inn, cols, panels, bias }
     }
 
-    /// Output row width including padding.
-    pub(crate) fn width(&self) -> usize {
+    fn inn(&self) -> usize {
+        self.inn
+    }
+
+    fn cols(&self) -> usize {
+        self.cols
+    }
+
+    fn width(&self) -> usize {
         self.bias.len()
     }
 
-    /// `y [rows, width] = x [rows, inn] · W + b`, where `x`'s rows are `xs ≥ inn` apart.
-    pub(crate) fn forward(&self, x: &[f32], xs: usize, rows: usize, y: &mut Vec<f32>) {
-        self.forward_partial(x, xs, rows, self.inn, &self.bias, y)
+    fn bias(&self) -> &[f32] {
+        &self.bias
     }
 
-    /// `y = base + x [rows, inputs] · W[..inputs]`: only the first `inputs` rows of `W`, added to
-    /// `base` (one row of `width`) instead of the bias.
-    pub(crate) fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
+    fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
         let (inn, w) = (self.inn, self.width());
-        assert!(inputs <= inn && inputs <= xs && base.len() == w);
-        assert!(rows == 0 || x.len() >= (rows - 1) * xs + inputs, "input of {} numbers for {rows} rows of {inputs}", x.len());
+        check_partial(inn, w, x, xs, rows, inputs, base);
         // x rearranged in blocks of MR rows, interleaved so that a block's column i is MR
         // consecutive floats; missing rows of the last block are zeros.
         let blocks = rows.div_ceil(MR);
@@ -171,6 +298,151 @@ impl PackedLayer {
                 }
             }
         }
+    }
+}
+
+/// A dense layer in 16-bit integers: each column's weights scaled by their own quantum (per
+/// output channel), each row of inputs by its own (per row, at every call), both to at most `q`
+/// in magnitude, with `q` chosen so that no sum of products overflows `i32`. Panels of [`NR`]
+/// columns hold the inputs in pairs, a column's two weights adjacent, as `i32x4.dot_i16x8_s`
+/// multiplies and adds them. Same padding and output width as [`PackedLayer`].
+pub struct Int16Layer {
+    inn: usize,
+    cols: usize,
+    /// Per panel, per pair of inputs: `NR × 2` weights.
+    panels: Vec<i16>,
+    /// Each column's quantum (the padded columns' is 0).
+    quantum: Vec<f32>,
+    bias: Vec<f32>,
+    q: f32,
+}
+
+impl Int16Layer {
+    fn pairs(&self) -> usize {
+        self.inn.div_ceil(2)
+    }
+}
+
+impl Layer for Int16Layer {
+    fn new(l: &RawLayer) -> Self {
+        let (inn, cols) = (l.in_dim, l.bias.len());
+        let (np, pairs) = (cols.div_ceil(NR), inn.div_ceil(2));
+        // 2 · pairs products of at most q² each: ⌊√(i32::MAX / (2 · pairs))⌋ (2,675 for the
+        // decoder's ~300 inputs: 11.4 bits of each number, where the ranking needs far fewer).
+        let q = ((i32::MAX as f64 / (2 * pairs.max(1)) as f64).sqrt().floor()).min(i16::MAX as f64) as f32;
+        let mut quantum = vec![0.0; np * NR];
+        for (c, s) in quantum.iter_mut().enumerate().take(cols) {
+            let m = (0..inn).map(|i| l.weight[i * cols + c].abs()).fold(0.0, f32::max);
+            *s = if m > 0.0 { m / q } else { 0.0 };
+        }
+        let mut panels = vec![0i16; np * pairs * NR * 2];
+        for i in 0..inn {
+            for c in 0..cols {
+                let v = if quantum[c] > 0.0 { (l.weight[i * cols + c] / quantum[c]).round() } else { 0.0 };
+                panels[((c / NR) * pairs + i / 2) * NR * 2 + (c % NR) * 2 + i % 2] = v as i16;
+            }
+        }
+        let mut bias = l.bias.clone();
+        bias.resize(np * NR, 0.0);
+        Self { inn, cols, panels, quantum, bias, q }
+    }
+
+    fn inn(&self) -> usize {
+        self.inn
+    }
+
+    fn cols(&self) -> usize {
+        self.cols
+    }
+
+    fn width(&self) -> usize {
+        self.bias.len()
+    }
+
+    fn bias(&self) -> &[f32] {
+        &self.bias
+    }
+
+    fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
+        let w = self.width();
+        check_partial(self.inn, w, x, xs, rows, inputs, base);
+        // Rows quantised and packed in blocks of MR: per pair of inputs, MR rows' pairs in turn
+        // (an odd last input pairs with 0). A row with a non-finite number gets a NaN quantum, so
+        // its outputs are NaN as in f32 (a diverged rollout must not look finite).
+        let (pairs, used) = (self.pairs(), inputs.div_ceil(2));
+        let blocks = rows.div_ceil(MR);
+        let mut packed = vec![0i16; blocks * used * MR * 2];
+        let mut row_quantum = vec![0.0f32; blocks * MR];
+        for r in 0..rows {
+            let row = &x[r * xs..r * xs + inputs];
+            let m = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            let s = if !row.iter().all(|v| v.is_finite()) { f32::NAN } else if m > 0.0 { m / self.q } else { 0.0 };
+            row_quantum[r] = s;
+            let dst = &mut packed[(r / MR) * used * MR * 2 + (r % MR) * 2..];
+            if s > 0.0 {
+                for (i, v) in row.iter().enumerate() {
+                    dst[(i / 2) * MR * 2 + i % 2] = (v / s).round() as i16;
+                }
+            }
+        }
+        y.clear();
+        y.resize(rows * w, 0.0);
+        for (p, panel) in self.panels.chunks_exact(pairs * NR * 2).enumerate() {
+            for (b, xb) in packed.chunks_exact(used * MR * 2).enumerate() {
+                let m = MR.min(rows - b * MR);
+                // SAFETY: `xb` holds used × MR pairs, `panel` pairs ≥ used of NR × 2 weights,
+                // `quantum` and `base` w ≥ p · NR + NR numbers, `row_quantum` blocks × MR; y's
+                // rows b · MR .. b · MR + m exist and have width w.
+                unsafe {
+                    let args = (
+                        xb.as_ptr(),
+                        used,
+                        panel.as_ptr(),
+                        self.quantum.as_ptr().add(p * NR),
+                        row_quantum.as_ptr().add(b * MR),
+                        base.as_ptr().add(p * NR),
+                        y.as_mut_ptr().add(b * MR * w + p * NR),
+                        w,
+                    );
+                    match m {
+                        4 => block_int16::<4>(args),
+                        3 => block_int16::<3>(args),
+                        2 => block_int16::<2>(args),
+                        _ => block_int16::<1>(args),
+                    }
+                }
+            }
+        }
+    }
+}
+
+type Int16Args = (*const i16, usize, *const i16, *const f32, *const f32, *const f32, *mut f32, usize);
+
+/// [`block`] in integers: `y[k, 0..NR] = base + quantum · row_quantum[k] · Σ_pairs x[pair, k] · panel[pair]`.
+///
+/// # Safety
+/// `x` must hold `pairs × MR × 2`, `panel` `pairs × NR × 2` readable `i16`; `quantum` and `base`
+/// `NR` and `row_quantum` `M` readable floats; `y` `NR` writable floats at each `k · ystride`, `k < M`.
+#[inline(always)]
+unsafe fn block_int16<const M: usize>((x, pairs, panel, quantum, row_quantum, base, y, ystride): Int16Args) {
+    let mut acc = [[zero(); 2]; M];
+    let (mut x, mut panel) = (x, panel);
+    for _ in 0..pairs {
+        let w0 = load_w(panel);
+        let w1 = load_w(panel.add(8));
+        for (k, a) in acc.iter_mut().enumerate() {
+            let s = splat_pair(x.add(2 * k));
+            a[0] = dot_add(a[0], s, w0);
+            a[1] = dot_add(a[1], s, w1);
+        }
+        x = x.add(MR * 2);
+        panel = panel.add(NR * 2);
+    }
+    let (q0, q1, b0, b1) = (load(quantum), load(quantum.add(4)), load(base), load(base.add(4)));
+    for (k, a) in acc.iter().enumerate() {
+        let r = load_splat(row_quantum.add(k));
+        store(y.add(k * ystride), madd(b0, mul(to_f32(a[0]), r), q0));
+        store(y.add(k * ystride + 4), madd(b1, mul(to_f32(a[1]), r), q1));
     }
 }
 
@@ -245,15 +517,15 @@ pub enum Condition<'a> {
     Shared(&'a [f32]),
 }
 
-pub struct FastDecoder {
+pub struct FastDecoder<L = PackedLayer> {
     pub config: MvaeConfig,
-    gate: Vec<PackedLayer>,
-    experts: Vec<PackedLayer>,
+    gate: Vec<L>,
+    experts: Vec<L>,
     /// The last expert layer's root-velocity columns only.
-    root: PackedLayer,
+    root: L,
 }
 
-impl FastDecoder {
+impl<L: Layer> FastDecoder<L> {
     pub fn new(d: &Decoder) -> candle_core::Result<Self> {
         let (gate, experts) = d.raw_layers()?;
         let (e, f) = (d.config.num_experts, d.config.frame_size);
@@ -264,8 +536,8 @@ impl FastDecoder {
             bias: keep.iter().map(|&c| last.bias[c]).collect(),
             in_dim: last.in_dim,
         };
-        let pack = |ls: &[RawLayer]| ls.iter().map(PackedLayer::new).collect();
-        Ok(Self { config: d.config.clone(), gate: pack(&gate), experts: pack(&experts), root: PackedLayer::new(&root) })
+        let pack = |ls: &[RawLayer]| ls.iter().map(L::new).collect();
+        Ok(Self { config: d.config.clone(), gate: pack(&gate), experts: pack(&experts), root: L::new(&root) })
     }
 
     /// Next poses `B × F` and blending coefficients `B × E` (all row major, normalised space).
@@ -310,7 +582,7 @@ impl FastDecoder {
 
     /// A first layer (gate or experts) on `[z, prev]`; a shared `prev` enters once, as the base
     /// row that the latents' part is added to.
-    fn first_layer(&self, l: &PackedLayer, cond: Condition, z: &[f32], batch: usize, y: &mut Vec<f32>) {
+    fn first_layer(&self, l: &L, cond: Condition, z: &[f32], batch: usize, y: &mut Vec<f32>) {
         let (zd, f) = (self.config.latent_size, self.config.frame_size);
         match cond {
             Condition::Rows(prev) => l.forward(&concat(z, zd, prev, f, batch), zd + f, batch, y),
@@ -323,16 +595,16 @@ impl FastDecoder {
     }
 
     /// An expert layer on `x`, its experts' outputs blended by `gates`.
-    fn blend(&self, l: &PackedLayer, x: &[f32], gates: &[f32], batch: usize) -> Vec<f32> {
+    fn blend(&self, l: &L, x: &[f32], gates: &[f32], batch: usize) -> Vec<f32> {
         let mut y = Vec::new();
-        l.forward(x, l.inn, batch, &mut y);
+        l.forward(x, l.inn(), batch, &mut y);
         blend_rows(&y, l, gates, self.config.num_experts)
     }
 }
 
 /// `out[r] = Σ_e gates[r, e] · y[r, e-th expert's columns]` for the stacked outputs `y` of `l`.
-fn blend_rows(y: &[f32], l: &PackedLayer, gates: &[f32], e: usize) -> Vec<f32> {
-    let o = l.cols / e;
+fn blend_rows(y: &[f32], l: &impl Layer, gates: &[f32], e: usize) -> Vec<f32> {
+    let o = l.cols() / e;
     let mut out = vec![0.0; gates.len() / e * o];
     for (r, dst) in out.chunks_exact_mut(o).enumerate() {
         for ex in 0..e {

@@ -10,6 +10,6 @@ pub mod fast_decoder;
 pub mod motion_model;
 pub mod mvae;
 
-pub use fast_decoder::{Condition, FastDecoder};
+pub use fast_decoder::{Condition, FastDecoder, Precision};
 pub use motion_model::{ModelInfo, MotionModel};
 pub use mvae::{losses, Decoder, Encoder, Mvae, MvaeConfig};

@@ -2,7 +2,7 @@
 //! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
 
 use crate::dataset::Normalisation;
-use super::fast_decoder::{Condition, FastDecoder};
+use super::fast_decoder::{Condition, FastDecoder, Int16Layer, Precision};
 use super::mvae::{Decoder, MvaeConfig};
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
@@ -70,6 +70,8 @@ pub struct MotionModel {
     pub info: ModelInfo,
     pub decoder: Decoder,
     kernel: FastDecoder,
+    /// The same decoder in 16-bit integers, built on first use (only planners use it).
+    int16: std::sync::OnceLock<FastDecoder<Int16Layer>>,
     /// How the model was trained (the trainer's record, JSON), when the file says.
     pub training: Option<serde_json::Value>,
     /// FNV-1a of the file: what a policy trained on this decoder records (16 hex digits).
@@ -85,9 +87,9 @@ impl MotionModel {
         let tensors = tensors_with_prefix(&f, "decoder.", &device)?;
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
         let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
-        let kernel = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
+        let kernel: FastDecoder = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
         let training = f.meta("training").ok().and_then(|t| serde_json::from_str(t).ok());
-        Ok(Self { info, decoder, kernel, training, file_hash: format!("{:016x}", fnv1a(bytes.iter().copied())) })
+        Ok(Self { info, decoder, kernel, int16: Default::default(), training, file_hash: format!("{:016x}", fnv1a(bytes.iter().copied())) })
     }
 
     /// One line on how the model was trained, from its record (empty when the file has none).
@@ -127,12 +129,28 @@ impl MotionModel {
     /// [`MotionModel::decode`] on row-major slices, through the hand-written kernel (faster than
     /// candle in wasm, DEVELOPERS.md).
     pub fn decode_slices(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
-        self.kernel.forward(cond, z, batch)
+        self.decode_slices_in(Precision::F32, cond, z, batch)
+    }
+
+    /// [`MotionModel::decode_slices`] in the given arithmetic.
+    pub fn decode_slices_in(&self, precision: Precision, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
+        match precision {
+            Precision::F32 => self.kernel.forward(cond, z, batch),
+            Precision::Int16 => self.int16_kernel().forward(cond, z, batch),
+        }
+    }
+
+    fn int16_kernel(&self) -> &FastDecoder<Int16Layer> {
+        // The f32 kernel was built from the same decoder, so this cannot fail.
+        self.int16.get_or_init(|| FastDecoder::new(&self.decoder).expect("decoder layers"))
     }
 
     /// Only the root velocities of the next poses, `B × 3` in feature units (not normalised).
-    pub fn decode_root_velocities(&self, cond: Condition, z: &[f32], batch: usize) -> Vec<f32> {
-        let mut v = self.kernel.root_velocities(cond, z, batch);
+    pub fn decode_root_velocities(&self, precision: Precision, cond: Condition, z: &[f32], batch: usize) -> Vec<f32> {
+        let mut v = match precision {
+            Precision::F32 => self.kernel.root_velocities(cond, z, batch),
+            Precision::Int16 => self.int16_kernel().root_velocities(cond, z, batch),
+        };
         self.info.norm.denormalise_leading(&mut v, PoseLayout::ROOT_VELOCITY.len());
         v
     }

@@ -6,14 +6,13 @@
 //! (its 5th to 95th percentile root speed, 0.8–3.0 m/s; the data has no standing still), where
 //! the paper's data went to 24 ft/s.
 //!
-//! The reward's speed error is in metres per second. The authors' code has it in feet per frame,
-//! where with this data's speeds the term is nearly flat (walking at 0.8 instead of 1.6 m/s costs
-//! e^−0.09) and the policy walks at about 1 m/s whatever it is asked; in feet per second (the unit
-//! the paper gives the speeds in) it is so steep that the policy follows the speed but meets far
-//! fewer new directions. Metres per second lies between: a 1 m/s error costs as much as a 90°
-//! heading error (docs/policies.md has the three measured).
+//! The reward's speed error is in feet per frame, as in the authors' code. With this data's speeds
+//! that term is nearly flat (walking at 0.8 instead of 1.6 m/s costs e^−0.09) and the policy
+//! walks at about 1 m/s whatever it is asked; with it in feet per second (the unit the paper gives
+//! the speeds in) or in metres per second, both trained and measured, the policy follows the speed
+//! but meets about half of the new directions or fewer (docs/policies.md), so this stays.
 
-use super::Task;
+use super::{Task, FOOT};
 use crate::character::Root;
 use crate::pose::{wrap_angle, PoseLayout};
 use glam::Vec2;
@@ -81,12 +80,13 @@ impl Task for Joystick {
         out.copy_from_slice(&[self.speed * s, self.speed * c]);
     }
 
-    /// exp(cos Δθ − 1 − |v* − v|), speeds in m/s (v: the planar root displacement of the frame,
-    /// sideways included); then the commands move on.
+    /// exp(cos Δθ − 1 − |v* − v|), speeds in ft/frame as in the authors' code (v: the planar
+    /// root displacement of the frame, sideways included); then the commands move on.
     fn step(&mut self, _before: &Root, after: &Root, pose: &[f32], _layout: &PoseLayout, rng: &mut SmallRng) -> f32 {
         let rel = self.relative_angle(after);
-        let v = Vec2::new(pose[0], pose[1]).length() * super::FPS;
-        let r = (rel.cos() - 1.0 - (self.speed - v).abs()).exp();
+        let v = Vec2::new(pose[0], pose[1]).length() / FOOT;
+        let want = self.speed / (super::FPS * FOOT);
+        let r = (rel.cos() - 1.0 - (want - v).abs()).exp();
         self.on_heading += usize::from(rel.abs() < 5f32.to_radians());
         self.frame += 1;
         if !self.random_commands {
@@ -115,20 +115,20 @@ mod tests {
     fn reward_and_observation_by_hand() {
         let layout = PoseLayout::new(1);
         let mut rng = SmallRng::seed_from_u64(1);
-        let mut j = Joystick { direction: std::f32::consts::FRAC_PI_2, speed: 1.5, ..Joystick::default() };
+        let mut j = Joystick { direction: std::f32::consts::FRAC_PI_2, speed: 0.5 * FOOT * 30.0, ..Joystick::default() };
         let root = Root::new(Vec2::ZERO, 0.0);
-        // Desired: due +x, the character's left, at 1.5 m/s.
+        // Desired: due +x, the character's left, at 0.5 ft/frame.
         let mut obs = [0.0; 2];
         j.observe(&root, &mut obs);
         assert!((Vec2::from(obs) - Vec2::new(j.speed, 0.0)).length() < 1e-5, "{obs:?}");
-        // Moving forward at 1.5 m/s (0.05 m/frame), 90° off: exp(0 − 1 − 0).
+        // Moving forward at 0.5 ft/frame, 90° off: exp(0 − 1 − 0).
         let mut pose = vec![0.0; layout.dim()];
-        pose[1] = 0.05;
+        pose[1] = 0.5 * FOOT;
         assert!((j.step(&root, &root, &pose, &layout, &mut rng) - (-1.0f32).exp()).abs() < 1e-5);
-        // Facing the command at the wrong speed (0.6 m/s): exp(−0.9).
+        // Facing the command at the wrong speed (0.2 ft/frame): exp(−0.3).
         let facing = Root::new(Vec2::ZERO, std::f32::consts::FRAC_PI_2);
-        pose[1] = 0.02;
-        assert!((j.step(&facing, &facing, &pose, &layout, &mut rng) - (-0.9f32).exp()).abs() < 1e-5);
+        pose[1] = 0.2 * FOOT;
+        assert!((j.step(&facing, &facing, &pose, &layout, &mut rng) - (-0.3f32).exp()).abs() < 1e-5);
         assert_eq!(j.successes(), 1);
     }
 

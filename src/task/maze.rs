@@ -26,8 +26,10 @@ pub const FOV: f32 = std::f32::consts::FRAC_PI_3;
 pub const RAY_LENGTH: f32 = 50.0 * FOOT;
 /// How close a joint may come to a wall's centre line.
 pub const HALF_THICKNESS: f32 = 0.5 * FOOT + 0.01;
-/// Starting places keep the root this far from every wall.
-pub const START_CLEARANCE: f32 = 2.0 * FOOT;
+/// Starting places keep the root this far from every wall: one sector, the middle half of the
+/// 20 ft corridors. Nearer, a start facing a wall hits it before any policy can turn (at 2 ft the
+/// random walk hit within 2 s in a third of episodes).
+pub const START_CLEARANCE: f32 = 5.0 * FOOT;
 
 /// Wall segments on the ground (world x, z), metres.
 #[derive(Clone, Debug, PartialEq)]

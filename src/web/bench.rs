@@ -1,6 +1,7 @@
 //! Work loops for the benchmark (`scripts/bench.sh`), timed by the caller in JavaScript.
 
 use super::{js_err, Model};
+use crate::model::Precision;
 use candle_core::{Device, Tensor};
 use wasm_bindgen::prelude::*;
 
@@ -16,13 +17,15 @@ pub fn run_decoder(model: &Model, batch: usize, iters: usize) -> Result<(), JsEr
     Ok(())
 }
 
-/// As [`run_decoder`], through the hand-written kernel the model decodes with.
+/// As [`run_decoder`], through the hand-written kernel the model decodes with, in f32 or (the
+/// MPC's rollouts) 16-bit integers.
 #[wasm_bindgen]
-pub fn run_kernel_decoder(model: &Model, batch: usize, iters: usize) {
+pub fn run_kernel_decoder(model: &Model, batch: usize, iters: usize, int16: bool) {
     let m = &model.0;
     let prev = vec![0.0; batch * m.frame_size()];
     let z = vec![0.5; batch * m.latent_size()];
+    let precision = if int16 { Precision::Int16 } else { Precision::F32 };
     for _ in 0..iters {
-        m.decode_slices(crate::model::Condition::Rows(&prev), &z, batch);
+        m.decode_slices_in(precision, crate::model::Condition::Rows(&prev), &z, batch);
     }
 }

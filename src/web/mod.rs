@@ -42,6 +42,12 @@ pub fn start() {
     }));
 }
 
+/// This instance's linear memory in bytes (it only grows): the soak test watches it.
+#[wasm_bindgen]
+pub fn wasm_memory_bytes() -> f64 {
+    (core::arch::wasm32::memory_size(0) * 65536) as f64
+}
+
 pub(crate) fn js_err(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }

@@ -19,7 +19,7 @@ if (!isMainThread) {
   const wasm = await load(workerData.moduleDir);
   const model = new wasm.Model(readFileSync(workerData.model));
   parentPort.on('message', (m) => {
-    const out = wasm.mpc_rollouts(model, m.request, m.n, m.h, m.seed);
+    const out = wasm.mpc_rollouts(model, m.request, m.n, m.h, m.int16, m.seed);
     parentPort.postMessage(out, [out.buffer]);
   });
   parentPort.postMessage('ready');
@@ -35,7 +35,8 @@ if (!isMainThread) {
   const model = new wasm.Model(readFileSync(modelPath));
   const clips = new wasm.Clips(readFileSync(join(dist, 'assets/clips.safetensors')));
 
-  for (const [name, run] of [['candle', wasm.run_decoder], [`${build} kernel`, wasm.run_kernel_decoder]]) {
+  const kernel = (int16) => (m, b, i) => wasm.run_kernel_decoder(m, b, i, int16);
+  for (const [name, run] of [['candle', wasm.run_decoder], [`${build} kernel`, kernel(false)], [`${build} kernel, int16`, kernel(true)]]) {
     for (const batch of [1, 200]) {
       const iters = batch === 1 ? 2000 : 40;
       run(model, batch, Math.ceil(iters / 10));
@@ -76,12 +77,13 @@ if (!isMainThread) {
 
   const N = 200, H = 4, seconds = 4;
   const mpc = new wasm.MpcTargetCell(model, clips, 1);
-  let t0 = performance.now(), steps = 0;
-  while (performance.now() - t0 < seconds * 1000) {
-    mpc.step();
-    steps++;
+  let t0, steps;
+  for (const int16 of [false, true]) {
+    mpc.set_int16(int16);
+    for (t0 = performance.now(), steps = 0; performance.now() - t0 < seconds * 1000; steps++) mpc.step();
+    console.log(`wasm (${build}) MPC N=${N} H=${H}, ${int16 ? 'int16' : 'f32'} rollouts, main thread: ${(steps / ((performance.now() - t0) / 1000)).toFixed(1)} control steps/s`);
   }
-  console.log(`wasm (${build}) MPC N=${N} H=${H}, main thread: ${(steps / ((performance.now() - t0) / 1000)).toFixed(1)} control steps/s`);
+  const int16 = mpc.int16();
 
   for (let k = 1; k <= maxWorkers; k++) {
     const workers = await Promise.all(
@@ -92,7 +94,7 @@ if (!isMainThread) {
     );
     const plan = (w, request, n, seed) => new Promise((res) => {
       w.once('message', (out) => res(out));
-      w.postMessage({ request, n, h: H, seed });
+      w.postMessage({ request, n, h: H, int16, seed });
     });
     let seed = 1;
     const controlStep = async () => {
@@ -108,7 +110,7 @@ if (!isMainThread) {
       await controlStep();
       steps++;
     }
-    console.log(`wasm (${build}) MPC N=${N} H=${H}, ${k} worker(s): ${(steps / ((performance.now() - t0) / 1000)).toFixed(1)} control steps/s`);
+    console.log(`wasm (${build}) MPC N=${N} H=${H}, int16 rollouts, ${k} worker(s): ${(steps / ((performance.now() - t0) / 1000)).toFixed(1)} control steps/s`);
     workers.forEach((w) => w.terminate());
   }
 }

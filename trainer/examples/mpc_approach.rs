@@ -2,15 +2,16 @@
 //! at a given distance and bearing from the MPC cell's start state (the page's reset pose).
 //! The browser test aims where this says the planner is reliable.
 //!
-//! cargo run --release -p trainer --example mpc_approach -- [distance_m] [bearings_rad,...] [trials]
+//! cargo run --release -p trainer --example mpc_approach -- [distance_m] [bearings_rad,...] [trials] [f32|int16]
 //! Counts a trial as approached when the character gets 1 m closer within 300 control steps (10 s).
+//! The last argument is the rollouts' arithmetic (the applied step is f32 either way).
 
 use glam::Vec2;
 use mvae::character::Root;
 use mvae::controller::{mpc, Characters};
 use mvae::dataset::Dataset;
 use mvae::task::Target;
-use mvae::model::MotionModel;
+use mvae::model::{MotionModel, Precision};
 use rand::SeedableRng;
 
 fn main() -> anyhow::Result<()> {
@@ -18,6 +19,11 @@ fn main() -> anyhow::Result<()> {
     let distance: f32 = args.next().map_or(Ok(5.0), |s| s.parse())?;
     let bearings: Vec<f32> = args.next().unwrap_or("0.35,-0.35,0.7,-0.7".into()).split(',').map(str::parse).collect::<Result<_, _>>()?;
     let trials: u64 = args.next().map_or(Ok(30), |s| s.parse())?;
+    let precision = match args.next().as_deref() {
+        None | Some("f32") => Precision::F32,
+        Some("int16") => Precision::Int16,
+        Some(p) => anyhow::bail!("precision `{p}`: f32 or int16"),
+    };
     let model = MotionModel::from_bytes(&std::fs::read("assets/mvae.safetensors")?)?;
     let clips = Dataset::load("assets/clips.safetensors".as_ref()).map_err(anyhow::Error::msg)?;
     let pose = clips.frame(clips.clips[0].mid_motion());
@@ -31,7 +37,7 @@ fn main() -> anyhow::Result<()> {
             task.set_target(r.position + distance * Vec2::new((r.heading + bearing).sin(), (r.heading + bearing).cos()));
             let d0 = task.distance(&r);
             let approached = (1..=300).find(|_| {
-                mpc::control_step(&model, &mut chars, &task, 200, 4, &mut rng).is_ok_and(|_| task.distance(&chars.roots[0]) <= d0 - 1.0)
+                mpc::control_step(&model, &mut chars, &task, 200, 4, precision, &mut rng).is_ok_and(|_| task.distance(&chars.roots[0]) <= d0 - 1.0)
             });
             steps_taken.extend(approached);
         }

@@ -4,7 +4,7 @@
 use crate::train::{default_shards, TrainConfig, Trainer};
 use anyhow::Result;
 use mvae::dataset::Dataset;
-use mvae::model::MvaeConfig;
+use mvae::model::{MvaeConfig, Precision};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -31,22 +31,26 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
         }
         println!("native decoder (candle) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
         let (prev, z) = (vec![0.0; batch * m.frame_size()], vec![0.0; batch * m.latent_size()]);
-        let t = Instant::now();
-        for _ in 0..iters {
-            m.decode_slices(mvae::model::Condition::Rows(&prev), &z, batch);
+        for precision in [Precision::F32, Precision::Int16] {
+            let t = Instant::now();
+            for _ in 0..iters {
+                m.decode_slices_in(precision, mvae::model::Condition::Rows(&prev), &z, batch);
+            }
+            println!("native decoder (kernel, {precision:?}) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
         }
-        println!("native decoder (kernel) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
     }
-    let mut chars = mvae::controller::Characters::new(&m, &[clips.frame(0)], vec![Default::default()]);
-    let task = mvae::task::Target::default();
-    let mut rng = <rand::rngs::SmallRng as rand::SeedableRng>::seed_from_u64(1);
-    let t = Instant::now();
-    let mut steps = 0;
-    while t.elapsed().as_secs_f32() < 3.0 {
-        mvae::controller::mpc::control_step(&m, &mut chars, &task, 200, 4, &mut rng)?;
-        steps += 1;
+    for precision in [Precision::F32, Precision::Int16] {
+        let mut chars = mvae::controller::Characters::new(&m, &[clips.frame(0)], vec![Default::default()]);
+        let task = mvae::task::Target::default();
+        let mut rng = <rand::rngs::SmallRng as rand::SeedableRng>::seed_from_u64(1);
+        let t = Instant::now();
+        let mut steps = 0;
+        while t.elapsed().as_secs_f32() < 3.0 {
+            mvae::controller::mpc::control_step(&m, &mut chars, &task, 200, 4, precision, &mut rng)?;
+            steps += 1;
+        }
+        println!("native MPC N=200 H=4 (kernel, rollouts in {precision:?}): {:.1} control steps/s", steps as f64 / t.elapsed().as_secs_f64());
     }
-    println!("native MPC N=200 H=4 (kernel): {:.1} control steps/s", steps as f64 / t.elapsed().as_secs_f64());
     Ok(())
 }
 

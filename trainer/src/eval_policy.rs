@@ -11,7 +11,7 @@ use mvae::controller::mpc::{best, rollouts};
 use mvae::controller::policy::Policy;
 use mvae::dataset::Dataset;
 use mvae::env::{Envs, Step, ACTION_SCALE};
-use mvae::model::MotionModel;
+use mvae::model::{MotionModel, Precision};
 use mvae::controller::random_latents;
 use mvae::task::path::Path;
 use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
@@ -264,7 +264,7 @@ fn mpc_actions(model: &MotionModel, e: &Envs<Target>, seed: u64) -> Vec<f32> {
     let mut rng = SmallRng::seed_from_u64(seed ^ e.chars.roots.iter().map(|r| r.position.x.to_bits() as u64).sum::<u64>());
     (0..e.len())
         .flat_map(|i| {
-            let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, &mut rng);
+            let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, Precision::F32, &mut rng);
             best([&r], model.latent_size()).map_or(vec![0.0; model.latent_size()], |(_, z)| z).into_iter().map(|z| z / ACTION_SCALE)
         })
         .collect()

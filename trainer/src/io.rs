@@ -41,3 +41,34 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
     Ok(())
 }
+
+/// Append row number `n` (its first field, counted from 1) to the CSV log at `path`, written
+/// atomically, and return the log. Rows numbered `n` or later are dropped first: a run killed
+/// between writing its log and its checkpoint logs that row again when resumed.
+pub fn append_log_row(path: &Path, header: &str, n: usize, row: &str) -> Result<String> {
+    let old = std::fs::read_to_string(path).unwrap_or_default();
+    let mut log = format!("{header}\n");
+    for line in old.lines().skip(1).filter(|l| l.split(',').next().and_then(|k| k.parse::<usize>().ok()).is_some_and(|k| k < n)) {
+        log += line;
+        log.push('\n');
+    }
+    log += row.trim_end();
+    log.push('\n');
+    write_atomic(path, log.as_bytes())?;
+    Ok(log)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_resumed_row_replaces_the_rows_from_it_on() {
+        let path = std::env::temp_dir().join(format!("log-rows-{}.csv", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        for (n, row) in [(1, "1,a"), (2, "2,b"), (3, "3,c"), (2, "2,B")] {
+            super::append_log_row(&path, "n,v", n, row).unwrap();
+        }
+        // Killed after logging 3 but before its checkpoint: resumed at 2, which replaces 2 and 3.
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "n,v\n1,a\n2,B\n");
+        std::fs::remove_file(&path).unwrap();
+    }
+}

@@ -8,7 +8,7 @@
 
 use crate::adam::Adam;
 use crate::backprop::{forward_backward, param_entries, Batch, Net, ParamEntry, Shard};
-use crate::io::write_atomic;
+use crate::io::{append_log_row, write_atomic};
 use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
@@ -535,9 +535,6 @@ pub fn run(args: TrainMvaeArgs) -> Result<()> {
 fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path::Path>, f16: bool) -> Result<()> {
     let csv = out.with_extension("csv");
     let svg = out.with_extension("loss.svg");
-    if t.epoch == 0 {
-        write_atomic(&csv, b"epoch,recon,kl,recon_over_kl,ground_truth_p,lr,frames_per_s\n")?;
-    }
     let total = t.cfg.total_epochs();
     let batches = t.batches_per_epoch();
     let bar = ProgressBar::new((total * batches) as u64);
@@ -553,9 +550,8 @@ fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path:
                 println!("epoch {}/{total} batch {b}/{batches}: recon {r:.5} kl {k:.5}", epoch + 1);
             }
         })?;
-        let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
-        log += &format!("{},{},{},{},{},{},{}\n", s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s);
-        write_atomic(&csv, log.as_bytes())?;
+        let row = format!("{},{},{},{},{},{},{}", s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s);
+        let log = append_log_row(&csv, "epoch,recon,kl,recon_over_kl,ground_truth_p,lr,frames_per_s", s.epoch + 1, &row)?;
         t.save_checkpoint(out)?;
         if let Some(e) = export {
             write_atomic(e, &t.export_decoder(f16))?;

@@ -1,7 +1,7 @@
 //! `trainer train-policy`: PPO on one task with a frozen decoder, with a progress bar, a CSV log,
 //! a learning-curve plot, an atomic checkpoint after every update and `--resume`.
 
-use crate::io::write_atomic;
+use crate::io::{append_log_row, write_atomic};
 use crate::ppo::{Ppo, PpoConfig, UpdateStats};
 use crate::train::{DatasetId, RunFiles};
 use anyhow::{bail, Context, Result};
@@ -48,6 +48,9 @@ pub struct TrainPolicyArgs {
     pub lr: f32,
     #[arg(long, default_value_t = 1e-5)]
     pub lr_min: f32,
+    /// Discount per frame (the paper: 0.99, a horizon of about 3 s).
+    #[arg(long, default_value_t = 0.99)]
+    pub gamma: f32,
     /// Hidden layer widths of the actor and the critic.
     #[arg(long, default_value = "256,256", value_delimiter = ',')]
     pub hidden: Vec<usize>,
@@ -120,16 +123,13 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
         (p, info)
     } else {
-        let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
+        let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, gamma: args.gamma, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
         let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action: Envs::action_size(&task, model), hidden: args.hidden.clone() };
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         (Ppo::new(policy, cfg)?, info)
     };
     let csv = args.files.out.with_extension("csv");
     let svg = args.files.out.with_extension("curve.svg");
-    if ppo.update == 0 {
-        write_atomic(&csv, format!("{}\n", CSV_HEADER).as_bytes())?;
-    }
     let per_update = (ppo.cfg.envs * ppo.cfg.episode_frames) as u64;
     let total = args.frames.div_ceil(per_update) as usize;
     let bar = ProgressBar::new(total as u64);
@@ -149,9 +149,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
             dataset: DatasetId::of(data),
             commit: env!("TRAINER_COMMIT").into(),
         };
-        let mut log = std::fs::read_to_string(&csv).unwrap_or_default();
-        log += &csv_line(&last);
-        write_atomic(&csv, log.as_bytes())?;
+        let log = append_log_row(&csv, CSV_HEADER, last.update, &csv_line(&last))?;
         write_atomic(&args.files.out, &ppo.checkpoint_bytes(&info, &record))?;
         if let Some(e) = &args.files.export {
             write_atomic(e, &ppo.policy_bytes(&info, &record))?;

@@ -110,6 +110,7 @@ fn all_finite<'a>(v: impl IntoIterator<Item = &'a f32>) -> bool {
 #[test]
 fn bvh_parser_never_panics_and_accepts_only_finite_motion() {
     let base = circle_walk(4, 100.0);
+    seed_corpus("bvh", "walk.bvh", base.as_bytes());
     let accepted = fuzz("bvh", base, 10_000, 1, |b, r| mutate_text(b, r), |text| {
         let b = Bvh::parse(text, "fuzz.bvh").map_err(|e| e.to_string())?;
         assert!(all_finite(&b.motion) && b.frame_time.is_finite() && b.frame_time > 0.0, "non-finite numbers in an accepted file");
@@ -129,7 +130,20 @@ fn small_files() -> (Vec<u8>, Vec<u8>) {
     let data = import(&[path], &ImportOptions::default(), false).unwrap().dataset;
     let cfg = MvaeConfig { latent_size: 4, hidden_size: 16, num_experts: 2, gate_hidden_size: 8, ..MvaeConfig::paper(data.layout.dim()) };
     let trainer = Trainer::new(&data, cfg, TrainConfig { batch_size: 4, shards: 1, ..TrainConfig::default() }).unwrap();
-    (data.to_bytes(), trainer.export_decoder(false))
+    let (data, model) = (data.to_bytes(), trainer.export_decoder(false));
+    seed_corpus("files", "dataset.safetensors", &data);
+    seed_corpus("files", "model.safetensors", &model);
+    (data, model)
+}
+
+/// With `FUZZ_CORPUS=dir` set, the base files are also written to `dir/<target>/` as the seeds
+/// of the cargo-fuzz targets (fuzz/; DEVELOPERS.md).
+fn seed_corpus(target: &str, name: &str, bytes: &[u8]) {
+    if let Ok(dir) = std::env::var("FUZZ_CORPUS") {
+        let dir = std::path::Path::new(&dir).join(target);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
 }
 
 #[test]
@@ -159,6 +173,7 @@ fn policy_reader_never_panics() {
     let ppo = Ppo::new(cfg.clone(), PpoConfig { envs: 2, ..PpoConfig::default() }).unwrap();
     let info = PolicyInfo { config: cfg, task: "target".into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
     let bytes = ppo.policy_bytes(&info, &serde_json::json!({"note": "fuzz"}));
+    seed_corpus("files", "policy.safetensors", &bytes);
     let accepted = fuzz("policy", bytes, 2_000, 4, |b, r| mutate_bytes(b, r), |bytes| {
         let p = Policy::from_bytes(bytes).map_err(|e| e.to_string())?;
         p.info.check("target", model.latent_size(), &model).map_err(|e| e.to_string())?;

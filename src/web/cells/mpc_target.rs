@@ -15,7 +15,7 @@ use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::divergence::{character_diverged, restart_root};
 use crate::task::Target;
-use crate::model::MotionModel;
+use crate::model::{MotionModel, Precision};
 use glam::Vec2;
 use js_sys::{Array, Float32Array};
 use rand::rngs::SmallRng;
@@ -31,6 +31,9 @@ const HORIZON: usize = 4;
 /// Upper ends of the page's N and H sliders (app.js sets them from here).
 const MAX_SAMPLES: usize = 400;
 const MAX_HORIZON: usize = 12;
+/// Rollouts in 16-bit integers by default (the applied step is f32): docs/benchmarks.md has the
+/// speed and the planner's success against f32.
+const INT16_ROLLOUTS: bool = true;
 /// The first target: about 7 m ahead and to the left of the start, in view of the default camera.
 const FIRST_TARGET: Vec2 = Vec2::new(4.0, 6.0);
 /// New targets stay this close to the character, so one view frames both; the paper's arena
@@ -48,6 +51,7 @@ pub struct MpcTargetCell {
     rng: SmallRng,
     samples: usize,
     horizon: usize,
+    precision: Precision,
     last: Vec<Rollouts>,
     trail: VecDeque<Vec2>,
     rate: StepRate,
@@ -58,16 +62,25 @@ pub struct MpcTargetCell {
     view: View,
 }
 
-/// Worker entry point: `n` rollouts of `horizon` steps for the state packed by `plan_request`.
+fn precision(int16: bool) -> Precision {
+    if int16 {
+        Precision::Int16
+    } else {
+        Precision::F32
+    }
+}
+
+/// Worker entry point: `n` rollouts of `horizon` steps (in 16-bit integers where `int16`) for
+/// the state packed by `plan_request`.
 #[wasm_bindgen]
-pub fn mpc_rollouts(model: &Model, request: &[f32], n: usize, horizon: usize, seed: u32) -> Result<Vec<f32>, JsError> {
+pub fn mpc_rollouts(model: &Model, request: &[f32], n: usize, horizon: usize, int16: bool, seed: u32) -> Result<Vec<f32>, JsError> {
     if !(1..=MAX_SAMPLES).contains(&n) || !(1..=MAX_HORIZON).contains(&horizon) {
         return Err(JsError::new(&format!("{n} rollouts of {horizon} steps: expected 1–{MAX_SAMPLES} of 1–{MAX_HORIZON}")));
     }
     let (pose, root, target) = unpack_state(request, model.0.frame_size()).map_err(js_err)?;
     let task = Target { target, ..Target::default() };
     let mut rng = SmallRng::seed_from_u64(seed as u64);
-    Ok(rollouts(&model.0, pose, root, &task, n, horizon, &mut rng).pack())
+    Ok(rollouts(&model.0, pose, root, &task, n, horizon, precision(int16), &mut rng).pack())
 }
 
 fn unpack_shares(shares: &Array, zdim: usize) -> Result<Vec<Rollouts>, JsError> {
@@ -91,6 +104,7 @@ impl MpcTargetCell {
             rng: SmallRng::seed_from_u64(seed as u64),
             samples: SAMPLES,
             horizon: HORIZON,
+            precision: precision(INT16_ROLLOUTS),
             last: Vec::new(),
             trail: VecDeque::new(),
             rate: StepRate::default(),
@@ -123,6 +137,15 @@ impl MpcTargetCell {
 
     pub fn set_horizon(&mut self, h: usize) {
         self.horizon = h.clamp(1, MAX_HORIZON);
+    }
+
+    /// Plan with rollouts in 16-bit integers (else f32).
+    pub fn set_int16(&mut self, on: bool) {
+        self.precision = precision(on);
+    }
+
+    pub fn int16(&self) -> bool {
+        self.precision == Precision::Int16
     }
 
     pub fn max_samples() -> usize {
@@ -209,7 +232,7 @@ impl MpcTargetCell {
     pub fn step(&mut self) {
         let seed = self.rng.random();
         let mut rng = SmallRng::seed_from_u64(seed);
-        let r = rollouts(&self.model, self.chars.pose(0), self.chars.roots[0], &self.task, self.samples, self.horizon, &mut rng);
+        let r = rollouts(&self.model, self.chars.pose(0), self.chars.roots[0], &self.task, self.samples, self.horizon, self.precision, &mut rng);
         self.apply(vec![r]);
     }
 
