@@ -200,103 +200,167 @@ pub enum Precision {
     Int16,
 }
 
+/// What every layer kind keeps of a dense layer besides its weights: inputs, output columns, and
+/// the bias padded with zeros to a multiple of [`NR`], the width of the layer's output rows.
+pub struct Shape {
+    inn: usize,
+    cols: usize,
+    bias: Vec<f32>,
+}
+
+impl Shape {
+    fn of(l: &RawLayer) -> Self {
+        let (inn, cols) = (l.in_dim, l.bias.len());
+        let mut bias = l.bias.clone();
+        bias.resize(cols.div_ceil(NR) * NR, 0.0);
+        Self { inn, cols, bias }
+    }
+
+    fn panels(&self) -> usize {
+        self.bias.len() / NR
+    }
+
+    /// What every `forward_partial` call must satisfy.
+    fn check_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32]) {
+        assert!(inputs <= self.inn && inputs <= xs && base.len() == self.bias.len());
+        assert!(rows == 0 || x.len() >= (rows - 1) * xs + inputs, "input of {} numbers for {rows} rows of {inputs}", x.len());
+    }
+}
+
 /// A dense layer `y = b + x · W` as the decoder runs it.
 pub trait Layer: Sized {
     fn new(l: &RawLayer) -> Self;
-    fn inn(&self) -> usize;
-    /// Output columns, and the row width of the outputs (padded to a multiple of [`NR`]).
-    fn cols(&self) -> usize;
-    fn width(&self) -> usize;
-    fn bias(&self) -> &[f32];
+    fn shape(&self) -> &Shape;
     /// `y = base + x [rows, inputs] · W[..inputs]`, where `x`'s rows are `xs ≥ inputs` apart:
     /// only the first `inputs` rows of `W`, added to `base` (one row of `width`).
     fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>);
 
+    fn inn(&self) -> usize {
+        self.shape().inn
+    }
+    /// Output columns, and the row width of the outputs (padded to a multiple of [`NR`]).
+    fn cols(&self) -> usize {
+        self.shape().cols
+    }
+    fn width(&self) -> usize {
+        self.shape().bias.len()
+    }
+    fn bias(&self) -> &[f32] {
+        &self.shape().bias
+    }
     /// `y [rows, width] = x [rows, inn] · W + b`.
     fn forward(&self, x: &[f32], xs: usize, rows: usize, y: &mut Vec<f32>) {
         self.forward_partial(x, xs, rows, self.inn(), self.bias(), y)
     }
 }
 
-/// What both layer kinds check of a `forward_partial` call.
-fn check_partial(inn: usize, width: usize, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32]) {
-    assert!(inputs <= inn && inputs <= xs && base.len() == width);
-    assert!(rows == 0 || x.len() >= (rows - 1) * xs + inputs, "input of {} numbers for {rows} rows of {inputs}", x.len());
+/// One layer call's register blocks: `block::<M>(p, b)` writes rows `b · MR .. b · MR + M` of
+/// panel `p`'s [`NR`] output columns, its accumulators in registers.
+trait Blocks {
+    /// # Safety
+    /// `p` and `b` must be a panel and a row block of the call, `M` the rows that block has.
+    unsafe fn block<const M: usize>(&self, p: usize, b: usize);
+}
+
+/// Every panel × row block of a call. Panels outermost: one panel (inn × NR, ≤ 9.2 KB in f32)
+/// stays in L1 while every row block reads it; all of the packed rows (≤ 240 KB at B = 200)
+/// stay in L2.
+fn run_blocks(k: &impl Blocks, panels: usize, rows: usize) {
+    for p in 0..panels {
+        for b in 0..rows.div_ceil(MR) {
+            // SAFETY: p < panels, b < blocks, and the match gives block b's row count.
+            unsafe {
+                match MR.min(rows - b * MR) {
+                    4 => k.block::<4>(p, b),
+                    3 => k.block::<3>(p, b),
+                    2 => k.block::<2>(p, b),
+                    _ => k.block::<1>(p, b),
+                }
+            }
+        }
+    }
 }
 
 /// A dense layer with `W [inn, cols]` packed in panels of [`NR`] columns, each panel `[inn, NR]`
 /// contiguous so the inner loop reads memory in order. Columns are padded with zeros to a
 /// multiple of `NR`; outputs keep that padded width.
 pub struct PackedLayer {
-    inn: usize,
-    cols: usize,
+    shape: Shape,
     panels: Vec<f32>,
-    bias: Vec<f32>,
 }
 
 impl Layer for PackedLayer {
     fn new(l: &RawLayer) -> Self {
-        let (inn, cols) = (l.in_dim, l.bias.len());
-        let np = cols.div_ceil(NR);
-        let mut panels = vec![0.0; np * inn * NR];
+        let shape = Shape::of(l);
+        let (inn, cols) = (shape.inn, shape.cols);
+        let mut panels = vec![0.0; shape.panels() * inn * NR];
         for i in 0..inn {
             for c in 0..cols {
                 panels[(c / NR) * inn * NR + i * NR + c % NR] = l.weight[i * cols + c];
             }
         }
-        let mut bias = l.bias.clone();
-        bias.resize(np * NR, 0.0);
-        Self { inn, cols, panels, bias }
+        Self { shape, panels }
     }
 
-    fn inn(&self) -> usize {
-        self.inn
-    }
-
-    fn cols(&self) -> usize {
-        self.cols
-    }
-
-    fn width(&self) -> usize {
-        self.bias.len()
-    }
-
-    fn bias(&self) -> &[f32] {
-        &self.bias
+    fn shape(&self) -> &Shape {
+        &self.shape
     }
 
     fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
-        let (inn, w) = (self.inn, self.width());
-        check_partial(inn, w, x, xs, rows, inputs, base);
+        self.shape.check_partial(x, xs, rows, inputs, base);
         // x rearranged in blocks of MR rows, interleaved so that a block's column i is MR
         // consecutive floats; missing rows of the last block are zeros.
-        let blocks = rows.div_ceil(MR);
-        let mut packed = vec![0.0; blocks * inputs * MR];
+        let mut packed = vec![0.0; rows.div_ceil(MR) * inputs * MR];
         for r in 0..rows {
             let dst = &mut packed[(r / MR) * inputs * MR + r % MR..];
             for (i, v) in x[r * xs..r * xs + inputs].iter().enumerate() {
                 dst[i * MR] = *v;
             }
         }
+        let w = self.width();
         y.clear();
         y.resize(rows * w, 0.0);
-        // Panels outermost: one panel (inn × NR, ≤ 9.2 KB) stays in L1 while every row block
-        // reads it; all of `packed` (≤ 240 KB at B = 200) stays in L2.
-        for (p, panel) in self.panels.chunks_exact(inn * NR).enumerate() {
-            for (b, xb) in packed.chunks_exact(inputs * MR).enumerate() {
-                let m = MR.min(rows - b * MR);
-                // SAFETY: `xb` holds inputs × MR floats, `panel` inn × NR ≥ inputs × NR, `base`
-                // w ≥ p · NR + NR; y's rows b · MR .. b · MR + m exist and have width w.
-                unsafe {
-                    let args = (xb.as_ptr(), inputs, panel.as_ptr(), base.as_ptr().add(p * NR), y.as_mut_ptr().add(b * MR * w + p * NR), w);
-                    match m {
-                        4 => block::<4>(args),
-                        3 => block::<3>(args),
-                        2 => block::<2>(args),
-                        _ => block::<1>(args),
-                    }
-                }
+        let call = F32Blocks { x: &packed, inputs, layer: self, base, y: y.as_mut_ptr(), w };
+        run_blocks(&call, self.shape.panels(), rows);
+    }
+}
+
+struct F32Blocks<'a> {
+    x: &'a [f32],
+    inputs: usize,
+    layer: &'a PackedLayer,
+    base: &'a [f32],
+    y: *mut f32,
+    w: usize,
+}
+
+impl Blocks for F32Blocks<'_> {
+    /// `y[k, 0..NR] = base + Σ_i x[i, k] · panel[i, 0..NR]`.
+    #[inline(always)]
+    unsafe fn block<const M: usize>(&self, p: usize, b: usize) {
+        // SAFETY: block b of the packed rows holds inputs × MR floats, panel p inn × NR ≥
+        // inputs × NR, `base` w ≥ p · NR + NR; y's rows b · MR .. b · MR + M exist, of width w.
+        let inn = self.layer.shape.inn;
+        let mut x = self.x.as_ptr().add(b * self.inputs * MR);
+        let mut panel = self.layer.panels.as_ptr().add(p * inn * NR);
+        let base = self.base.as_ptr().add(p * NR);
+        let y = self.y.add(b * MR * self.w + p * NR);
+        let bias = [load(base), load(base.add(4))];
+        let mut acc = [bias; M];
+        for _ in 0..self.inputs {
+            let w0 = load(panel);
+            let w1 = load(panel.add(4));
+            for (k, a) in acc.iter_mut().enumerate() {
+                let s = load_splat(x.add(k));
+                a[0] = madd(a[0], s, w0);
+                a[1] = madd(a[1], s, w1);
             }
+            x = x.add(MR);
+            panel = panel.add(NR);
+        }
+        for (k, a) in acc.iter().enumerate() {
+            store(y.add(k * self.w), a[0]);
+            store(y.add(k * self.w + 4), a[1]);
         }
     }
 }
@@ -307,69 +371,46 @@ impl Layer for PackedLayer {
 /// columns hold the inputs in pairs, a column's two weights adjacent, as `i32x4.dot_i16x8_s`
 /// multiplies and adds them. Same padding and output width as [`PackedLayer`].
 pub struct Int16Layer {
-    inn: usize,
-    cols: usize,
+    shape: Shape,
     /// Per panel, per pair of inputs: `NR × 2` weights.
     panels: Vec<i16>,
     /// Each column's quantum (the padded columns' is 0).
     quantum: Vec<f32>,
-    bias: Vec<f32>,
     q: f32,
-}
-
-impl Int16Layer {
-    fn pairs(&self) -> usize {
-        self.inn.div_ceil(2)
-    }
 }
 
 impl Layer for Int16Layer {
     fn new(l: &RawLayer) -> Self {
-        let (inn, cols) = (l.in_dim, l.bias.len());
-        let (np, pairs) = (cols.div_ceil(NR), inn.div_ceil(2));
+        let shape = Shape::of(l);
+        let (inn, cols, pairs) = (shape.inn, shape.cols, shape.inn.div_ceil(2));
         // 2 · pairs products of at most q² each: ⌊√(i32::MAX / (2 · pairs))⌋ (2,675 for the
         // decoder's ~300 inputs: 11.4 bits of each number, where the ranking needs far fewer).
         let q = ((i32::MAX as f64 / (2 * pairs.max(1)) as f64).sqrt().floor()).min(i16::MAX as f64) as f32;
-        let mut quantum = vec![0.0; np * NR];
+        let mut quantum = vec![0.0; shape.panels() * NR];
         for (c, s) in quantum.iter_mut().enumerate().take(cols) {
             let m = (0..inn).map(|i| l.weight[i * cols + c].abs()).fold(0.0, f32::max);
             *s = if m > 0.0 { m / q } else { 0.0 };
         }
-        let mut panels = vec![0i16; np * pairs * NR * 2];
+        let mut panels = vec![0i16; shape.panels() * pairs * NR * 2];
         for i in 0..inn {
             for c in 0..cols {
                 let v = if quantum[c] > 0.0 { (l.weight[i * cols + c] / quantum[c]).round() } else { 0.0 };
                 panels[((c / NR) * pairs + i / 2) * NR * 2 + (c % NR) * 2 + i % 2] = v as i16;
             }
         }
-        let mut bias = l.bias.clone();
-        bias.resize(np * NR, 0.0);
-        Self { inn, cols, panels, quantum, bias, q }
+        Self { shape, panels, quantum, q }
     }
 
-    fn inn(&self) -> usize {
-        self.inn
-    }
-
-    fn cols(&self) -> usize {
-        self.cols
-    }
-
-    fn width(&self) -> usize {
-        self.bias.len()
-    }
-
-    fn bias(&self) -> &[f32] {
-        &self.bias
+    fn shape(&self) -> &Shape {
+        &self.shape
     }
 
     fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
-        let w = self.width();
-        check_partial(self.inn, w, x, xs, rows, inputs, base);
+        self.shape.check_partial(x, xs, rows, inputs, base);
         // Rows quantised and packed in blocks of MR: per pair of inputs, MR rows' pairs in turn
         // (an odd last input pairs with 0). A row with a non-finite number gets a NaN quantum, so
         // its outputs are NaN as in f32 (a diverged rollout must not look finite).
-        let (pairs, used) = (self.pairs(), inputs.div_ceil(2));
+        let used = inputs.div_ceil(2);
         let blocks = rows.div_ceil(MR);
         let mut packed = vec![0i16; blocks * used * MR * 2];
         let mut row_quantum = vec![0.0f32; blocks * MR];
@@ -385,92 +426,57 @@ impl Layer for Int16Layer {
                 }
             }
         }
+        let w = self.width();
         y.clear();
         y.resize(rows * w, 0.0);
-        for (p, panel) in self.panels.chunks_exact(pairs * NR * 2).enumerate() {
-            for (b, xb) in packed.chunks_exact(used * MR * 2).enumerate() {
-                let m = MR.min(rows - b * MR);
-                // SAFETY: `xb` holds used × MR pairs, `panel` pairs ≥ used of NR × 2 weights,
-                // `quantum` and `base` w ≥ p · NR + NR numbers, `row_quantum` blocks × MR; y's
-                // rows b · MR .. b · MR + m exist and have width w.
-                unsafe {
-                    let args = (
-                        xb.as_ptr(),
-                        used,
-                        panel.as_ptr(),
-                        self.quantum.as_ptr().add(p * NR),
-                        row_quantum.as_ptr().add(b * MR),
-                        base.as_ptr().add(p * NR),
-                        y.as_mut_ptr().add(b * MR * w + p * NR),
-                        w,
-                    );
-                    match m {
-                        4 => block_int16::<4>(args),
-                        3 => block_int16::<3>(args),
-                        2 => block_int16::<2>(args),
-                        _ => block_int16::<1>(args),
-                    }
-                }
+        let call = Int16Blocks { x: &packed, used, row_quantum: &row_quantum, layer: self, base, y: y.as_mut_ptr(), w };
+        run_blocks(&call, self.shape.panels(), rows);
+    }
+}
+
+struct Int16Blocks<'a> {
+    x: &'a [i16],
+    /// Pairs of inputs in each packed row.
+    used: usize,
+    row_quantum: &'a [f32],
+    layer: &'a Int16Layer,
+    base: &'a [f32],
+    y: *mut f32,
+    w: usize,
+}
+
+impl Blocks for Int16Blocks<'_> {
+    /// `y[k, 0..NR] = base + quantum · row_quantum[k] · Σ_pairs x[pair, k] · panel[pair]`.
+    #[inline(always)]
+    unsafe fn block<const M: usize>(&self, p: usize, b: usize) {
+        // SAFETY: block b of the packed rows holds used × MR pairs, panel p pairs ≥ used of NR × 2
+        // weights, `quantum` and `base` w ≥ p · NR + NR numbers, `row_quantum` blocks × MR; y's
+        // rows b · MR .. b · MR + M exist, of width w.
+        let l = self.layer;
+        let mut x = self.x.as_ptr().add(b * self.used * MR * 2);
+        let mut panel = l.panels.as_ptr().add(p * l.shape.inn.div_ceil(2) * NR * 2);
+        let quantum = l.quantum.as_ptr().add(p * NR);
+        let row_quantum = self.row_quantum.as_ptr().add(b * MR);
+        let base = self.base.as_ptr().add(p * NR);
+        let y = self.y.add(b * MR * self.w + p * NR);
+        let mut acc = [[zero(); 2]; M];
+        for _ in 0..self.used {
+            let w0 = load_w(panel);
+            let w1 = load_w(panel.add(8));
+            for (k, a) in acc.iter_mut().enumerate() {
+                let s = splat_pair(x.add(2 * k));
+                a[0] = dot_add(a[0], s, w0);
+                a[1] = dot_add(a[1], s, w1);
             }
+            x = x.add(MR * 2);
+            panel = panel.add(NR * 2);
         }
-    }
-}
-
-type Int16Args = (*const i16, usize, *const i16, *const f32, *const f32, *const f32, *mut f32, usize);
-
-/// [`block`] in integers: `y[k, 0..NR] = base + quantum · row_quantum[k] · Σ_pairs x[pair, k] · panel[pair]`.
-///
-/// # Safety
-/// `x` must hold `pairs × MR × 2`, `panel` `pairs × NR × 2` readable `i16`; `quantum` and `base`
-/// `NR` and `row_quantum` `M` readable floats; `y` `NR` writable floats at each `k · ystride`, `k < M`.
-#[inline(always)]
-unsafe fn block_int16<const M: usize>((x, pairs, panel, quantum, row_quantum, base, y, ystride): Int16Args) {
-    let mut acc = [[zero(); 2]; M];
-    let (mut x, mut panel) = (x, panel);
-    for _ in 0..pairs {
-        let w0 = load_w(panel);
-        let w1 = load_w(panel.add(8));
-        for (k, a) in acc.iter_mut().enumerate() {
-            let s = splat_pair(x.add(2 * k));
-            a[0] = dot_add(a[0], s, w0);
-            a[1] = dot_add(a[1], s, w1);
+        let (q0, q1, b0, b1) = (load(quantum), load(quantum.add(4)), load(base), load(base.add(4)));
+        for (k, a) in acc.iter().enumerate() {
+            let r = load_splat(row_quantum.add(k));
+            store(y.add(k * self.w), madd(b0, mul(to_f32(a[0]), r), q0));
+            store(y.add(k * self.w + 4), madd(b1, mul(to_f32(a[1]), r), q1));
         }
-        x = x.add(MR * 2);
-        panel = panel.add(NR * 2);
-    }
-    let (q0, q1, b0, b1) = (load(quantum), load(quantum.add(4)), load(base), load(base.add(4)));
-    for (k, a) in acc.iter().enumerate() {
-        let r = load_splat(row_quantum.add(k));
-        store(y.add(k * ystride), madd(b0, mul(to_f32(a[0]), r), q0));
-        store(y.add(k * ystride + 4), madd(b1, mul(to_f32(a[1]), r), q1));
-    }
-}
-
-/// `M ≤ MR` rows × [`NR`] columns: `y[k, 0..NR] = base + Σ_i x[i, k] · panel[i, 0..NR]`, with
-/// the accumulators in registers.
-///
-/// # Safety
-/// `x` must hold `inputs × MR`, `panel` `inputs × NR` and `base` `NR` readable floats, and `y`
-/// `NR` writable floats at each `k · ystride` for `k < M`.
-#[inline(always)]
-unsafe fn block<const M: usize>((x, inputs, panel, base, y, ystride): (*const f32, usize, *const f32, *const f32, *mut f32, usize)) {
-    let b = [load(base), load(base.add(4))];
-    let mut acc = [b; M];
-    let (mut x, mut panel) = (x, panel);
-    for _ in 0..inputs {
-        let w0 = load(panel);
-        let w1 = load(panel.add(4));
-        for (k, a) in acc.iter_mut().enumerate() {
-            let s = load_splat(x.add(k));
-            a[0] = madd(a[0], s, w0);
-            a[1] = madd(a[1], s, w1);
-        }
-        x = x.add(MR);
-        panel = panel.add(NR);
-    }
-    for (k, a) in acc.iter().enumerate() {
-        store(y.add(k * ystride), a[0]);
-        store(y.add(k * ystride + 4), a[1]);
     }
 }
 
