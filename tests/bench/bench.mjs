@@ -1,9 +1,11 @@
 // Benchmark under node: decoder calls/s of the wasm build (batch 1 and 200) and MPC control
 // steps/s (N = 200, H = 4) on the main thread and spread over 1..k worker threads, each with its
 // own wasm instance, as the page does with Web Workers.
-// Usage: node tests/bench/bench.mjs DIST_DIR [max_workers] [module_dir]
+// Usage: node tests/bench/bench.mjs DIST_DIR [max_workers] [module_dir] [--decoder-only]
 // module_dir (default DIST_DIR) picks the build, e.g. DIST_DIR/relaxed, which node 20 runs
-// with --experimental-wasm-relaxed-simd.
+// with --experimental-wasm-relaxed-simd. Decoder rates are the best of 3 windows, as
+// ../shared/bench/ort/ort_bench.mjs reports onnxruntime-web's; --decoder-only stops after them
+// (for interleaving the two).
 import { readFileSync } from 'node:fs';
 import { Worker, isMainThread, parentPort, workerData } from 'node:worker_threads';
 import { pathToFileURL } from 'node:url';
@@ -24,9 +26,11 @@ if (!isMainThread) {
   });
   parentPort.postMessage('ready');
 } else {
-  const dist = resolve(process.argv[2] ?? 'dist');
-  const maxWorkers = Number(process.argv[3] ?? 4);
-  const moduleDir = resolve(process.argv[4] ?? dist);
+  const args = process.argv.slice(2).filter((a) => a !== '--decoder-only');
+  const decoderOnly = args.length < process.argv.length - 2;
+  const dist = resolve(args[0] ?? 'dist');
+  const maxWorkers = Number(args[1] ?? 4);
+  const moduleDir = resolve(args[2] ?? dist);
   const build = moduleDir === dist ? 'simd128' : moduleDir.split('/').pop();
   const modelPath = join(dist, 'assets/mvae.safetensors');
   globalThis.window = globalThis; // the panic hook reports through window.mvaeReportError
@@ -40,12 +44,15 @@ if (!isMainThread) {
     for (const batch of [1, 200]) {
       const iters = batch === 1 ? 2000 : 40;
       run(model, batch, Math.ceil(iters / 10));
-      const t0 = performance.now();
-      run(model, batch, iters);
-      const s = (performance.now() - t0) / 1000;
-      console.log(`wasm decoder (${name}) batch ${String(batch).padStart(3)}: ${((batch * iters) / s).toFixed(0).padStart(7)} calls/s`);
+      const windows = [0, 1, 2].map(() => {
+        const t0 = performance.now();
+        run(model, batch, iters);
+        return (batch * iters) / ((performance.now() - t0) / 1000);
+      });
+      console.log(`wasm decoder (${name}) batch ${String(batch).padStart(3)}: best ${Math.max(...windows).toFixed(0).padStart(7)} calls/s (windows ${windows.map((w) => w.toFixed(0)).join(' / ')})`);
     }
   }
+  if (decoderOnly) process.exit(0);
 
   // The policy cells: a control step is the policy (batch 1) and one decoder call; the value
   // map is two critics over 41 × 41 target positions.
