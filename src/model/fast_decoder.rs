@@ -254,27 +254,37 @@ pub trait Layer: Sized {
     }
 }
 
-/// One layer call's register blocks: `block::<M>(p, b)` writes rows `b · MR .. b · MR + M` of
-/// panel `p`'s [`NR`] output columns, its accumulators in registers.
+/// One layer call's register blocks: `block::<M>(p, b, base, y, w)` writes rows
+/// `b · MR .. b · MR + M` of panel `p`'s [`NR`] output columns, its accumulators in registers:
+/// `base` is that panel's `NR` numbers of the row added to every output, `y` the block's first
+/// output, its rows `w` apart.
 trait Blocks {
     /// # Safety
-    /// `p` and `b` must be a panel and a row block of the call, `M` the rows that block has.
-    unsafe fn block<const M: usize>(&self, p: usize, b: usize);
+    /// `p` and `b` must be a panel and a row block of the call, `M` the rows that block has, and
+    /// `base`, `y` and `w` as [`run_blocks`] gives them.
+    unsafe fn block<const M: usize>(&self, p: usize, b: usize, base: *const f32, y: *mut f32, w: usize);
 }
 
-/// Every panel × row block of a call. Panels outermost: one panel (inn × NR, ≤ 9.2 KB in f32)
-/// stays in L1 while every row block reads it; all of the packed rows (≤ 240 KB at B = 200)
-/// stay in L2.
-fn run_blocks(k: &impl Blocks, panels: usize, rows: usize) {
-    for p in 0..panels {
+/// `y [rows, width] = base + the call`, every panel × row block of it. Panels outermost: one
+/// panel (inn × NR, ≤ 9.2 KB in f32) stays in L1 while every row block reads it; all of the
+/// packed rows (≤ 240 KB at B = 200) stay in L2.
+fn run_blocks(k: &impl Blocks, shape: &Shape, rows: usize, base: &[f32], y: &mut Vec<f32>) {
+    let w = shape.bias.len();
+    y.clear();
+    y.resize(rows * w, 0.0);
+    let (base, y) = (base.as_ptr(), y.as_mut_ptr());
+    for p in 0..shape.panels() {
         for b in 0..rows.div_ceil(MR) {
-            // SAFETY: p < panels, b < blocks, and the match gives block b's row count.
+            // SAFETY: p < panels and b < blocks, so base + p · NR .. + NR lies in `base` (of
+            // width w, as check_partial asserts) and y's rows b · MR .. b · MR + M in `y`; the
+            // match gives block b's row count.
             unsafe {
+                let (base, y) = (base.add(p * NR), y.add(b * MR * w + p * NR));
                 match MR.min(rows - b * MR) {
-                    4 => k.block::<4>(p, b),
-                    3 => k.block::<3>(p, b),
-                    2 => k.block::<2>(p, b),
-                    _ => k.block::<1>(p, b),
+                    4 => k.block::<4>(p, b, base, y, w),
+                    3 => k.block::<3>(p, b, base, y, w),
+                    2 => k.block::<2>(p, b, base, y, w),
+                    _ => k.block::<1>(p, b, base, y, w),
                 }
             }
         }
@@ -317,11 +327,7 @@ impl Layer for PackedLayer {
                 dst[i * MR] = *v;
             }
         }
-        let w = self.width();
-        y.clear();
-        y.resize(rows * w, 0.0);
-        let call = F32Blocks { x: &packed, inputs, layer: self, base, y: y.as_mut_ptr(), w };
-        run_blocks(&call, self.shape.panels(), rows);
+        run_blocks(&F32Blocks { x: &packed, inputs, layer: self }, &self.shape, rows, base, y);
     }
 }
 
@@ -329,22 +335,17 @@ struct F32Blocks<'a> {
     x: &'a [f32],
     inputs: usize,
     layer: &'a PackedLayer,
-    base: &'a [f32],
-    y: *mut f32,
-    w: usize,
 }
 
 impl Blocks for F32Blocks<'_> {
     /// `y[k, 0..NR] = base + Σ_i x[i, k] · panel[i, 0..NR]`.
     #[inline(always)]
-    unsafe fn block<const M: usize>(&self, p: usize, b: usize) {
+    unsafe fn block<const M: usize>(&self, p: usize, b: usize, base: *const f32, y: *mut f32, w: usize) {
         // SAFETY: block b of the packed rows holds inputs × MR floats, panel p inn × NR ≥
-        // inputs × NR, `base` w ≥ p · NR + NR; y's rows b · MR .. b · MR + M exist, of width w.
+        // inputs × NR.
         let inn = self.layer.shape.inn;
         let mut x = self.x.as_ptr().add(b * self.inputs * MR);
         let mut panel = self.layer.panels.as_ptr().add(p * inn * NR);
-        let base = self.base.as_ptr().add(p * NR);
-        let y = self.y.add(b * MR * self.w + p * NR);
         let bias = [load(base), load(base.add(4))];
         let mut acc = [bias; M];
         for _ in 0..self.inputs {
@@ -359,8 +360,8 @@ impl Blocks for F32Blocks<'_> {
             panel = panel.add(NR);
         }
         for (k, a) in acc.iter().enumerate() {
-            store(y.add(k * self.w), a[0]);
-            store(y.add(k * self.w + 4), a[1]);
+            store(y.add(k * w), a[0]);
+            store(y.add(k * w + 4), a[1]);
         }
     }
 }
@@ -426,11 +427,7 @@ impl Layer for Int16Layer {
                 }
             }
         }
-        let w = self.width();
-        y.clear();
-        y.resize(rows * w, 0.0);
-        let call = Int16Blocks { x: &packed, used, row_quantum: &row_quantum, layer: self, base, y: y.as_mut_ptr(), w };
-        run_blocks(&call, self.shape.panels(), rows);
+        run_blocks(&Int16Blocks { x: &packed, used, row_quantum: &row_quantum, layer: self }, &self.shape, rows, base, y);
     }
 }
 
@@ -440,25 +437,19 @@ struct Int16Blocks<'a> {
     used: usize,
     row_quantum: &'a [f32],
     layer: &'a Int16Layer,
-    base: &'a [f32],
-    y: *mut f32,
-    w: usize,
 }
 
 impl Blocks for Int16Blocks<'_> {
     /// `y[k, 0..NR] = base + quantum · row_quantum[k] · Σ_pairs x[pair, k] · panel[pair]`.
     #[inline(always)]
-    unsafe fn block<const M: usize>(&self, p: usize, b: usize) {
+    unsafe fn block<const M: usize>(&self, p: usize, b: usize, base: *const f32, y: *mut f32, w: usize) {
         // SAFETY: block b of the packed rows holds used × MR pairs, panel p pairs ≥ used of NR × 2
-        // weights, `quantum` and `base` w ≥ p · NR + NR numbers, `row_quantum` blocks × MR; y's
-        // rows b · MR .. b · MR + M exist, of width w.
+        // weights, `quantum` width ≥ p · NR + NR numbers, `row_quantum` blocks × MR.
         let l = self.layer;
         let mut x = self.x.as_ptr().add(b * self.used * MR * 2);
         let mut panel = l.panels.as_ptr().add(p * l.shape.inn.div_ceil(2) * NR * 2);
         let quantum = l.quantum.as_ptr().add(p * NR);
         let row_quantum = self.row_quantum.as_ptr().add(b * MR);
-        let base = self.base.as_ptr().add(p * NR);
-        let y = self.y.add(b * MR * self.w + p * NR);
         let mut acc = [[zero(); 2]; M];
         for _ in 0..self.used {
             let w0 = load_w(panel);
@@ -474,8 +465,8 @@ impl Blocks for Int16Blocks<'_> {
         let (q0, q1, b0, b1) = (load(quantum), load(quantum.add(4)), load(base), load(base.add(4)));
         for (k, a) in acc.iter().enumerate() {
             let r = load_splat(row_quantum.add(k));
-            store(y.add(k * self.w), madd(b0, mul(to_f32(a[0]), r), q0));
-            store(y.add(k * self.w + 4), madd(b1, mul(to_f32(a[1]), r), q1));
+            store(y.add(k * w), madd(b0, mul(to_f32(a[0]), r), q0));
+            store(y.add(k * w + 4), madd(b1, mul(to_f32(a[1]), r), q1));
         }
     }
 }
