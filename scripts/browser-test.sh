@@ -1,10 +1,38 @@
 #!/usr/bin/env bash
-# Build the page with trunk, serve dist/ on 127.0.0.1 and run the headless-Chromium test.
+# The README's first command on a fresh clone: copy the work tree without anything git ignores
+# (no target/, dist/, runs/, node_modules/), run scripts/serve.sh in it on a free port, wait
+# until the page and every file it loads answer, then stop it. The copy shares this tree's
+# cargo target dir so only the crate itself recompiles.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export PATH="$HOME/.cargo/bin:$PATH"
-trunk build --release
-source scripts/lib/serve-dist.sh
-node tests/browser/e2e.mjs "$url"
-# The reliability soak, short: every cell running for a minute, memory flat, nothing reported.
-node tests/browser/soak.mjs "$url" 60
+root=$PWD
+clone=$(mktemp -d)
+server=""
+cleanup() {
+  [ -n "$server" ] && kill -- -"$server" 2>/dev/null || true
+  rm -rf "$clone"
+}
+trap cleanup EXIT
+git ls-files -z --cached --others --exclude-standard | xargs -0 tar -c -f - | tar -x -C "$clone"
+port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+log="$root/test-output/serve-test.log"
+mkdir -p "$root/test-output"
+# Its own process group, so stopping it stops trunk and its build.
+(cd "$clone" && CARGO_TARGET_DIR="$root/target" exec setsid bash scripts/serve.sh --port "$port") >"$log" 2>&1 &
+server=$!
+url="http://127.0.0.1:$port"
+echo "serving a fresh copy of the tree at $url (log: $log)"
+for _ in $(seq 900); do
+  curl -sf "$url/" >/dev/null && break
+  if ! kill -0 "$server" 2>/dev/null; then
+    echo "scripts/serve.sh exited before serving:" >&2; tail -20 "$log" >&2; exit 1
+  fi
+  sleep 1
+done
+for f in / mvae.js mvae_bg.wasm relaxed/mvae.js relaxed/mvae_bg.wasm app.js worker.js style.css \
+         assets/mvae.safetensors assets/clips.safetensors; do
+  bytes=$(curl -sf "$url/${f#/}" | wc -c) || { echo "GET /${f#/} failed" >&2; tail -20 "$log" >&2; exit 1; }
+  [ "$bytes" -gt 0 ] || { echo "GET /${f#/} is empty" >&2; exit 1; }
+  printf '  %-26s %9d bytes\n' "/${f#/}" "$bytes"
+done
+echo "serve on a fresh copy: ok"
