@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The README's first command on a fresh clone: copy the work tree without anything git ignores
-# (no target/, dist/, runs/, node_modules/), run scripts/serve.sh in it on a free port, wait
-# until the page and every file it loads answer, then stop it. The copy shares this tree's
-# cargo target dir so only the crate itself recompiles.
+# The README's first command on a fresh clone, and the headless-Chromium test of the page it
+# serves: copy the work tree without anything git ignores (no target/, dist/, runs/,
+# node_modules/), run scripts/serve.sh in it on a free port, wait until the page and every file it
+# loads answer, run tests/browser/e2e.mjs and a one-minute soak against it, then stop it. The copy
+# shares this tree's cargo target dir so only the crate itself recompiles; the page is
+# `trunk serve --release`'s build, the same as the hosted page's `trunk build --release`, built once.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -15,7 +17,7 @@ cleanup() {
 trap cleanup EXIT
 git ls-files -z --cached --others --exclude-standard | xargs -0 tar -c -f - | tar -x -C "$clone"
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-log="$root/test-output/serve-test.log"
+log="$root/test-output/serve.log"
 mkdir -p "$root/test-output"
 # Its own process group, so stopping it stops trunk and its build.
 (cd "$clone" && CARGO_TARGET_DIR="$root/target" exec setsid bash scripts/serve.sh --port "$port") >"$log" 2>&1 &
@@ -36,3 +38,6 @@ for f in / mvae.js mvae_bg.wasm relaxed/mvae.js relaxed/mvae_bg.wasm app.js work
   printf '  %-26s %9d bytes\n' "/${f#/}" "$bytes"
 done
 echo "serve on a fresh copy: ok"
+node tests/browser/e2e.mjs "$url/"
+# The reliability soak, short: every cell running for a minute, memory flat, nothing reported.
+node tests/browser/soak.mjs "$url/" 60

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Run every test: installs what is missing, then native tests, wasm tests under node (both
-# builds of the module), the real-browser test of the built page, and scripts/serve.sh on a fresh copy.
+# builds of the module), and the real-browser test of the page that scripts/serve.sh builds and
+# serves from a fresh copy of the tree.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-tools.sh wasm browser
@@ -11,7 +12,5 @@ echo "== wasm-pack test --node"
 wasm-pack test --node --release
 echo "== wasm-pack test --node, relaxed-simd build (the MPC workers' module)"
 (source scripts/lib/relaxed.sh && NODE_ARGS=--experimental-wasm-relaxed-simd wasm-pack test --node --release -- --config "$relaxed_config")
-echo "== browser test"
+echo "== the README's first command (scripts/serve.sh) on a fresh copy of the tree, and the browser test of its page"
 bash scripts/browser-test.sh
-echo "== the README's first command (scripts/serve.sh) on a fresh copy of the tree"
-bash scripts/serve-test.sh
