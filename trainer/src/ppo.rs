@@ -517,12 +517,28 @@ impl Ppo {
         p.update = f.meta("update")?.parse()?;
         p.frames = f.meta("frames")?.parse()?;
         p.opt.step = f.meta("adam_step")?.parse()?;
-        for e in p.net.entries.clone() {
-            let r = e.range();
-            p.params[r.clone()].copy_from_slice(&f.f32_shaped(&e.name, &e.shape)?.data);
-            p.opt.m[r.clone()].copy_from_slice(&f.f32_shaped(&format!("adam.m.{}", e.name), &e.shape)?.data);
-            p.opt.v[r].copy_from_slice(&f.f32_shaped(&format!("adam.v.{}", e.name), &e.shape)?.data);
-        }
+        read_into(&f, &p.net.entries, "", &mut p.params)?;
+        read_into(&f, &p.net.entries, "adam.m.", &mut p.opt.m)?;
+        read_into(&f, &p.net.entries, "adam.v.", &mut p.opt.v)?;
         Ok((p, info))
     }
+
+    /// A new run (`cfg`, from update 1) that starts from a policy file's parameters rather than
+    /// the orthogonal init, Adam's moments from zero: fine-tuning after a task change, or training
+    /// on when only the exported policy is left.
+    pub fn from_policy(bytes: &[u8], cfg: PpoConfig) -> Result<(Self, PolicyInfo)> {
+        let f = TensorFile::from_bytes(bytes)?;
+        let info = PolicyInfo::read(&f)?;
+        let mut p = Self::new(info.config.clone(), PpoConfig { hidden: info.config.hidden.clone(), ..cfg })?;
+        read_into(&f, &p.net.entries, "", &mut p.params)?;
+        Ok((p, info))
+    }
+}
+
+/// Every parameter's tensor `{prefix}{name}` from `f` into its range of `dst`.
+fn read_into(f: &TensorFile, entries: &[ParamEntry], prefix: &str, dst: &mut [f32]) -> Result<()> {
+    for e in entries {
+        dst[e.range()].copy_from_slice(&f.f32_shaped(&format!("{prefix}{}", e.name), &e.shape)?.data);
+    }
+    Ok(())
 }

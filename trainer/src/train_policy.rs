@@ -59,6 +59,10 @@ pub struct TrainPolicyArgs {
     /// Continue from the checkpoint at --out.
     #[arg(long)]
     pub resume: bool,
+    /// Start from this policy file's parameters (its widths; Adam and the schedule afresh) rather
+    /// than a random init: fine-tuning after a task change, or training on past a shipped policy.
+    #[arg(long, conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
 }
 
 /// How a policy was trained, in its files.
@@ -72,6 +76,10 @@ pub struct PolicyRecord {
     pub last: UpdateStats,
     pub dataset: DatasetId,
     pub commit: String,
+    /// The training record of the policy this run started from (`--init`), if any: its frames
+    /// come before these.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<serde_json::Value>,
 }
 
 /// The task named on the command line, with its options.
@@ -116,17 +124,24 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
 }
 
 fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, energy_weight: Option<f32>) -> Result<()> {
-    let (mut ppo, info) = if args.resume {
+    let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, gamma: args.gamma, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
+    let (mut ppo, info, init) = if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
         info.check(T::NAME, Envs::action_size(&task, model), model).context("resuming")?;
         println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
-        (p, info)
+        (p, info, training_record(&bytes)?.get("init").cloned())
+    } else if let Some(path) = &args.init {
+        let bytes = std::fs::read(path).with_context(|| format!("reading policy {}", path.display()))?;
+        let (p, info) = Ppo::from_policy(&bytes, cfg).with_context(|| format!("policy {}", path.display()))?;
+        info.check(T::NAME, Envs::action_size(&task, model), model).with_context(|| format!("starting from {}", path.display()))?;
+        let record = training_record(&bytes)?;
+        println!("starting from {} ({} frames of training)", path.display(), record["frames"]);
+        (p, info, Some(record))
     } else {
-        let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, gamma: args.gamma, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
         let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action: Envs::action_size(&task, model), hidden: args.hidden.clone() };
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
-        (Ppo::new(policy, cfg)?, info)
+        (Ppo::new(policy, cfg)?, info, None)
     };
     let csv = args.files.out.with_extension("csv");
     let svg = args.files.out.with_extension("curve.svg");
@@ -148,6 +163,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
             last,
             dataset: DatasetId::of(data),
             commit: env!("TRAINER_COMMIT").into(),
+            init: init.clone(),
         };
         let log = append_log_row(&csv, CSV_HEADER, last.update, &csv_line(&last))?;
         write_atomic(&args.files.out, &ppo.checkpoint_bytes(&info, &record))?;
@@ -170,6 +186,12 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
     bar.finish_and_clear();
     println!("done: {} updates, {} frames, last return {:.2}; checkpoint {}", ppo.update, ppo.frames, last.episode_return, args.files.out.display());
     Ok(())
+}
+
+/// The record a policy or checkpoint file keeps of its training ([`PolicyRecord`], as written by
+/// whichever trainer wrote the file).
+fn training_record(bytes: &[u8]) -> Result<serde_json::Value> {
+    Ok(mvae::tensor_file::TensorFile::from_bytes(bytes)?.meta_json("training")?)
 }
 
 const CSV_HEADER: &str = "update,frames,episode_return,successes_per_minute,policy_loss,value_loss,clip_fraction,approx_kl,mean_std,lr,diverged,skipped_steps,collect_s,update_s,frames_per_s";

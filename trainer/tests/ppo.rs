@@ -134,6 +134,12 @@ fn policy_files_round_trip_and_mismatches_are_errors() {
     assert!(got.iter().zip(&want).all(|(g, w)| (g - w).abs() < 1e-5), "{got:?} vs {want:?}");
     assert!(Policy::from_bytes(&bytes[..bytes.len() / 2]).is_err());
     assert!(Policy::from_bytes(include_bytes!("../../assets/mvae.safetensors")).is_err(), "a model is not a policy");
+    // `--init`: a new run from the file has its parameters (and its widths, whatever the config says),
+    // Adam at its start.
+    let (warm, warm_info) = Ppo::from_policy(&bytes, PpoConfig { envs: 2, seed: 99, hidden: vec![4], ..PpoConfig::default() }).unwrap();
+    assert_eq!(warm_info, info);
+    assert_eq!((warm.params.as_slice(), warm.cfg.hidden.as_slice(), warm.update), (ppo.params.as_slice(), [16, 16].as_slice(), 0));
+    assert!(Ppo::new(cfg, PpoConfig { envs: 2, seed: 99, ..PpoConfig::default() }).unwrap().params != ppo.params, "another seed, other init");
 }
 
 /// PPO's update improves the return of a toy task: one-step episodes (a contextual bandit) whose
@@ -178,4 +184,38 @@ fn ppo_improves_the_return_of_a_toy_task() {
     let after = score(&ppo);
     eprintln!("toy task: mean-action return {before} → {after}");
     assert!(after > 0.5 * before && after > -0.02, "mean-action return {before} → {after}");
+}
+
+/// `train-policy --init` starts from a policy file's weights and records it; a `--resume` of
+/// that run keeps the record.
+#[test]
+fn a_run_from_a_policy_file_records_where_it_started() {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: trainer::train_policy::TrainPolicyArgs,
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let asset = |f: &str| format!("{}/../assets/{f}", env!("CARGO_MANIFEST_DIR"));
+    let file = |f: &str| dir.path().join(f).to_str().unwrap().to_string();
+    let train = |name: &str, frames: &str, extra: &[&str]| {
+        let (out, export) = (file(&format!("{name}.ckpt.safetensors")), file(&format!("{name}.safetensors")));
+        let (mvae, clips) = (asset("mvae.safetensors"), asset("clips.safetensors"));
+        let mut argv = vec!["train-policy", "--task", "target", "--mvae", &mvae, "--dataset", &clips];
+        argv.extend(["--out", &out, "--export", &export, "--envs", "2", "--hidden", "16,16", "--frames", frames]);
+        argv.extend(extra);
+        trainer::train_policy::run(Cli::parse_from(argv).args).unwrap();
+        let bytes = std::fs::read(&export).unwrap();
+        (Policy::from_bytes(&bytes).unwrap().training.unwrap(), bytes)
+    };
+    let (first, first_bytes) = train("a", "2400", &[]);
+    assert!(first.get("init").is_none());
+    let a = file("a.safetensors");
+    let (warm, _) = train("b", "2400", &["--init", &a, "--hidden", "8"]);
+    assert_eq!((warm["updates"].as_u64(), warm["init"]["frames"].as_u64()), (Some(1), Some(2400)), "{warm}");
+    assert_eq!(warm["ppo"]["hidden"], serde_json::json!([16, 16]), "the widths are the file's");
+    let (resumed, resumed_bytes) = train("b", "4800", &["--resume"]);
+    assert_eq!((resumed["updates"].as_u64(), &resumed["init"]), (Some(2), &warm["init"]));
+    assert_ne!(first_bytes, resumed_bytes);
 }
