@@ -30,6 +30,9 @@ pub const HALF_THICKNESS: f32 = 0.5 * FOOT + 0.01;
 /// 20 ft corridors. Nearer, a start facing a wall hits it before any policy can turn (at 2 ft the
 /// random walk hit within 2 s in a third of episodes).
 pub const START_CLEARANCE: f32 = 5.0 * FOOT;
+/// And facing at least this much open floor along the facing: three sectors, a second at a run.
+/// Facing a wall closer than that, a tenth of the first shipped policy's episodes ended within 2 s.
+pub const START_RUNWAY: f32 = 15.0 * FOOT;
 
 /// Wall segments on the ground (world x, z), metres.
 #[derive(Clone, Debug, PartialEq)]
@@ -93,6 +96,9 @@ impl Walls {
 pub struct Maze {
     pub walls: Arc<Walls>,
     pub sector_bonus: f32,
+    /// Paid (negative) on the step that touches a wall. The paper only ends the episode there;
+    /// losing the sectors to come alone left a third of the episodes ending on a wall.
+    pub wall_penalty: f32,
     /// Sectors entered this episode, the start's included.
     pub visited: Vec<bool>,
     pub visits: usize,
@@ -105,7 +111,7 @@ pub struct Maze {
 
 impl Maze {
     pub fn new(low_level: Option<LowLevel>) -> Self {
-        Self { walls: Arc::new(Walls::paper()), sector_bonus: 0.5, visited: vec![false; SECTORS * SECTORS], visits: 0, hit: false, low_level }
+        Self { walls: Arc::new(Walls::paper()), sector_bonus: 0.5, wall_penalty: 10.0, visited: vec![false; SECTORS * SECTORS], visits: 0, hit: false, low_level }
     }
 
     /// The direction of ray `k` in the character's root space (x left, y forward).
@@ -134,13 +140,15 @@ impl Task for Maze {
     const EPISODE_FRAMES: usize = 1500;
 
     /// Anywhere in the maze clear of the walls (inside 90 % of the arena, as the authors' code),
-    /// facing any way.
+    /// facing any way with open floor ahead.
     fn start(&mut self, rng: &mut SmallRng) -> Root {
         let h = 0.9 * self.walls.half_extent;
         loop {
             let p = Vec2::new(rng.random_range(-h..h), rng.random_range(-h..h));
-            if self.walls.distance(p) >= START_CLEARANCE {
-                return Root::new(p, rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
+            let root = Root::new(p, rng.random_range(-std::f32::consts::PI..std::f32::consts::PI));
+            let ahead = root.local_to_world_2d(Vec2::Y);
+            if self.walls.distance(p) >= START_CLEARANCE && self.walls.ray(p, ahead, START_RUNWAY) >= START_RUNWAY {
+                return root;
             }
         }
     }
@@ -160,7 +168,10 @@ impl Task for Maze {
 
     fn step(&mut self, _before: &Root, after: &Root, pose: &[f32], layout: &PoseLayout, _rng: &mut SmallRng) -> f32 {
         self.hit = self.touches(after.world_joints(layout, pose).iter().map(|j| Vec2::new(j.x, j.z)));
-        if self.visit(after.position) && !self.hit {
+        let new = self.visit(after.position);
+        if self.hit {
+            -self.wall_penalty
+        } else if new {
             self.sector_bonus
         } else {
             0.0
@@ -263,9 +274,9 @@ mod tests {
         assert_eq!(m.step(&b, &a, &pose, &layout, &mut rng), 0.0, "back into a visited one");
         assert!(!m.ended());
         let c = Root::new(Vec2::new(-0.1, 0.0), 0.0);
-        assert_eq!(m.step(&a, &c, &pose, &layout, &mut rng), 0.0, "touching pays nothing");
+        assert_eq!(m.step(&a, &c, &pose, &layout, &mut rng), -m.wall_penalty, "touching costs, even in a new sector");
         assert!(m.ended());
-        assert_eq!(m.successes(), 3);
+        assert_eq!(m.successes(), 3, "its sector still counts as visited");
     }
 
     #[test]
@@ -278,6 +289,7 @@ mod tests {
         for _ in 0..200 {
             let r = m.start(&mut rng);
             assert!(w.distance(r.position) >= START_CLEARANCE && r.position.abs().max_element() < 0.9 * w.half_extent);
+            assert!(w.ray(r.position, r.local_to_world_2d(Vec2::Y), RAY_LENGTH) >= START_RUNWAY, "open floor ahead");
         }
     }
 }
