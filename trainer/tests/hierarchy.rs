@@ -9,7 +9,7 @@ use mvae::controller::policy::Policy;
 use mvae::dataset::Dataset;
 use mvae::env::Envs;
 use mvae::model::MotionModel;
-use mvae::task::maze::Walls;
+use mvae::task::maze::{Walls, START_CLEARANCE, START_RUNWAY};
 use mvae::task::{Maze, FOOT};
 use std::sync::Arc;
 
@@ -65,8 +65,10 @@ fn a_wall_ends_the_episode_and_restarts_clear_of_the_walls() {
         }
     }
     let (frame, reward, diverged) = ended.expect("walked into the wall");
-    assert!(!diverged && reward == 0.0 && frame < 150, "frame {frame}, reward {reward}");
-    assert!(walls.distance(envs.chars.roots[0].position) >= 2.0 * FOOT, "restarted clear of the walls");
+    assert!(!diverged && reward == -envs.tasks[0].wall_penalty && frame < 150, "frame {frame}, reward {reward}");
+    let root = envs.chars.roots[0];
+    assert!(walls.distance(root.position) >= START_CLEARANCE, "restarted clear of the walls");
+    assert!(walls.ray(root.position, root.local_to_world_2d(Vec2::Y), START_RUNWAY) >= START_RUNWAY, "facing open floor");
     assert_eq!((envs.tasks[0].visits, envs.tasks[0].hit), (1, false));
 }
 
