@@ -395,7 +395,7 @@ impl Layer for Int16Layer {
         let mut panels = vec![0i16; shape.panels() * pairs * NR * 2];
         for i in 0..inn {
             for c in 0..cols {
-                let v = if quantum[c] > 0.0 { (l.weight[i * cols + c] / quantum[c]).round() } else { 0.0 };
+                let v = if quantum[c] > 0.0 { (l.weight[i * cols + c] / quantum[c]).round_ties_even() } else { 0.0 };
                 panels[((c / NR) * pairs + i / 2) * NR * 2 + (c % NR) * 2 + i % 2] = v as i16;
             }
         }
@@ -422,8 +422,10 @@ impl Layer for Int16Layer {
             row_quantum[r] = s;
             let dst = &mut packed[(r / MR) * used * MR * 2 + (r % MR) * 2..];
             if s > 0.0 {
+                // Ties to even: wasm's `f32.nearest`, where `round` is a libm call.
+                let inv = 1.0 / s;
                 for (i, v) in row.iter().enumerate() {
-                    dst[(i / 2) * MR * 2 + i % 2] = (v / s).round() as i16;
+                    dst[(i / 2) * MR * 2 + i % 2] = (v * inv).round_ties_even() as i16;
                 }
             }
         }
