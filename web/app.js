@@ -1,5 +1,6 @@
 // The page: loads assets, owns the animation loop and the controls of every cell. The
 // simulation and drawing live in the wasm module (src/web/); this file only wires the UI.
+import { hasSimd, loadModule } from './simd.js';
 
 const $ = (id) => document.getElementById(id);
 const SIM_HZ = 30;
@@ -49,7 +50,10 @@ window.mvae = {
     paused: state.paused,
     speed: state.speed,
     lastError: state.lastError,
-    wasmMemoryBytes: window.wasmBindings?.wasm_memory_bytes(),
+    wasmMemoryBytes: state.module?.wasm.wasm_memory_bytes(),
+    // The build the page's thread runs (simd.js), and why not relaxed SIMD where the browser has it.
+    kernel: state.module?.kernel,
+    kernelFallback: state.module?.fallback,
     cells: Object.fromEntries(Object.entries(state.cells).map(([k, c]) => [k, c.status()])),
   }),
 };
@@ -118,7 +122,9 @@ function throttle(ms, fn) {
  */
 function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
   const ctx = context2d(canvas);
-  const cell = { sim, canvas, ctx, acc: 0, steps: 0, status: () => ({ steps: cell.steps, ...extraStatus() }) };
+  // stepMs / drawMs: main-thread time spent on the cell (tests/bench/page.mjs reports it per second).
+  const cell = { sim, canvas, ctx, acc: 0, steps: 0, stepMs: 0, drawMs: 0 };
+  cell.status = () => ({ steps: cell.steps, stepMs: cell.stepMs, drawMs: cell.drawMs, ...extraStatus() });
   let drag = null;
   cell.hovered = false;
   canvas.addEventListener('pointerenter', () => (cell.hovered = true));
@@ -208,6 +214,7 @@ function frame(now) {
   last = now;
   for (const cell of Object.values(state.cells)) {
     if (!cell.visible) continue;
+    const t0 = performance.now();
     if (!state.paused) {
       // Fixed 30 Hz simulation, drawn at the display rate. A slow frame runs at most
       // MAX_CATCH_UP steps: the simulation slows down instead of freezing the page.
@@ -217,12 +224,15 @@ function frame(now) {
         stepCell(cell);
       }
     }
+    const t1 = performance.now();
+    cell.stepMs += t1 - t0;
     // Frames between simulation steps would repeat the last picture: skip them. The canvas
     // rasterises on this thread, which MPC planning shares with its workers.
     if (!cell.dirty) continue;
     cell.dirty = false;
     if (cell.isShown(cell.canvas)) cell.sim.draw(cell.ctx, cell.canvas.width, cell.canvas.height);
     cell.afterDraw?.(cell.isShown);
+    cell.drawMs += performance.now() - t1;
   }
   requestAnimationFrame(frame);
 }
@@ -383,7 +393,7 @@ async function start(wasm) {
     state.loaded.push('assets/mvae.safetensors');
     const clips = new wasm.Clips(clipBytes);
     state.loaded.push('assets/clips.safetensors');
-    $('model-info').textContent = `model: ${model.describe()}`;
+    $('model-info').textContent = `model: ${model.describe()} · ${state.module.kernel} build`;
     const clipNames = clips.names();
 
     // 1. Random walk (and 7. gating of one of its characters).
@@ -699,21 +709,18 @@ async function start(wasm) {
   }
 }
 
-/** Does this browser run wasm SIMD (simd128), which the module is built with? */
-function hasSimd() {
-  const body = [0x00, 0xfd, 0x0c, ...new Array(16).fill(0), 0x0b]; // v128.const 0, end
-  const bytes = [
-    0x00, 0x61, 0x73, 0x6d, 0x01, 0x00, 0x00, 0x00, // header
-    0x01, 0x05, 0x01, 0x60, 0x00, 0x01, 0x7b, // type () -> v128
-    0x03, 0x02, 0x01, 0x00, // one function of that type
-    0x0a, body.length + 2, 0x01, body.length, ...body, // its code
-  ];
-  return typeof WebAssembly === 'object' && WebAssembly.validate(new Uint8Array(bytes));
-}
-
 if (!hasSimd()) {
   // The module would fail to compile and the page would stay at "loading…".
   setStatus('this browser cannot run the page: it needs WebAssembly SIMD (Chrome or Edge 91+, Firefox 89+, Safari 16.4+)');
   state.unsupported = true;
-} else if (window.wasmBindings) start(window.wasmBindings);
-else window.addEventListener('TrunkApplicationStarted', () => start(window.wasmBindings));
+} else {
+  // trunk's loader brings the simd128 module; the relaxed one, where it runs, is imported beside it.
+  const trunkModule = () => new Promise((resolve) => {
+    if (window.wasmBindings) resolve(window.wasmBindings);
+    else window.addEventListener('TrunkApplicationStarted', () => resolve(window.wasmBindings));
+  });
+  loadModule(trunkModule).then((loaded) => {
+    state.module = loaded;
+    start(loaded.wasm);
+  });
+}

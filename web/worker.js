@@ -4,8 +4,8 @@
 //   the followers for theirs over direct MessagePorts (shares sized by each one's measured
 //   speed), merge, apply — posting each step to the page. The page's thread draws at display
 //   rate and is not on this loop's critical path.
-// Where the browser has wasm relaxed SIMD it loads the relaxed-simd build of the module
-// (relaxed/, fused multiply-add: a faster decoder), otherwise the page's simd128 module.
+// It runs the build the page runs (simd.js: relaxed SIMD where the browser has it).
+import { loadModule } from './simd.js';
 
 // Weight of the newest measurement in each planner's running speed (rollouts per ms): a few
 // steps adapt the split to a worker that slowed down, one slow step does not swing it.
@@ -13,33 +13,6 @@ const SPEED_SMOOTHING = 0.3;
 // The leader's own MPC cell; its seed only decides the targets it respawns, which the page's
 // cell then takes over through `sync`.
 const LEADER_SEED = 3;
-
-/** Does this browser validate `f32x4.relaxed_madd`? (A one-function module that uses it.) */
-function hasRelaxedSimd() {
-  const v128 = (x) => [0xfd, 0x0c, ...new Array(16).fill(x)]; // v128.const
-  const body = [0x00, ...v128(0), ...v128(0), ...v128(0), 0xfd, 0x85, 0x02, 0x0b]; // relaxed_madd, end
-  const bytes = [
-    0x00, 0x61, 0x73, 0x6d, 0x01, 0x00, 0x00, 0x00, // header
-    0x01, 0x05, 0x01, 0x60, 0x00, 0x01, 0x7b, // type () -> v128
-    0x03, 0x02, 0x01, 0x00, // one function of that type
-    0x0a, body.length + 2, 0x01, body.length, ...body, // its code
-  ];
-  return WebAssembly.validate(new Uint8Array(bytes));
-}
-
-/** The module to plan with, its kernel, and why relaxed SIMD was not used where the browser has it. */
-async function loadModule() {
-  let fallback = null;
-  if (hasRelaxedSimd()) {
-    try {
-      return { wasm: await import('./relaxed/mvae.js'), kernel: 'relaxed-simd', fallback };
-    } catch (err) {
-      fallback = `relaxed-simd module unavailable (${err}); using simd128`;
-      console.warn(fallback);
-    }
-  }
-  return { wasm: await import('./mvae.js'), kernel: 'simd128', fallback };
-}
 
 /**
  * Split n samples in proportion to each planner's measured speed (rollouts per ms), so that all
@@ -140,9 +113,12 @@ self.onmessage = async (e) => {
   const m = e.data;
   try {
     if (m.type === 'init') {
-      const loaded = await loadModule();
+      const loaded = await loadModule(async () => {
+        const simd128 = await import('./mvae.js');
+        await simd128.default();
+        return simd128;
+      });
       wasm = loaded.wasm;
-      await wasm.default();
       model = new wasm.Model(m.modelBytes);
       if (m.role === 'leader') handle = lead(new wasm.MpcTargetCell(model, new wasm.Clips(m.clipBytes), LEADER_SEED), m.ports, m.maxOwed);
       else follow(m.port);

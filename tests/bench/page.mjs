@@ -28,16 +28,20 @@ try {
   await all.goto(url);
   await all.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
   await all.waitForTimeout(5000);
-  const steps = () => all.evaluate(() => {
-    const c = window.mvae.status().cells;
-    return { ...Object.fromEntries(Object.entries(c).map(([k, v]) => [k, v.steps])), 'mpc control': c.mpc.controlSteps, value: window.mvae.valueStatus?.().refreshes ?? 0 };
-  });
-  const [a, t0] = [await steps(), Date.now()];
+  const sample = () => all.evaluate(() => ({ cells: window.mvae.status().cells, value: window.mvae.valueStatus?.() }));
+  const [a, t0] = [await sample(), Date.now()];
   await all.waitForTimeout(8000);
-  const [b, t1] = [await steps(), Date.now()];
-  const per = Object.keys(b).map((k) => `${k} ${((b[k] - a[k]) / ((t1 - t0) / 1000)).toFixed(1)}`);
-  const ms = await all.evaluate(() => window.mvae.valueStatus?.().refreshMs ?? 0);
+  const [b, t1] = [await sample(), Date.now()];
+  const rate = (x, y) => ((y - x) / ((t1 - t0) / 1000)).toFixed(1);
+  const per = Object.keys(b.cells).map((k) => `${k} ${rate(a.cells[k].steps, b.cells[k].steps)}`);
+  per.push(`mpc control ${rate(a.cells.mpc.controlSteps, b.cells.mpc.controlSteps)}`);
+  if (b.value) per.push(`value ${rate(a.value.refreshes, b.value.refreshes)}`);
+  const ms = b.value?.refreshMs ?? 0;
   console.log(`chromium, all cells visible at 1×, steps/s (value: refreshes/s, ${ms.toFixed(1)} ms of critic each): ${per.join(', ')}`);
+  // The page thread's time per second of wall clock on each cell, simulating and drawing
+  // (drawing records the canvas commands; their rasterisation is the browser's, not counted here).
+  const cost = Object.keys(b.cells).map((k) => `${k} ${rate(a.cells[k].stepMs, b.cells[k].stepMs)} + ${rate(a.cells[k].drawMs, b.cells[k].drawMs)}`);
+  console.log(`chromium, all cells visible at 1×, page-thread ms per s (simulate + draw): ${cost.join(', ')}`);
 } finally {
   await browser.close();
 }

@@ -119,8 +119,11 @@ try {
     assert.ok(best <= d0 - 1.0, `distance ${d0} → ${best}: not 1 m closer within 10 s`);
   });
 
-  await check('MPC plans on the workers the page chose, with the relaxed-simd kernel', async () => {
-    const s = await page.evaluate(() => window.mvae.status().cells.mpc);
+  await check('the page and its MPC workers run the relaxed-simd build, on the workers the page chose', async () => {
+    const status = await page.evaluate(() => window.mvae.status());
+    assert.equal(status.kernelFallback, null);
+    assert.equal(status.kernel, 'relaxed-simd');
+    const s = status.cells.mpc;
     const chosen = await page.evaluate(() => Number(document.getElementById('mpc-workers').value));
     assert.ok(chosen >= 1, `the page chose ${chosen} workers`);
     assert.equal(s.workers, chosen, 'worker pool size');
