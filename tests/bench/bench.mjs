@@ -8,14 +8,8 @@
 // (for interleaving the two).
 import { readFileSync } from 'node:fs';
 import { Worker, isMainThread, parentPort, workerData } from 'node:worker_threads';
-import { pathToFileURL } from 'node:url';
+import { load } from './wasm.mjs';
 import { join, resolve } from 'node:path';
-
-async function load(dir) {
-  const wasm = await import(pathToFileURL(join(dir, 'mvae.js')).href);
-  await wasm.default({ module_or_path: readFileSync(join(dir, 'mvae_bg.wasm')) });
-  return wasm;
-}
 
 if (!isMainThread) {
   const wasm = await load(workerData.moduleDir);
@@ -33,8 +27,6 @@ if (!isMainThread) {
   const moduleDir = resolve(args[2] ?? dist);
   const build = moduleDir === dist ? 'simd128' : moduleDir.split('/').pop();
   const modelPath = join(dist, 'assets/mvae.safetensors');
-  globalThis.window = globalThis; // the panic hook reports through window.mvaeReportError
-  globalThis.mvaeReportError = (m) => console.error(m);
   const wasm = await load(moduleDir);
   const model = new wasm.Model(readFileSync(modelPath));
   const clips = new wasm.Clips(readFileSync(join(dist, 'assets/clips.safetensors')));

@@ -9,6 +9,7 @@ import { readFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { dirname, join, resolve } from 'node:path';
 import { pathToFileURL } from 'node:url';
+import { load } from './wasm.mjs';
 
 const [ortDir, distArg = 'dist', roundsArg = '9', batchArg = '200'] = process.argv.slice(2);
 if (!ortDir) throw new Error('usage: vs-ort.mjs ORT_DIR [DIST] [ROUNDS] [BATCH]');
@@ -27,23 +28,16 @@ const [F, Z] = [255, 32];
 const noise = (n) => Float32Array.from({ length: n }, (_, i) => Math.sin(i * 12.9898) * 1.7);
 const feeds = { z: new ort.Tensor('float32', noise(batch * Z), [batch, Z]), p: new ort.Tensor('float32', noise(batch * F), [batch, F]) };
 
-globalThis.window = globalThis; // the panic hook reports through window.mvaeReportError
-globalThis.mvaeReportError = (m) => console.error(m);
-async function load(dir) {
-  const wasm = await import(pathToFileURL(join(dir, 'mvae.js')).href);
-  await wasm.default({ module_or_path: readFileSync(join(dir, 'mvae_bg.wasm')) });
-  return { wasm, model: new wasm.Model(readFileSync(join(dist, 'assets/mvae.safetensors'))) };
-}
-const builds = [['simd128', dist]];
+const modelBytes = readFileSync(join(dist, 'assets/mvae.safetensors'));
+const builds = [{ name: 'simd128', wasm: await load(dist) }];
 try {
-  builds.push(['relaxed', join(dist, 'relaxed'), await load(join(dist, 'relaxed'))]);
+  builds.push({ name: 'relaxed', wasm: await load(join(dist, 'relaxed')) });
 } catch (e) {
   console.log(`# relaxed build not run (${e.message.split('\n')[0]}; node needs --experimental-wasm-relaxed-simd)`);
 }
-builds[0].push(await load(dist));
 
-// A window: calls (rows decoded) per second. The kernel runs `iters` calls per wasm entry, sized
-// once so that an entry takes about 50 ms.
+// A window: calls (rows decoded) per second. The kernel runs `iters` calls per wasm entry, resized
+// after each entry so that one takes about 50 ms.
 const contestants = [['onnxruntime-web', async () => {
   let runs = 0;
   const t0 = performance.now();
@@ -53,7 +47,8 @@ const contestants = [['onnxruntime-web', async () => {
   }
   return (runs * batch) / ((performance.now() - t0) / 1000);
 }]];
-for (const [name, , { wasm, model }] of builds) {
+for (const { name, wasm } of builds) {
+  const model = new wasm.Model(modelBytes);
   for (const int16 of [false, true]) {
     let iters = 1;
     contestants.push([`${name} ${int16 ? 'int16' : 'f32'}`, async () => {
