@@ -10,7 +10,7 @@ echo "== cargo test --workspace"
 cargo test --workspace
 echo "== wasm-pack test --node"
 wasm-pack test --node --release
-echo "== wasm-pack test --node, relaxed-simd build (the MPC workers' module)"
+echo "== wasm-pack test --node, relaxed-simd build (the module of the page and its MPC workers where the browser has relaxed SIMD)"
 (source scripts/lib/relaxed.sh && NODE_ARGS=--experimental-wasm-relaxed-simd wasm-pack test --node --release -- --config "$relaxed_config")
 echo "== the README's first command (scripts/serve.sh) on a fresh copy of the tree, and the browser test of its page"
 bash scripts/browser-test.sh

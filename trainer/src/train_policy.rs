@@ -33,6 +33,10 @@ pub struct TrainPolicyArgs {
     /// Stop after this many simulated frames (the paper: 1e8).
     #[arg(long, default_value_t = 20_000_000)]
     pub frames: u64,
+    /// Also stop after the update at which this run's training time (collection + update, summed
+    /// over its log, so a resumed run counts its earlier sessions) reaches this many minutes.
+    #[arg(long)]
+    pub minutes: Option<f64>,
     /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7);
     /// the Path follower's is 0.75 × it, as in the authors' code.
     #[arg(long, default_value_t = 0.8)]
@@ -171,6 +175,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
             write_atomic(e, &ppo.policy_bytes(&info, &record))?;
         }
         plot(&svg, T::NAME, &log)?;
+        let trained_min = training_seconds(&log) / 60.0;
         let line = format!(
             "update {:>4}/{total}: return {:.2}, {:.2} successes/min, value loss {:.3}, clip {:.2}, std {:.2}, lr {:.1e}, {} diverged, {} skipped, {:.0} frames/s (collect {:.1} s, update {:.1} s)",
             last.update, last.episode_return, last.successes_per_minute, last.value_loss, last.clip_fraction, last.mean_std, last.lr, last.diverged, last.skipped_steps, last.frames_per_s, last.collect_s, last.update_s
@@ -181,6 +186,10 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
             println!("{line}");
         } else {
             bar.println(line);
+        }
+        if args.minutes.is_some_and(|m| trained_min >= m) {
+            println!("time budget reached: {trained_min:.1} min of training");
+            break;
         }
     }
     bar.finish_and_clear();
@@ -196,6 +205,13 @@ fn training_record(bytes: &[u8]) -> Result<serde_json::Value> {
 
 const CSV_HEADER: &str = "update,frames,episode_return,successes_per_minute,policy_loss,value_loss,clip_fraction,approx_kl,mean_std,lr,diverged,skipped_steps,collect_s,update_s,frames_per_s";
 
+/// Σ (collect_s + update_s) over the log's rows: the time this run has spent training.
+fn training_seconds(log: &str) -> f64 {
+    let column = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
+    let (c, u) = (column("collect_s"), column("update_s"));
+    log.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').collect::<Vec<_>>()).map(|f| f[c].parse::<f64>().unwrap_or(0.0) + f[u].parse::<f64>().unwrap_or(0.0)).sum()
+}
+
 fn csv_line(s: &UpdateStats) -> String {
     format!(
         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
@@ -208,4 +224,17 @@ fn plot(svg: &Path, task: &str, log: &str) -> Result<()> {
     let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
     let series = |k: usize| rows.iter().map(|r| (r[1] / 1e6, r[k])).collect::<Vec<_>>();
     crate::plot::learning_curves(svg, &format!("PPO, {task}"), "million frames", &[("episode return", series(2)), ("successes per minute", series(3))]).context("writing the learning curve")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn training_time_sums_collection_and_update_over_the_log() {
+        let row = |n: usize, collect: f32, update: f32| {
+            let s = super::UpdateStats { update: n, collect_s: collect, update_s: update, ..Default::default() };
+            super::csv_line(&s)
+        };
+        let log = format!("{}\n{}{}", super::CSV_HEADER, row(1, 20.0, 30.5), row(2, 10.0, 5.0));
+        assert!((super::training_seconds(&log) - 65.5).abs() < 1e-6);
+    }
 }
