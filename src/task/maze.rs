@@ -110,8 +110,11 @@ pub struct Maze {
 }
 
 impl Maze {
+    /// What touching a wall costs by default (neither the paper nor the authors' code has one; docs/policies.md).
+    pub const WALL_PENALTY: f32 = 10.0;
+
     pub fn new(low_level: Option<LowLevel>) -> Self {
-        Self { walls: Arc::new(Walls::paper()), sector_bonus: 0.5, wall_penalty: 10.0, visited: vec![false; SECTORS * SECTORS], visits: 0, hit: false, low_level }
+        Self { walls: Arc::new(Walls::paper()), sector_bonus: 0.5, wall_penalty: Self::WALL_PENALTY, visited: vec![false; SECTORS * SECTORS], visits: 0, hit: false, low_level }
     }
 
     /// The direction of ray `k` in the character's root space (x left, y forward).

@@ -154,7 +154,8 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.dataset)?;
     let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
     let task_name = args.task.as_str();
-    let energy_weight = policy.training.as_ref().and_then(|t| t["energy_weight"].as_f64()).unwrap_or(0.8) as f32;
+    let weight = |key: &str, default: f32| policy.training.as_ref().and_then(|t| t[key].as_f64()).map_or(default, |w| w as f32);
+    let (energy_weight, wall_penalty) = (weight("energy_weight", 0.8), weight("wall_penalty", Maze::WALL_PENALTY));
     let t0 = std::time::Instant::now();
     let feet = Feet::of(&data);
     let mocap_skate = feet.mocap_skate_cm;
@@ -165,7 +166,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         "mocap_foot_skate_cm_per_frame": mocap_skate,
         "training": policy.training,
     });
-    let task = AnyTask::parse(task_name, energy_weight, &args.low_level, &model)?;
+    let task = AnyTask::parse(task_name, energy_weight, wall_penalty, &args.low_level, &model)?;
     let check = |action: usize, frames: usize| -> Result<Value> {
         policy.info.check(task_name, action, &model).with_context(|| format!("{}", args.policy.display()))?;
         Ok(json!(frames))

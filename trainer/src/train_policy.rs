@@ -41,6 +41,9 @@ pub struct TrainPolicyArgs {
     /// the Path follower's is 0.75 × it, as in the authors' code.
     #[arg(long, default_value_t = 0.8)]
     pub energy_weight: f32,
+    /// What touching a wall costs the Maze runner (its sectors earn 0.5 each).
+    #[arg(long, default_value_t = Maze::WALL_PENALTY)]
+    pub wall_penalty: f32,
     #[arg(long, default_value_t = 100)]
     pub envs: usize,
     #[arg(long, default_value_t = 10)]
@@ -74,6 +77,9 @@ pub struct TrainPolicyArgs {
 pub struct PolicyRecord {
     pub task: String,
     pub energy_weight: Option<f32>,
+    /// The Maze's wall penalty (older Maze files: [`Maze::WALL_PENALTY`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_penalty: Option<f32>,
     pub ppo: PpoConfig,
     pub updates: usize,
     pub frames: u64,
@@ -97,7 +103,7 @@ pub enum AnyTask {
 
 impl AnyTask {
     /// `low_level` is read for the Maze only.
-    pub fn parse(name: &str, energy_weight: f32, low_level: &Path, model: &MotionModel) -> Result<Self> {
+    pub fn parse(name: &str, energy_weight: f32, wall_penalty: f32, low_level: &Path, model: &MotionModel) -> Result<Self> {
         Ok(match name {
             "target" => Self::Target(Target { energy_weight, ..Target::default() }),
             "timed-target" => Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() }),
@@ -109,7 +115,8 @@ impl AnyTask {
                     let bytes = std::fs::read(low_level)?;
                     Ok(LowLevel::new(Policy::from_bytes(&bytes)?, model)?)
                 };
-                Self::Maze(Maze::new(Some(read().with_context(|| format!("the Maze's low-level controller {}", low_level.display()))?)))
+                let low_level = read().with_context(|| format!("the Maze's low-level controller {}", low_level.display()))?;
+                Self::Maze(Maze { wall_penalty, ..Maze::new(Some(low_level)) })
             }
             _ => bail!("unknown task `{name}`: target, timed-target, joystick, path or maze"),
         })
@@ -118,16 +125,17 @@ impl AnyTask {
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.files.dataset)?;
-    match AnyTask::parse(&args.task, args.energy_weight, &args.low_level, &model)? {
-        AnyTask::Target(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
-        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
-        AnyTask::Joystick(t) => train(&args, &model, &data, t, None),
-        AnyTask::Path(t) => train(&args, &model, &data, t, Some(args.energy_weight)),
-        AnyTask::Maze(t) => train(&args, &model, &data, t, None),
+    let (energy, walls) = (Some(args.energy_weight), Some(args.wall_penalty));
+    match AnyTask::parse(&args.task, args.energy_weight, args.wall_penalty, &args.low_level, &model)? {
+        AnyTask::Target(t) => train(&args, &model, &data, t, energy, None),
+        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, energy, None),
+        AnyTask::Joystick(t) => train(&args, &model, &data, t, None, None),
+        AnyTask::Path(t) => train(&args, &model, &data, t, energy, None),
+        AnyTask::Maze(t) => train(&args, &model, &data, t, None, walls),
     }
 }
 
-fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, energy_weight: Option<f32>) -> Result<()> {
+fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, energy_weight: Option<f32>, wall_penalty: Option<f32>) -> Result<()> {
     let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, gamma: args.gamma, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
     let (mut ppo, info, init) = if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
@@ -161,6 +169,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         let record = PolicyRecord {
             task: T::NAME.into(),
             energy_weight,
+            wall_penalty,
             ppo: ppo.cfg.clone(),
             updates: ppo.update,
             frames: ppo.frames,
