@@ -1,11 +1,12 @@
 // Benchmark under node: decoder calls/s of the wasm build (batch 1 and 200) and MPC control
 // steps/s (N = 200, H = 4) on the main thread and spread over 1..k worker threads, each with its
 // own wasm instance, as the page does with Web Workers.
-// Usage: node tests/bench/bench.mjs DIST_DIR [max_workers] [module_dir] [--decoder-only]
+// Usage: node tests/bench/bench.mjs DIST_DIR [max_workers] [module_dir] [--decoder-only] [--batches=1,8,200]
 // module_dir (default DIST_DIR) picks the build, e.g. DIST_DIR/relaxed, which node 20 runs
 // with --experimental-wasm-relaxed-simd. Decoder rates are the best of 3 windows, as
 // ../shared/bench/ort/ort_bench.mjs reports onnxruntime-web's; --decoder-only stops after them
-// (for interleaving the two).
+// (for interleaving the two); --batches sets the decoder's batch sizes (default 1,200; the page's
+// cells decode 1 to 8 rows a call).
 import { readFileSync } from 'node:fs';
 import { Worker, isMainThread, parentPort, workerData } from 'node:worker_threads';
 import { load } from './wasm.mjs';
@@ -20,8 +21,10 @@ if (!isMainThread) {
   });
   parentPort.postMessage('ready');
 } else {
-  const args = process.argv.slice(2).filter((a) => a !== '--decoder-only');
-  const decoderOnly = args.length < process.argv.length - 2;
+  const flags = process.argv.slice(2).filter((a) => a.startsWith('--'));
+  const args = process.argv.slice(2).filter((a) => !a.startsWith('--'));
+  const decoderOnly = flags.includes('--decoder-only');
+  const batches = (flags.find((f) => f.startsWith('--batches='))?.slice(10) ?? '1,200').split(',').map(Number);
   const dist = resolve(args[0] ?? 'dist');
   const maxWorkers = Number(args[1] ?? 4);
   const moduleDir = resolve(args[2] ?? dist);
@@ -33,8 +36,8 @@ if (!isMainThread) {
 
   const kernel = (int16) => (m, b, i) => wasm.run_kernel_decoder(m, b, i, int16);
   for (const [name, run] of [['candle', wasm.run_decoder], [`${build} kernel`, kernel(false)], [`${build} kernel, int16`, kernel(true)]]) {
-    for (const batch of [1, 200]) {
-      const iters = batch === 1 ? 2000 : 40;
+    for (const batch of batches) {
+      const iters = Math.max(40, Math.round(2000 / batch));
       run(model, batch, Math.ceil(iters / 10));
       const windows = [0, 1, 2].map(() => {
         const t0 = performance.now();
