@@ -218,7 +218,13 @@ const CSV_HEADER: &str = "update,frames,episode_return,successes_per_minute,poli
 fn training_seconds(log: &str) -> f64 {
     let column = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
     let (c, u) = (column("collect_s"), column("update_s"));
-    log.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').collect::<Vec<_>>()).map(|f| f[c].parse::<f64>().unwrap_or(0.0) + f[u].parse::<f64>().unwrap_or(0.0)).sum()
+    // A field that is not a number counts as no time.
+    log_rows(log).iter().flat_map(|r| [r[c], r[u]]).filter(|v| !v.is_nan()).map(f64::from).sum()
+}
+
+/// The log's rows as numbers (NaN where a field is not one).
+fn log_rows(log: &str) -> Vec<Vec<f32>> {
+    log.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect()
 }
 
 fn csv_line(s: &UpdateStats) -> String {
@@ -230,7 +236,7 @@ fn csv_line(s: &UpdateStats) -> String {
 
 /// Return and successes per minute against millions of frames.
 fn plot(svg: &Path, task: &str, log: &str) -> Result<()> {
-    let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
+    let rows = log_rows(log);
     let series = |k: usize| rows.iter().map(|r| (r[1] / 1e6, r[k])).collect::<Vec<_>>();
     crate::plot::learning_curves(svg, &format!("PPO, {task}"), "million frames", &[("episode return", series(2)), ("successes per minute", series(3))]).context("writing the learning curve")
 }
