@@ -163,6 +163,13 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
     bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] update {pos}/{len} ETA {eta_precise} {msg}").unwrap());
     bar.set_position(ppo.update as u64);
     bar.reset_eta();
+    // A resumed run whose log has already spent the budget trains no further update.
+    if args.resume {
+        if let Some(spent) = budget_spent(&std::fs::read_to_string(&csv).unwrap_or_default(), ppo.update, args.minutes) {
+            println!("time budget already reached: {spent:.1} min of training; nothing to do");
+            return Ok(());
+        }
+    }
     let mut last = UpdateStats::default();
     while ppo.update < total {
         last = ppo.run_update(model, data, &task)?;
@@ -184,7 +191,6 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
             write_atomic(e, &ppo.policy_bytes(&info, &record))?;
         }
         plot(&svg, T::NAME, &log)?;
-        let trained_min = training_seconds(&log) / 60.0;
         let line = format!(
             "update {:>4}/{total}: return {:.2}, {:.2} successes/min, value loss {:.3}, clip {:.2}, std {:.2}, lr {:.1e}, {} diverged, {} skipped, {:.0} frames/s (collect {:.1} s, update {:.1} s)",
             last.update, last.episode_return, last.successes_per_minute, last.value_loss, last.clip_fraction, last.mean_std, last.lr, last.diverged, last.skipped_steps, last.frames_per_s, last.collect_s, last.update_s
@@ -196,8 +202,8 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         } else {
             bar.println(line);
         }
-        if args.minutes.is_some_and(|m| trained_min >= m) {
-            println!("time budget reached: {trained_min:.1} min of training");
+        if let Some(spent) = budget_spent(&log, ppo.update, args.minutes) {
+            println!("time budget reached: {spent:.1} min of training");
             break;
         }
     }
@@ -214,12 +220,19 @@ fn training_record(bytes: &[u8]) -> Result<serde_json::Value> {
 
 const CSV_HEADER: &str = "update,frames,episode_return,successes_per_minute,policy_loss,value_loss,clip_fraction,approx_kl,mean_std,lr,diverged,skipped_steps,collect_s,update_s,frames_per_s";
 
-/// Σ (collect_s + update_s) over the log's rows: the time this run has spent training.
-fn training_seconds(log: &str) -> f64 {
+/// The minutes of training the log records through update `through`, when they reach the `--minutes` budget.
+fn budget_spent(log: &str, through: usize, minutes: Option<f64>) -> Option<f64> {
+    let spent = training_seconds(log, through) / 60.0;
+    minutes.filter(|&m| spent >= m).map(|_| spent)
+}
+
+/// Σ (collect_s + update_s) over the log's rows up to update `through`: the time this run has spent training.
+/// (Rows past the checkpoint, logged by a run killed before it saved, are not counted.)
+fn training_seconds(log: &str, through: usize) -> f64 {
     let column = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
     let (c, u) = (column("collect_s"), column("update_s"));
     // A field that is not a number counts as no time.
-    log_rows(log).iter().flat_map(|r| [r[c], r[u]]).filter(|v| !v.is_nan()).map(f64::from).sum()
+    log_rows(log).iter().filter(|r| r[0] <= through as f32).flat_map(|r| [r[c], r[u]]).filter(|v| !v.is_nan()).map(f64::from).sum()
 }
 
 /// The log's rows as numbers (NaN where a field is not one).
@@ -250,6 +263,11 @@ mod tests {
             super::csv_line(&s)
         };
         let log = format!("{}\n{}{}", super::CSV_HEADER, row(1, 20.0, 30.5), row(2, 10.0, 5.0));
-        assert!((super::training_seconds(&log) - 65.5).abs() < 1e-6);
+        assert!((super::training_seconds(&log, 2) - 65.5).abs() < 1e-6);
+        assert!((super::training_seconds(&log, 1) - 50.5).abs() < 1e-6);
+        // 65.5 s of training spends a 1-minute budget; at update 1 (50.5 s) it is not spent yet.
+        assert!(super::budget_spent(&log, 2, Some(1.0)).is_some_and(|m| (m - 65.5 / 60.0).abs() < 1e-9));
+        assert_eq!(super::budget_spent(&log, 1, Some(1.0)), None);
+        assert_eq!(super::budget_spent(&log, 2, None), None);
     }
 }
