@@ -36,23 +36,29 @@ fn fixture_matches_the_native_decoder() {
     assert!(worst < 1e-5, "the fixture is stale (max diff {worst}); rerun with UPDATE_FIXTURES=1");
 }
 
+/// Both f32 layer kinds: the wasm kernel's (here on SSE lanes) and `gemm`'s, the native decoder's.
 #[test]
 fn fast_decoder_matches_candle() {
-    let model = MotionModel::from_bytes(MODEL).unwrap();
-    let clips = Dataset::from_bytes(CLIPS).unwrap();
-    let fast: mvae::model::FastDecoder = mvae::model::FastDecoder::new(&model.decoder).unwrap();
-    let (mut prev, mut z) = reference_inputs(&model, &clips);
-    // An odd batch exercises the kernel's edge rows.
-    prev.extend_from_within(..model.frame_size());
-    z.extend((0..model.latent_size()).map(|k| k as f32 * 0.1 - 1.0));
-    let b = BATCH + 1;
-    let (out, gates) = fast.forward(Condition::Rows(&prev), &z, b);
-    let t = |v: Vec<f32>, c| Tensor::from_vec(v, (b, c), &Device::Cpu).unwrap();
-    let (want, want_g) = model.decode(&t(prev, model.frame_size()), &t(z, model.latent_size())).unwrap();
-    let want: Vec<f32> = want.flatten_all().unwrap().to_vec1().unwrap();
-    let want_g: Vec<f32> = want_g.flatten_all().unwrap().to_vec1().unwrap();
-    let worst = max_abs_diff(&out, &want).max(max_abs_diff(&gates, &want_g));
-    assert!(worst < 1e-4, "fast decoder differs from candle by {worst}");
+    use mvae::model::fast_decoder::{GemmLayer, Layer, PackedLayer};
+    fn check<L: Layer>(name: &str) {
+        let model = MotionModel::from_bytes(MODEL).unwrap();
+        let clips = Dataset::from_bytes(CLIPS).unwrap();
+        let fast: mvae::model::FastDecoder<L> = mvae::model::FastDecoder::new(&model.decoder).unwrap();
+        let (mut prev, mut z) = reference_inputs(&model, &clips);
+        // An odd batch exercises the kernel's edge rows.
+        prev.extend_from_within(..model.frame_size());
+        z.extend((0..model.latent_size()).map(|k| k as f32 * 0.1 - 1.0));
+        let b = BATCH + 1;
+        let (out, gates) = fast.forward(Condition::Rows(&prev), &z, b);
+        let t = |v: Vec<f32>, c| Tensor::from_vec(v, (b, c), &Device::Cpu).unwrap();
+        let (want, want_g) = model.decode(&t(prev, model.frame_size()), &t(z, model.latent_size())).unwrap();
+        let want: Vec<f32> = want.flatten_all().unwrap().to_vec1().unwrap();
+        let want_g: Vec<f32> = want_g.flatten_all().unwrap().to_vec1().unwrap();
+        let worst = max_abs_diff(&out, &want).max(max_abs_diff(&gates, &want_g));
+        assert!(worst < 1e-4, "fast decoder ({name}) differs from candle by {worst}");
+    }
+    check::<PackedLayer>("PackedLayer");
+    check::<GemmLayer>("GemmLayer");
 }
 
 #[test]

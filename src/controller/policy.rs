@@ -6,7 +6,7 @@
 //! This is the definition of names and shapes; the trainer's written-out backward pass
 //! (`trainer/src/mlp.rs`) is tested against it.
 
-use crate::model::fast_decoder::{Layer, PackedLayer};
+use crate::model::fast_decoder::{F32Layer, Layer};
 use crate::model::mvae::{Dense, RawLayer};
 use crate::model::motion_model::tensors_with_prefix;
 use crate::model::MotionModel;
@@ -162,13 +162,13 @@ impl Policy {
 }
 
 /// The critic for one pose and many task feature vectors (the value map over target positions,
-/// paper Figure 6), on the decoder's hand-written kernel: the pose's part of the first layer is
+/// paper Figure 6), on the decoder's f32 layers ([`F32Layer`]): the pose's part of the first layer is
 /// computed once and each row adds only its features' part, as the MPC's shared condition does.
 pub struct ValueMap {
-    first: PackedLayer,
+    first: F32Layer,
     /// The first layer's rows for the task features, without bias.
-    features: PackedLayer,
-    rest: Vec<PackedLayer>,
+    features: F32Layer,
+    rest: Vec<F32Layer>,
     pose: usize,
 }
 
@@ -179,9 +179,9 @@ impl ValueMap {
         let (pose, cols) = (policy.info.pose, first.bias.len());
         let features = RawLayer { weight: first.weight[pose * cols..].to_vec(), bias: vec![0.0; cols], in_dim: first.in_dim - pose };
         Ok(Self {
-            first: PackedLayer::new(first),
-            features: PackedLayer::new(&features),
-            rest: layers[1..].iter().map(PackedLayer::new).collect(),
+            first: F32Layer::new(first),
+            features: F32Layer::new(&features),
+            rest: layers[1..].iter().map(F32Layer::new).collect(),
             pose,
         })
     }

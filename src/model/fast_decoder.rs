@@ -1,5 +1,6 @@
 //! The MVAE decoder for inference on plain `f32` slices, with a register-blocked matmul that uses
-//! wasm simd128 in the browser (chosen over candle by measurement, see DEVELOPERS.md).
+//! wasm simd128 in the browser (chosen over candle by measurement, see DEVELOPERS.md) and the
+//! `gemm` crate's kernels natively ([`F32Layer`]).
 //! Same maths as [`crate::model::Decoder`]: stacked experts, blended per layer by the gate.
 //!
 //! Two shortcuts serve sampling-based control, both exact: a previous pose shared by the whole
@@ -191,6 +192,13 @@ const NR: usize = 8;
 /// broadcasts fit; a 6 × 2 block spilled to the stack and ran at two thirds of this speed.
 const MR: usize = 4;
 
+/// The f32 layers of this build's decoder: `gemm`'s natively ([`GemmLayer`]), the register-blocked
+/// kernel in wasm ([`PackedLayer`]), each the faster where it runs.
+#[cfg(not(target_arch = "wasm32"))]
+pub type F32Layer = GemmLayer;
+#[cfg(target_arch = "wasm32")]
+pub type F32Layer = PackedLayer;
+
 /// The arithmetic of a decoder: [`PackedLayer`] (f32) or [`Int16Layer`] (16-bit integers,
 /// for the MPC's rollouts, which only rank latents; the applied step stays f32).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -362,6 +370,65 @@ impl Blocks for F32Blocks<'_> {
         for (k, a) in acc.iter().enumerate() {
             store(y.add(k * w), a[0]);
             store(y.add(k * w + 4), a[1]);
+        }
+    }
+}
+
+/// A dense layer through the `gemm` crate, for native builds: its kernels use the CPU's widest
+/// vectors with fused multiply-adds (AVX2 or AVX-512, chosen at run time), where [`PackedLayer`]
+/// has wasm's 128-bit lanes; at the trainer's batches that decodes about twice the rows per second
+/// (DEVELOPERS.md). Same padding and output width as [`PackedLayer`].
+#[cfg(not(target_arch = "wasm32"))]
+pub struct GemmLayer {
+    shape: Shape,
+    /// `W [inn, cols]`, row major.
+    weight: Vec<f32>,
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl Layer for GemmLayer {
+    fn new(l: &RawLayer) -> Self {
+        Self { shape: Shape::of(l), weight: l.weight.clone() }
+    }
+
+    fn shape(&self) -> &Shape {
+        &self.shape
+    }
+
+    fn forward_partial(&self, x: &[f32], xs: usize, rows: usize, inputs: usize, base: &[f32], y: &mut Vec<f32>) {
+        self.shape.check_partial(x, xs, rows, inputs, base);
+        let (w, cols) = (self.width(), self.shape.cols);
+        y.clear();
+        for _ in 0..rows {
+            y.extend_from_slice(base);
+        }
+        if rows == 0 || inputs == 0 {
+            return;
+        }
+        // SAFETY: check_partial keeps `rows` rows of `inputs` numbers, `xs` apart, inside `x`;
+        // `weight` holds inn ≥ inputs rows of `cols`; `y` holds `rows` rows of w ≥ cols.
+        unsafe {
+            gemm::gemm(
+                rows,
+                cols,
+                inputs,
+                y.as_mut_ptr(),
+                1,
+                w as isize,
+                true,
+                x.as_ptr(),
+                1,
+                xs as isize,
+                self.weight.as_ptr(),
+                1,
+                cols as isize,
+                1.0,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            )
         }
     }
 }

@@ -2,7 +2,7 @@
 //! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
 
 use crate::dataset::Normalisation;
-use super::fast_decoder::{Condition, FastDecoder, Int16Layer, Precision};
+use super::fast_decoder::{Condition, F32Layer, FastDecoder, Int16Layer, Precision};
 use super::mvae::{Decoder, MvaeConfig};
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
@@ -69,7 +69,7 @@ pub fn tensors_with_prefix(f: &TensorFile, prefix: &str, device: &Device) -> Res
 pub struct MotionModel {
     pub info: ModelInfo,
     pub decoder: Decoder,
-    kernel: FastDecoder,
+    kernel: FastDecoder<F32Layer>,
     /// The same decoder in 16-bit integers, built on first use (only planners use it).
     int16: std::sync::OnceLock<FastDecoder<Int16Layer>>,
     /// How the model was trained (the trainer's record, JSON), when the file says.
@@ -87,7 +87,7 @@ impl MotionModel {
         let tensors = tensors_with_prefix(&f, "decoder.", &device)?;
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &device);
         let decoder = Decoder::new(&info.config, vb).map_err(|e| FileError::Invalid(format!("decoder weights: {e}")))?;
-        let kernel: FastDecoder = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
+        let kernel: FastDecoder<F32Layer> = FastDecoder::new(&decoder).map_err(|e| FileError::Invalid(e.to_string()))?;
         let training = f.meta("training").ok().and_then(|t| serde_json::from_str(t).ok());
         Ok(Self { info, decoder, kernel, int16: Default::default(), training, file_hash: format!("{:016x}", fnv1a(bytes.iter().copied())) })
     }
@@ -126,8 +126,8 @@ impl MotionModel {
         self.decoder.forward(prev, z)
     }
 
-    /// [`MotionModel::decode`] on row-major slices, through the hand-written kernel (faster than
-    /// candle in wasm, DEVELOPERS.md).
+    /// [`MotionModel::decode`] on row-major slices, through [`F32Layer`]s (faster than candle
+    /// in wasm and natively, DEVELOPERS.md).
     pub fn decode_slices(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
         self.decode_slices_in(Precision::F32, cond, z, batch)
     }

@@ -21,23 +21,32 @@ pub struct BenchDecoderArgs {
 pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
     let BenchDecoderArgs { model, clips } = args;
     let (m, clips) = crate::io::load_model_and_data(&model, &clips)?;
-    for batch in [1usize, 200] {
-        let iters = if batch == 1 { 4000 } else { 100 };
+    use mvae::model::fast_decoder::{GemmLayer, Int16Layer, Layer, PackedLayer};
+    use mvae::model::{Condition, FastDecoder};
+    /// Rows/s of one layer kind's decoder at `batch`, over `iters` calls.
+    fn rows_per_s<L: Layer>(m: &mvae::model::MotionModel, batch: usize, iters: usize) -> Result<f64> {
+        let d: FastDecoder<L> = FastDecoder::new(&m.decoder)?;
+        let (prev, z) = (vec![0.0; batch * m.frame_size()], vec![0.0; batch * m.latent_size()]);
+        let t = Instant::now();
+        for _ in 0..iters {
+            d.forward(Condition::Rows(&prev), &z, batch);
+        }
+        Ok((batch * iters) as f64 / t.elapsed().as_secs_f64())
+    }
+    // 50: a collection group's batch (trainer train-policy).
+    for batch in [1usize, 50, 200] {
+        let iters = 4000 / batch.min(40);
         let prev = candle_core::Tensor::zeros((batch, m.frame_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
         let z = candle_core::Tensor::zeros((batch, m.latent_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
         let t = Instant::now();
         for _ in 0..iters {
             m.decode(&prev, &z)?;
         }
-        println!("native decoder (candle) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
-        let (prev, z) = (vec![0.0; batch * m.frame_size()], vec![0.0; batch * m.latent_size()]);
-        for precision in [Precision::F32, Precision::Int16] {
-            let t = Instant::now();
-            for _ in 0..iters {
-                m.decode_slices_in(precision, mvae::model::Condition::Rows(&prev), &z, batch);
-            }
-            println!("native decoder (kernel, {precision:?}) batch {batch:>3}: {:>7.0} calls/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
-        }
+        println!("native decoder (candle) batch {batch:>3}: {:>7.0} rows/s", (batch * iters) as f64 / t.elapsed().as_secs_f64());
+        // The page's kernel (here on SSE lanes), the native f32 decoder (gemm) and the planners' int16.
+        println!("native decoder (kernel, F32) batch {batch:>3}: {:>7.0} rows/s", rows_per_s::<PackedLayer>(&m, batch, iters)?);
+        println!("native decoder (gemm, F32) batch {batch:>3}: {:>7.0} rows/s", rows_per_s::<GemmLayer>(&m, batch, iters)?);
+        println!("native decoder (kernel, Int16) batch {batch:>3}: {:>7.0} rows/s", rows_per_s::<Int16Layer>(&m, batch, iters)?);
     }
     for precision in [Precision::F32, Precision::Int16] {
         let mut chars = mvae::controller::Characters::new(&m, &[clips.frame(0)], vec![Default::default()]);
