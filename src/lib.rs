@@ -13,6 +13,8 @@ pub mod dataset;
 pub mod divergence;
 pub mod env;
 pub mod foot_skate;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod matmul;
 pub mod model;
 pub mod pose;
 pub mod render;

@@ -402,34 +402,10 @@ impl Layer for GemmLayer {
         for _ in 0..rows {
             y.extend_from_slice(base);
         }
-        if rows == 0 || inputs == 0 {
+        if inputs == 0 {
             return;
         }
-        // SAFETY: check_partial keeps `rows` rows of `inputs` numbers, `xs` apart, inside `x`;
-        // `weight` holds inn ≥ inputs rows of `cols`; `y` holds `rows` rows of w ≥ cols.
-        unsafe {
-            gemm::gemm(
-                rows,
-                cols,
-                inputs,
-                y.as_mut_ptr(),
-                1,
-                w as isize,
-                true,
-                x.as_ptr(),
-                1,
-                xs as isize,
-                self.weight.as_ptr(),
-                1,
-                cols as isize,
-                1.0,
-                1.0,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
-            )
-        }
+        crate::matmul::matmul(rows, cols, inputs, y, w, true, x, xs, false, &self.weight, cols, false);
     }
 }
 

@@ -10,7 +10,7 @@
 //! the result depends on the number of shards, never on the threads that run them.
 
 use anyhow::{bail, Context, Result};
-use crate::matmul::{column_sums, matmul};
+use mvae::matmul::{column_sums, matmul};
 use mvae::model::MvaeConfig;
 
 /// A parameter in the flat buffer.

@@ -9,7 +9,6 @@ pub mod eval_policy;
 pub mod export;
 pub mod import;
 pub mod io;
-pub mod matmul;
 pub mod mlp;
 pub mod plot;
 pub mod ppo;

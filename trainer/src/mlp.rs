@@ -3,7 +3,7 @@
 //! `gemm` call, only parameter gradients (observations are data). Tests compare with candle.
 
 use crate::backprop::ParamEntry;
-use crate::matmul::{column_sums, matmul};
+use mvae::matmul::{column_sums, matmul};
 use anyhow::{bail, Context, Result};
 
 #[derive(Clone, Copy, Debug)]

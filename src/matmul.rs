@@ -1,5 +1,6 @@
-//! The two dense kernels of the written-out training steps (MVAE and policies): one `gemm` call
-//! per matrix product (AVX-512 where the CPU has it), single-threaded, and column sums for biases.
+//! Native dense kernels: one `gemm` call per matrix product (AVX-512 where the CPU has it),
+//! single-threaded, and column sums for biases. The trainer's written-out training steps (MVAE and
+//! policies) and the native decoder's layers (`model::fast_decoder::GemmLayer`) use them.
 
 /// `out[j] = Σ_i x[i, j]` (overwrites).
 pub fn column_sums(out: &mut [f32], x: &[f32], n: usize) {
