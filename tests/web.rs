@@ -149,3 +149,37 @@ fn a_diverged_character_is_reset_and_counted() {
     assert!(cell.plan_request().iter().all(|v| v.is_finite()), "the reset pose is finite");
     assert_eq!(cell.steps(), steps + 1.0, "the step was taken");
 }
+
+/// The WebGPU planner's protocol (web/gpu.js) with this crate's decoder in the GPU's place: the
+/// decoder inputs hold the latents `mpc_rollouts` draws from the same seed, and scoring the root
+/// velocities decoded from them gives the share `mpc_rollouts` computes.
+#[wasm_bindgen_test]
+fn rollouts_decoded_elsewhere_score_as_the_planners_own() {
+    use mvae::model::{Condition, MotionModel};
+    let (model, clips) = load();
+    let cell = MpcTargetCell::new(&model, &clips, 1).unwrap();
+    let request = cell.plan_request();
+    let core = MotionModel::from_bytes(MODEL).unwrap();
+    let (n, h, f, zd) = (10, 3, core.frame_size(), core.latent_size());
+    let inputs = mvae::web::mpc_decoder_inputs(&model, &request, n, h, 5).unwrap();
+    assert_eq!(inputs.len(), f + h * n * zd);
+    let mut cond = inputs[..f].to_vec();
+    let mut velocities = Vec::new();
+    for (step, z) in inputs[f..].chunks_exact(n * zd).enumerate() {
+        let c = if step == 0 { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
+        let (next, _) = core.decode_slices(c, z, n);
+        velocities.extend(next.chunks_exact(f).flat_map(|p| p[..3].to_vec()));
+        cond = next;
+    }
+    let scored = mvae::web::mpc_score_rollouts(&model, &request, &inputs, &velocities, n, h).unwrap();
+    let own = mpc_rollouts(&model, &request, n, h, false, 5).unwrap();
+    assert_eq!(scored.len(), own.len());
+    assert_eq!(scored[2 + n..2 + n + n * zd], own[2 + n..2 + n + n * zd], "the first latents");
+    for (i, (a, b)) in scored.iter().zip(&own).enumerate() {
+        assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "number {i}: {a} against {b}");
+    }
+    let spread = own[2..2 + n].iter().fold(f32::MIN, |m, s| m.max(*s)) - own[2..2 + n].iter().fold(f32::MAX, |m, s| m.min(*s));
+    assert!(spread > 1e-3, "every rollout scored the same");
+    assert!(mvae::web::mpc_score_rollouts(&model, &request, &inputs, &velocities[1..], n, h).is_err(), "velocities short by one");
+    assert!(mvae::web::mpc_score_rollouts(&model, &request, &inputs[1..], &velocities, n, h).is_err(), "inputs short by one");
+}

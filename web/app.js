@@ -1,5 +1,6 @@
 // The page: loads assets, owns the animation loop and the controls of every cell. The
 // simulation and drawing live in the wasm module (src/web/); this file only wires the UI.
+import { gpuAdapter, isSoftware } from './gpu.js';
 import { hasSimd, loadModule } from './simd.js';
 
 const $ = (id) => document.getElementById(id);
@@ -255,9 +256,12 @@ window.addEventListener('keydown', (e) => {
  * Worker 0 leads the control loop (web/worker.js) and the others plan shares of the samples for
  * it over direct MessagePorts, so a busy page thread does not stall planning. Each simulation
  * tick owes the leader one control step; each step it takes comes back through `onStep`.
+ * With `gpu`, one worker decodes every rollout on WebGPU (gpu.js); `onError` gets a failure
+ * after the start.
  */
 class MpcWorkers {
-  constructor(k, modelBytes, clipBytes, onStep) {
+  constructor(k, modelBytes, clipBytes, onStep, { gpu = false, onError = (message) => window.mvaeReportError(message) } = {}) {
+    this.gpu = gpu;
     this.workers = Array.from({ length: k }, () => new Worker('./worker.js', { type: 'module' }));
     this.epoch = 0;
     let ready = false;
@@ -272,14 +276,14 @@ class MpcWorkers {
         } else if (m.type === 'step') {
           if (m.epoch === this.epoch) onStep(m); // else planned before the page's last change
         } else if (m.type === 'error') {
-          if (ready) window.mvaeReportError(`MPC worker: ${m.message}`);
+          if (ready) onError(`MPC worker: ${m.message}`);
           else reject(new Error(`MPC worker: ${m.message}`));
         }
       };
       const bytes = { modelBytes: modelBytes.slice() };
       if (i === 0) {
         const ports = channels.map((c) => c.port1);
-        w.postMessage({ type: 'init', role: 'leader', ...bytes, clipBytes: clipBytes.slice(), ports, maxOwed: PLANNER_CATCH_UP }, ports);
+        w.postMessage({ type: 'init', role: 'leader', ...bytes, clipBytes: clipBytes.slice(), ports, maxOwed: PLANNER_CATCH_UP, gpu }, ports);
       } else {
         const port = channels[i - 1].port2;
         w.postMessage({ type: 'init', role: 'follower', ...bytes, port }, [port]);
@@ -430,21 +434,35 @@ async function start(wasm) {
     const mpc = new wasm.MpcTargetCell(model, clips, SEEDS.mpc);
     const workersSel = $('mpc-workers');
     const maxWorkers = Math.max(1, Math.min(8, navigator.hardwareConcurrency || 2));
-    workersSel.add(new Option('none (main thread)', 0));
-    for (let k = 1; k <= maxWorkers; k++) workersSel.add(new Option(String(k), k));
+    workersSel.add(new Option('the main thread', 0));
+    for (let k = 1; k <= maxWorkers; k++) workersSel.add(new Option(`${k} worker${k > 1 ? 's' : ''}`, k));
+    // WebGPU rollouts where the browser offers an adapter; the default only on a real GPU (a
+    // software adapter plans slower than the workers).
+    const adapter = await gpuAdapter();
+    const gpuKind = adapter ? (isSoftware(adapter) ? 'software' : 'hardware') : null;
+    if (adapter) workersSel.add(new Option(`WebGPU${gpuKind === 'software' ? ' (software adapter)' : ''}`, 'gpu'));
+    const planner = (v) => (v === 'gpu' ? 'gpu' : Number(v));
     let pool = null;
     let poolGeneration = 0;
     let leaderMemoryBytes = null; // the leader worker's wasm memory, for the soak test
+    let workersNote = '';
     const setWorkers = async (k) => {
       const generation = ++poolGeneration;
       pool?.terminate();
       pool = null;
-      if (k > 0) {
-        const p = new MpcWorkers(k, modelBytes, clipBytes, (m) => {
+      if (k === 'gpu' || k > 0) {
+        const gpu = k === 'gpu';
+        // A GPU that fails while planning (a lost device) hands planning to the workers.
+        const onError = (message) => {
+          if (pool !== p) return; // a planner already replaced
+          if (gpu) trySetWorkers(maxWorkers, ` (WebGPU failed: ${message})`);
+          else window.mvaeReportError(message);
+        };
+        const p = new MpcWorkers(gpu ? 1 : k, modelBytes, clipBytes, (m) => {
           mpc.sync(m.state, m.reached, m.resets, m.shares);
           leaderMemoryBytes = m.memory;
           if (state.cells.mpc) state.cells.mpc.dirty = true;
-        });
+        }, { gpu, onError });
         try {
           await p.ready;
         } catch (err) {
@@ -456,23 +474,24 @@ async function start(wasm) {
         pool = p;
       }
     };
-    // Workers that cannot start (no module workers, a blocked script) leave planning on this
-    // thread, with the reason in the cell's readout.
-    let workersNote = '';
-    const trySetWorkers = async (k) => {
+    // A planner that cannot start (no module workers, a blocked script, no WebGPU device) leaves
+    // planning to the workers (after WebGPU) or to this thread, with the reason in the readout.
+    async function trySetWorkers(k, note = '') {
+      workersSel.value = String(k);
       try {
         await setWorkers(k);
-        workersNote = '';
+        workersNote = note;
       } catch (err) {
         pool?.terminate();
         pool = null;
+        const why = `${k === 'gpu' ? 'WebGPU' : 'workers'} failed to start: ${err.message ?? err}`;
+        if (k === 'gpu') return trySetWorkers(maxWorkers, ` (${why})`);
         workersSel.value = '0';
-        workersNote = ` (workers failed to start: ${err.message ?? err})`;
+        workersNote = ` (${why})`;
       }
-    };
-    workersSel.value = String(maxWorkers);
-    workersSel.addEventListener('change', () => trySetWorkers(Number(workersSel.value)));
-    await trySetWorkers(maxWorkers);
+    }
+    workersSel.addEventListener('change', () => trySetWorkers(planner(workersSel.value)));
+    await trySetWorkers(gpuKind === 'hardware' ? 'gpu' : maxWorkers);
     slider('mpc-n', (n) => {
       mpc.set_samples(n);
       pool?.sync(mpc);
@@ -508,6 +527,8 @@ async function start(wasm) {
       horizon: mpc.horizon(),
       int16: mpc.int16(),
       workers: pool?.size ?? 0,
+      planner: pool?.gpu ? 'webgpu' : pool ? 'workers' : 'main thread',
+      gpuAdapter: gpuKind,
       workerKernel: pool?.kernel ?? null,
       workerKernelFallback: pool?.kernelFallback ?? null,
     }));
@@ -519,7 +540,7 @@ async function start(wasm) {
     mpcCell.afterDraw = readout($('mpc-readout'), () =>
       `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
       (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') +
-      ` · planned on ${pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}${workersNote}`);
+      ` · planned on ${pool?.gpu ? pool.kernel : pool ? `${pool.size} worker(s), ${pool.kernel}` : 'the main thread'}${workersNote}`);
 
     // 3.–8. Learned control: the policies run on this thread (a step is two small networks and
     // one decoder call at batch 1).

@@ -4,7 +4,9 @@
 //   the followers for theirs over direct MessagePorts (shares sized by each one's measured
 //   speed), merge, apply — posting each step to the page. The page's thread draws at display
 //   rate and is not on this loop's critical path.
-// It runs the build the page runs (simd.js: relaxed SIMD where the browser has it).
+// It runs the build the page runs (simd.js: relaxed SIMD where the browser has it); a leader
+// started with `gpu` decodes every rollout on WebGPU (gpu.js) and has no followers.
+import { GpuDecoder } from './gpu.js';
 import { loadModule } from './simd.js';
 
 // Weight of the newest measurement in each planner's running speed (rollouts per ms): a few
@@ -27,6 +29,7 @@ function split(n, speeds) {
 
 let wasm = null;
 let model = null;
+let gpu = null; // the leader's decoder on WebGPU (gpu.js), where the page asked for it
 const fail = (err) => self.postMessage({ type: 'error', message: String(err?.message ?? err) });
 // The module's panic hook reports through `window.mvaeReportError`, which a worker lacks: here
 // it goes to the page as an error message.
@@ -65,6 +68,14 @@ function lead(cell, ports, maxOwed) {
     pending.set(id, { resolve, reject });
     port.postMessage({ id, request, n, h, int16, seed: seed++ });
   });
+  // This worker's share: on the GPU (all the samples, f32) or in wasm.
+  async function ownShare(request, n, h, int16) {
+    const t0 = performance.now();
+    if (!gpu) return { out: wasm.mpc_rollouts(model, request, n, h, int16, seed++), ms: performance.now() - t0 };
+    const inputs = wasm.mpc_decoder_inputs(model, request, n, h, seed++);
+    const velocities = await gpu.rollouts(inputs, n, h);
+    return { out: wasm.mpc_score_rollouts(model, request, inputs, velocities, n, h), ms: performance.now() - t0 };
+  }
   async function controlStep() {
     busy = true;
     owed -= 1;
@@ -73,9 +84,7 @@ function lead(cell, ports, maxOwed) {
       const [h, int16] = [cell.horizon(), cell.int16()];
       const counts = split(cell.samples(), speeds);
       const theirs = ports.map((p, i) => share(p, request, counts[i + 1], h, int16));
-      const t0 = performance.now();
-      const mine = { out: wasm.mpc_rollouts(model, request, counts[0], h, int16, seed++), ms: performance.now() - t0 };
-      const done = [mine, ...(await Promise.all(theirs))];
+      const done = [await ownShare(request, counts[0], h, int16), ...(await Promise.all(theirs))];
       done.forEach((d, i) => (speeds[i] = (1 - SPEED_SMOOTHING) * speeds[i] + (SPEED_SMOOTHING * counts[i]) / Math.max(d.ms, 0.1)));
       const shares = done.map((d) => d.out);
       if (stale) {
@@ -120,9 +129,10 @@ self.onmessage = async (e) => {
       });
       wasm = loaded.wasm;
       model = new wasm.Model(m.modelBytes);
+      if (m.gpu) gpu = await GpuDecoder.create(model.decoder_layers());
       if (m.role === 'leader') handle = lead(new wasm.MpcTargetCell(model, new wasm.Clips(m.clipBytes), LEADER_SEED), m.ports, m.maxOwed);
       else follow(m.port);
-      self.postMessage({ type: 'ready', kernel: loaded.kernel, fallback: loaded.fallback });
+      self.postMessage({ type: 'ready', kernel: gpu ? `WebGPU${gpu.software ? ' (software adapter)' : ''}, f32` : loaded.kernel, fallback: loaded.fallback });
     } else {
       handle?.(m);
     }

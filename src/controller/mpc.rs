@@ -64,41 +64,57 @@ pub fn unpack_state(v: &[f32], frame_size: usize) -> Result<(&[f32], Root, Vec2)
     Ok((pose, Root::new(Vec2::new(s[0], s[1]), s[2]), Vec2::new(s[3], s[4])))
 }
 
+/// The latents of `n` rollouts of `horizon` steps, `z ~ N(0, I)`, step major: `horizon × n × Z`.
+pub fn rollout_latents(rng: &mut SmallRng, n: usize, horizon: usize, zdim: usize) -> Vec<f32> {
+    random_latents(rng, horizon * n * zdim)
+}
+
 /// `n` rollouts of `horizon` steps with `z ~ N(0, I)` from one character state, decoded in
 /// `precision`. Only roots matter here, so the decoder is asked for whole poses only where a
 /// later step is conditioned on them; the first step's shared pose enters the decoder once.
 pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, n: usize, horizon: usize, precision: Precision, rng: &mut SmallRng) -> Rollouts {
     let (zdim, f) = (model.latent_size(), model.frame_size());
     let rv = PoseLayout::ROOT_VELOCITY.len();
+    let latents = rollout_latents(rng, n, horizon, zdim);
     let mut cond = pose.to_vec();
     model.info.norm.normalise(&mut cond);
+    let mut velocities = Vec::with_capacity(horizon * n * rv);
+    for (h, z) in latents.chunks_exact(n * zdim).enumerate() {
+        let c = if h == 0 { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
+        if h + 1 < horizon {
+            let (next, _) = model.decode_slices_in(precision, c, z, n);
+            let v = next.chunks_exact(f).flat_map(|p| &p[PoseLayout::ROOT_VELOCITY]);
+            let start = velocities.len();
+            velocities.extend(v);
+            model.info.norm.denormalise_leading(&mut velocities[start..], rv);
+            cond = next;
+        } else {
+            velocities.extend(model.decode_root_velocities(precision, c, z, n));
+        }
+    }
+    score(task, root, &latents, &velocities, n, horizon)
+}
+
+/// Rollouts from `root` scored on `task`, given their `latents` (as [`rollout_latents`] lays
+/// them out) and the root velocities each step decoded, `horizon × n × 3` in feature units:
+/// the part of planning that does not need the decoder, shared by every decoder that plans
+/// (here, and the page's WebGPU rollouts).
+pub fn score(task: &Target, root: Root, latents: &[f32], velocities: &[f32], n: usize, horizon: usize) -> Rollouts {
+    let rv = PoseLayout::ROOT_VELOCITY.len();
+    assert_eq!(velocities.len(), horizon * n * rv, "root velocities of {horizon} steps of {n} rollouts");
+    let zdim = latents.len() / (horizon * n).max(1);
     let mut roots = vec![root; n];
     let mut scores = vec![0.0; n];
     let mut paths = vec![root.position; n * (horizon + 1)];
-    let mut first_z = Vec::new();
-    for h in 0..horizon {
-        let z = random_latents(rng, n * zdim);
-        let c = if h == 0 { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
-        let velocities = if h + 1 < horizon {
-            let (next, _) = model.decode_slices_in(precision, c, &z, n);
-            let mut v: Vec<f32> = next.chunks_exact(f).flat_map(|p| &p[PoseLayout::ROOT_VELOCITY]).copied().collect();
-            model.info.norm.denormalise_leading(&mut v, rv);
-            cond = next;
-            v
-        } else {
-            model.decode_root_velocities(precision, c, &z, n)
-        };
-        for (i, (r, v)) in roots.iter_mut().zip(velocities.chunks_exact(rv)).enumerate() {
+    for (h, step) in velocities.chunks_exact(n * rv).enumerate() {
+        for (i, (r, v)) in roots.iter_mut().zip(step.chunks_exact(rv)).enumerate() {
             let before = *r;
             r.integrate(v);
             scores[i] += task.mpc_score(&before, r);
             paths[i * (horizon + 1) + h + 1] = r.position;
         }
-        if h == 0 {
-            first_z = z;
-        }
     }
-    Rollouts { scores, first_z, paths, horizon }
+    Rollouts { scores, first_z: latents[..n * zdim].to_vec(), paths, horizon }
 }
 
 /// Index of the best rollout and its first latent, over one or more shares.

@@ -8,7 +8,7 @@ mod meter;
 mod view;
 
 pub use cells::mocap_player::ClipPlayer;
-pub use cells::mpc_target::{mpc_rollouts, MpcTargetCell};
+pub use cells::mpc_target::{mpc_decoder_inputs, mpc_rollouts, mpc_score_rollouts, MpcTargetCell};
 pub use cells::random_walk::RandomWalkCell;
 pub use cells::joystick::JoystickCell;
 pub use cells::maze::MazeCell;
@@ -72,6 +72,31 @@ impl Model {
             t if t.is_empty() => shape,
             t => format!("{shape}; {t}"),
         }
+    }
+
+    /// The decoder for WebGPU (web/gpu.js): its sizes `{latent, frame, hidden, experts,
+    /// gateHidden}` and its layers in order (the gate's three, then the experts' three), each
+    /// `{weight, bias, inputs}`, `weight` row major `[inputs, outputs]` (an expert layer's
+    /// outputs are its experts' side by side).
+    pub fn decoder_layers(&self) -> Result<js_sys::Object, JsError> {
+        use js_sys::{Float32Array, Object, Reflect};
+        let set = |o: &Object, k: &str, v: JsValue| Reflect::set(o, &k.into(), &v).map(|_| ()).map_err(|_| JsError::new("decoder_layers: cannot build the object"));
+        let (gate, experts) = self.0.decoder.raw_layers().map_err(js_err)?;
+        let layers = js_sys::Array::new();
+        for l in gate.iter().chain(&experts) {
+            let o = Object::new();
+            set(&o, "weight", Float32Array::from(&l.weight[..]).into())?;
+            set(&o, "bias", Float32Array::from(&l.bias[..]).into())?;
+            set(&o, "inputs", l.in_dim.into())?;
+            layers.push(&o);
+        }
+        let c = &self.0.info.config;
+        let out = Object::new();
+        for (k, v) in [("latent", c.latent_size), ("frame", c.frame_size), ("hidden", c.hidden_size), ("experts", c.num_experts), ("gateHidden", c.gate_hidden_size)] {
+            set(&out, k, v.into())?;
+        }
+        set(&out, "layers", layers.into())?;
+        Ok(out)
     }
 }
 

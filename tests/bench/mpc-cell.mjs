@@ -24,7 +24,7 @@ export const setInput = (page, id, v) => page.evaluate(([id, v]) => {
  * page's main thread, compositing (the renderer's compositor and the GPU process's display
  * compositor, which composites in software here) and all others.
  */
-function chromiumCpu() {
+export function chromiumCpu() {
   const out = { workers: 0, main: 0, compositing: 0, other: 0 };
   for (const pid of readdirSync('/proc').filter((d) => /^\d+$/.test(d))) {
     try {

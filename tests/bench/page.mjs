@@ -5,7 +5,7 @@
 // workers), capped by the 30 Hz simulation.
 // Usage: node tests/bench/page.mjs URL [max_workers]
 import { launchChromium } from '../browser/chromium.mjs';
-import { describe, measureMpc, openMpcCell, setInput } from './mpc-cell.mjs';
+import { chromiumCpu, describe, measureMpc, openMpcCell, setInput } from './mpc-cell.mjs';
 
 const [url, maxWorkers = '4'] = process.argv.slice(2);
 const browser = await launchChromium();
@@ -29,15 +29,16 @@ try {
   await all.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
   await all.waitForTimeout(5000);
   const sample = () => all.evaluate(() => ({ cells: window.mvae.status().cells, value: window.mvae.valueStatus?.() }));
-  const [a, t0] = [await sample(), Date.now()];
+  const [a, t0, c0] = [await sample(), Date.now(), chromiumCpu()];
   await all.waitForTimeout(8000);
-  const [b, t1] = [await sample(), Date.now()];
+  const [b, t1, c1] = [await sample(), Date.now(), chromiumCpu()];
   const rate = (x, y) => ((y - x) / ((t1 - t0) / 1000)).toFixed(1);
   const per = Object.keys(b.cells).map((k) => `${k} ${rate(a.cells[k].steps, b.cells[k].steps)}`);
   per.push(`mpc control ${rate(a.cells.mpc.controlSteps, b.cells.mpc.controlSteps)}`);
   if (b.value) per.push(`value ${rate(a.value.refreshes, b.value.refreshes)}`);
   const ms = b.value?.refreshMs ?? 0;
-  console.log(`chromium, all cells visible at 1×, steps/s (value: refreshes/s, ${ms.toFixed(1)} ms of critic each): ${per.join(', ')}`);
+  const cores = Object.keys(c1).map((k) => `${k} ${((c1[k] - c0[k]) / ((t1 - t0) / 1000)).toFixed(2)}`);
+  console.log(`chromium, all cells visible at 1×, steps/s (value: refreshes/s, ${ms.toFixed(1)} ms of critic each): ${per.join(', ')} (cores: ${cores.join(', ')})`);
   // The page thread's time per second of wall clock on each cell, simulating and drawing
   // (drawing records the canvas commands; their rasterisation is the browser's, not counted here).
   const cost = Object.keys(b.cells).map((k) => `${k} ${rate(a.cells[k].stepMs, b.cells[k].stepMs)} + ${rate(a.cells[k].drawMs, b.cells[k].drawMs)}`);

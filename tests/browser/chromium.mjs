@@ -4,6 +4,7 @@ import { chromium } from 'playwright-core';
 
 export const launchChromium = () => chromium.launch({
   executablePath: '/usr/bin/chromium',
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking',
+  // WebGPU with Chromium's software adapter (SwiftShader), so that the MPC's WebGPU planner is tested.
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--enable-unsafe-webgpu', '--no-first-run', '--disable-background-networking',
     '--disable-component-update', '--disable-sync', '--disable-quic'],
 });

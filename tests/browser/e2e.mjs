@@ -132,6 +132,69 @@ try {
     assert.equal(s.workerKernel, 'relaxed-simd');
   });
 
+  await check('WebGPU rollouts (software adapter) score as the wasm f32 rollouts of the same latents do', async () => {
+    const r = await page.evaluate(async () => {
+      const { GpuDecoder } = await import('./gpu.js');
+      const wasm = window.wasmBindings;
+      const bytes = async (f) => new Uint8Array(await (await fetch(`assets/${f}.safetensors`)).arrayBuffer());
+      const model = new wasm.Model(await bytes('mvae'));
+      const gpu = await GpuDecoder.create(model.decoder_layers());
+      // A fresh cell's state: its first target 7 m away, so the rollouts' progress differs.
+      const request = new wasm.MpcTargetCell(model, new wasm.Clips(await bytes('clips')), 1).plan_request();
+      // 40 rollouts of 4 steps (SwiftShader decodes about 25 a second); a seed decides the latents.
+      const [n, h, seed] = [40, 4, 11];
+      const inputs = wasm.mpc_decoder_inputs(model, request, n, h, seed);
+      const shared = await gpu.rollouts(inputs, n, h);
+      const onGpu = wasm.mpc_score_rollouts(model, request, inputs, shared, n, h);
+      const inWasm = wasm.mpc_rollouts(model, request, n, h, false, seed);
+      return { software: gpu.software, onGpu: Array.from(onGpu), inWasm: Array.from(inWasm) };
+    });
+    assert.ok(r.software, 'the test browser offers a software adapter only');
+    assert.equal(r.onGpu.length, r.inWasm.length);
+    const n = r.inWasm[0];
+    const scores = (v) => v.slice(2, 2 + n);
+    const [g, c] = [scores(r.onGpu), scores(r.inWasm)];
+    const worst = Math.max(...g.map((s, i) => Math.abs(s - c[i])));
+    assert.ok(worst < 1e-4, `scores differ by up to ${worst}`);
+    const spread = Math.max(...c) - Math.min(...c);
+    assert.ok(spread > 100 * 1e-4, `the rollouts' scores spread by only ${spread}: too little to compare`);
+    // The first latents (what the planner applies) are the same numbers.
+    assert.deepEqual(r.onGpu.slice(2 + n, 2 + n + 32 * n), r.inWasm.slice(2 + n, 2 + n + 32 * n));
+  });
+
+  await check('choosing WebGPU, the MPC cell plans on the GPU and its character moves', async () => {
+    const p = await browser.newPage({ viewport: { width: 1100, height: 900 } });
+    const errors = [];
+    p.on('pageerror', (e) => errors.push(e.message));
+    await p.goto(url);
+    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
+    const options = await p.evaluate(() => [...document.getElementById('mpc-workers').options].map((o) => [o.value, o.textContent]));
+    assert.deepEqual(options.at(-1), ['gpu', 'WebGPU (software adapter)']);
+    assert.notEqual(await p.evaluate(() => document.getElementById('mpc-workers').value), 'gpu', 'a software adapter is not the default');
+    // Few samples: SwiftShader is far slower than the wasm planner.
+    await p.evaluate(() => {
+      const set = (id, v, type) => {
+        const el = document.getElementById(id);
+        el.value = String(v);
+        el.dispatchEvent(new Event(type));
+      };
+      set('mpc-n', 20, 'input');
+      set('mpc-workers', 'gpu', 'change');
+    });
+    await p.waitForFunction(() => window.mvae.status().cells.mpc.planner === 'webgpu', null, { timeout: 20000 });
+    const [s0, r0] = await p.evaluate(() => [window.mvae.status().cells.mpc, Array.from(window.mvae.mpc.root())]);
+    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps >= k + 15, s0.controlSteps, { timeout: 60000 });
+    const [s, r] = await p.evaluate(() => [window.mvae.status().cells.mpc, Array.from(window.mvae.mpc.root())]);
+    assert.equal(s.samples, 20);
+    assert.match(s.workerKernel, /^WebGPU \(software adapter\), f32$/);
+    assert.equal(s.resets, 0, 'the pose diverged');
+    assert.ok(Math.hypot(r[0] - r0[0], r[1] - r0[1]) > 0.3, `the character moved ${Math.hypot(r[0] - r0[0], r[1] - r0[1])} m in 15 steps`);
+    await p.waitForFunction(() => /planned on WebGPU \(software adapter\), f32/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 5000 });
+    assert.deepEqual(errors, []);
+    await p.close();
+  });
+
   // Helpers for the policy cells.
   const wrap = (a) => Math.atan2(Math.sin(a), Math.cos(a));
   const deg = (a) => (a * 180) / Math.PI;

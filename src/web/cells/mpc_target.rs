@@ -10,12 +10,13 @@ use crate::web::meter::StepRate;
 use crate::web::view::{cell_view_methods, View};
 use crate::web::{draw, js_err, model_and_clips, now_ms, start_pose, Clips, Model};
 use crate::character::Root;
-use crate::controller::mpc::{best, pack_state, rollouts, unpack_state, Rollouts};
+use crate::controller::mpc::{best, pack_state, rollout_latents, rollouts, score, unpack_state, Rollouts};
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::divergence::{character_diverged, restart_root};
 use crate::task::Target;
 use crate::model::{MotionModel, Precision};
+use crate::pose::PoseLayout;
 use glam::Vec2;
 use js_sys::{Array, Float32Array};
 use rand::rngs::SmallRng;
@@ -70,17 +71,60 @@ fn precision(int16: bool) -> Precision {
     }
 }
 
+/// `n` rollouts of `horizon` steps is a plan the page offers.
+fn check_plan(n: usize, horizon: usize) -> Result<(), JsError> {
+    if !(1..=MAX_SAMPLES).contains(&n) || !(1..=MAX_HORIZON).contains(&horizon) {
+        return Err(JsError::new(&format!("{n} rollouts of {horizon} steps: expected 1–{MAX_SAMPLES} of 1–{MAX_HORIZON}")));
+    }
+    Ok(())
+}
+
 /// Worker entry point: `n` rollouts of `horizon` steps (in 16-bit integers where `int16`) for
 /// the state packed by `plan_request`.
 #[wasm_bindgen]
 pub fn mpc_rollouts(model: &Model, request: &[f32], n: usize, horizon: usize, int16: bool, seed: u32) -> Result<Vec<f32>, JsError> {
-    if !(1..=MAX_SAMPLES).contains(&n) || !(1..=MAX_HORIZON).contains(&horizon) {
-        return Err(JsError::new(&format!("{n} rollouts of {horizon} steps: expected 1–{MAX_SAMPLES} of 1–{MAX_HORIZON}")));
-    }
+    check_plan(n, horizon)?;
     let (pose, root, target) = unpack_state(request, model.0.frame_size()).map_err(js_err)?;
     let task = Target { target, ..Target::default() };
     let mut rng = SmallRng::seed_from_u64(seed as u64);
     Ok(rollouts(&model.0, pose, root, &task, n, horizon, precision(int16), &mut rng).pack())
+}
+
+/// The decoder's inputs for `n` rollouts of `horizon` steps decoded elsewhere (WebGPU,
+/// web/gpu.js) from the state packed by `plan_request`: the pose, normalised (F numbers), then
+/// the latents, `horizon × n × Z`. With the same seed, the latents [`mpc_rollouts`] draws.
+#[wasm_bindgen]
+pub fn mpc_decoder_inputs(model: &Model, request: &[f32], n: usize, horizon: usize, seed: u32) -> Result<Vec<f32>, JsError> {
+    check_plan(n, horizon)?;
+    let (pose, _, _) = unpack_state(request, model.0.frame_size()).map_err(js_err)?;
+    let mut inputs = pose.to_vec();
+    model.0.info.norm.normalise(&mut inputs);
+    inputs.extend(rollout_latents(&mut SmallRng::seed_from_u64(seed as u64), n, horizon, model.0.latent_size()));
+    Ok(inputs)
+}
+
+/// A share of rollouts decoded elsewhere, scored: `inputs` as [`mpc_decoder_inputs`] gave them,
+/// `velocities` the normalised root velocities (the first 3 features) of every step's decoded
+/// poses, `horizon × n × 3`. Packed as [`mpc_rollouts`] packs its share.
+#[wasm_bindgen]
+pub fn mpc_score_rollouts(model: &Model, request: &[f32], inputs: &[f32], velocities: &[f32], n: usize, horizon: usize) -> Result<Vec<f32>, JsError> {
+    check_plan(n, horizon)?;
+    let (m, rv) = (&model.0, PoseLayout::ROOT_VELOCITY.len());
+    let (_, root, target) = unpack_state(request, m.frame_size()).map_err(js_err)?;
+    let (f, latents) = (m.frame_size(), horizon * n * m.latent_size());
+    if inputs.len() != f + latents || velocities.len() != horizon * n * rv {
+        return Err(JsError::new(&format!(
+            "{} decoder inputs and {} root velocities for {n} rollouts of {horizon} steps: expected {} and {}",
+            inputs.len(),
+            velocities.len(),
+            f + latents,
+            horizon * n * rv
+        )));
+    }
+    let mut v = velocities.to_vec();
+    m.info.norm.denormalise_leading(&mut v, rv);
+    let task = Target { target, ..Target::default() };
+    Ok(score(&task, root, &inputs[f..], &v, n, horizon).pack())
 }
 
 fn unpack_shares(shares: &Array, zdim: usize) -> Result<Vec<Rollouts>, JsError> {

@@ -1,0 +1,244 @@
+// The MPC's rollouts with the decoder on WebGPU (issue 15): the same f32 decoder as the wasm
+// kernel (src/model/fast_decoder.rs), in two compute shaders, for browsers with a GPU. Only the
+// decoding runs here: the latents come from wasm (`mpc_decoder_inputs`) and wasm integrates and
+// scores the roots (`mpc_score_rollouts`), so everything but the arithmetic is the wasm planner's.
+
+// The dense kernel: each thread computes 8 rows of one output column (two vec4 accumulators), so
+// that every weight it reads serves 8 rows; the workgroup's COLS threads share each TILE of
+// inputs of those rows through workgroup memory, one input (8 rows of it) loaded per thread.
+const ROWS = 8;
+const COLS = 64;
+const TILE = COLS;
+
+const DENSE = /* wgsl */ `
+struct Params { rows: u32, in_a: u32, in_b: u32, cols: u32, a_offset: u32, b_shared: u32, elu: u32, pad: u32 }
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> a: array<f32>;
+@group(0) @binding(2) var<storage, read> b: array<f32>;
+@group(0) @binding(3) var<storage, read> w: array<f32>;
+@group(0) @binding(4) var<storage, read> bias: array<f32>;
+@group(0) @binding(5) var<storage, read_write> y: array<f32>;
+const COLS = ${COLS}u;
+const TILE = ${TILE}u;
+// Input k of the tile for rows 0–3 at 2k, rows 4–7 at 2k + 1.
+var<workgroup> x: array<vec4f, ${2 * TILE}>;
+
+// Row r's input i: the row is [a (in_a numbers from a_offset), b (in_b)]; b may be one row
+// shared by every row (the first step's pose).
+fn input(r: u32, i: u32) -> f32 {
+  if (r >= p.rows) { return 0.0; }
+  if (i < p.in_a) { return a[p.a_offset + r * p.in_a + i]; }
+  let j = i - p.in_a;
+  if (j >= p.in_b) { return 0.0; }
+  return b[select(r, 0u, p.b_shared == 1u) * p.in_b + j];
+}
+
+fn out(r: u32, c: u32, s: f32) {
+  if (r >= p.rows) { return; }
+  var v = s + bias[c];
+  if (p.elu == 1u && v < 0.0) { v = exp(v) - 1.0; }
+  y[r * p.cols + c] = v;
+}
+
+// y = x · w + bias (w row major [in_a + in_b, cols]), then ELU where asked.
+@compute @workgroup_size(${COLS})
+fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) t: u32) {
+  let c = wg.x * COLS + t;
+  let r0 = wg.y * ${ROWS}u;
+  let n = p.in_a + p.in_b;
+  var lo = vec4f(0.0);
+  var hi = vec4f(0.0);
+  for (var i0 = 0u; i0 < n; i0 += TILE) {
+    let i = i0 + t;
+    x[2u * t] = vec4f(input(r0, i), input(r0 + 1u, i), input(r0 + 2u, i), input(r0 + 3u, i));
+    x[2u * t + 1u] = vec4f(input(r0 + 4u, i), input(r0 + 5u, i), input(r0 + 6u, i), input(r0 + 7u, i));
+    workgroupBarrier();
+    if (c < p.cols) {
+      let m = min(TILE, n - i0);
+      for (var k = 0u; k < m; k++) {
+        let wk = w[(i0 + k) * p.cols + c];
+        lo += x[2u * k] * wk;
+        hi += x[2u * k + 1u] * wk;
+      }
+    }
+    workgroupBarrier();
+  }
+  if (c >= p.cols) { return; }
+  for (var r = 0u; r < 4u; r++) {
+    out(r0 + r, c, lo[r]);
+    out(r0 + 4u + r, c, hi[r]);
+  }
+}`;
+
+const BLEND = /* wgsl */ `
+struct Params { rows: u32, experts: u32, outputs: u32, elu: u32, vel_offset: u32, vel: u32, pad0: u32, pad1: u32 }
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> logits: array<f32>;
+@group(0) @binding(2) var<storage, read> ys: array<f32>;
+@group(0) @binding(3) var<storage, read_write> out: array<f32>;
+@group(0) @binding(4) var<storage, read_write> vel: array<f32>;
+
+// out[r, o] = Σ_e softmax(logits[r])_e · ys[r, e-th expert's column o], then ELU where asked;
+// the last layer also keeps the root velocities (columns 0–2) of every step.
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+  let o = id.x;
+  let r = id.y;
+  if (o >= p.outputs || r >= p.rows) { return; }
+  let e = p.experts;
+  var m = -3.0e38;
+  for (var k = 0u; k < e; k++) { m = max(m, logits[r * e + k]); }
+  var s = 0.0;
+  var v = 0.0;
+  for (var k = 0u; k < e; k++) {
+    let g = exp(logits[r * e + k] - m);
+    s += g;
+    v += g * ys[(r * e + k) * p.outputs + o];
+  }
+  v = v / s;
+  if (p.elu == 1u && v < 0.0) { v = exp(v) - 1.0; }
+  out[r * p.outputs + o] = v;
+  if (p.vel == 1u && o < 3u) { vel[p.vel_offset + r * 3u + o] = v; }
+}`;
+
+/** The browser's WebGPU adapter, or null (no WebGPU, or none offered). */
+export async function gpuAdapter() {
+  if (!globalThis.navigator?.gpu) return null;
+  try {
+    return await navigator.gpu.requestAdapter();
+  } catch {
+    return null;
+  }
+}
+
+/** A software adapter (SwiftShader, WARP): slower than the wasm planner, never the default. */
+export const isSoftware = (adapter) => Boolean(adapter.info?.isFallbackAdapter ?? adapter.isFallbackAdapter);
+
+/** The decoder (`Model.decoder_layers()`) on a WebGPU device, decoding MPC rollouts. */
+export class GpuDecoder {
+  static async create(decoder) {
+    const adapter = await gpuAdapter();
+    if (!adapter) throw new Error('WebGPU: no adapter');
+    const device = await adapter.requestDevice();
+    return new GpuDecoder(device, decoder, isSoftware(adapter));
+  }
+
+  constructor(device, decoder, software) {
+    this.device = device;
+    this.software = software;
+    this.error = null;
+    device.addEventListener('uncapturederror', (e) => (this.error ??= e.error.message));
+    device.lost.then((info) => (this.error ??= `WebGPU device lost: ${info.message}`));
+    this.sizes = decoder;
+    const upload = (array) => {
+      const buf = device.createBuffer({ size: array.byteLength, usage: GPUBufferUsage.STORAGE, mappedAtCreation: true });
+      new Float32Array(buf.getMappedRange()).set(array);
+      buf.unmap();
+      return buf;
+    };
+    this.layers = decoder.layers.map((l) => ({ weight: upload(l.weight), bias: upload(l.bias), inputs: l.inputs, outputs: l.bias.length }));
+    const pipeline = (code) => device.createComputePipeline({ layout: 'auto', compute: { module: device.createShaderModule({ code }), entryPoint: 'main' } });
+    this.dense = pipeline(DENSE);
+    this.blend = pipeline(BLEND);
+    this.plans = new Map();
+  }
+
+  /** Buffers and bind groups for n rollouts of h steps, made once per (n, h). */
+  plan(n, h) {
+    const key = `${n}x${h}`;
+    if (this.plans.has(key)) return this.plans.get(key);
+    const { device } = this;
+    const { latent, frame, hidden, experts, gateHidden } = this.sizes;
+    const f32s = (count, usage = 0) => device.createBuffer({ size: 4 * Math.max(1, count), usage: GPUBufferUsage.STORAGE | usage });
+    const widest = Math.max(...this.layers.map((l) => l.outputs));
+    const b = {
+      inputs: f32s(frame + h * n * latent, GPUBufferUsage.COPY_DST), // the shared pose, then the latents
+      cond: f32s(n * frame),
+      g0: f32s(n * gateHidden),
+      g1: f32s(n * gateHidden),
+      logits: f32s(n * experts),
+      ys: f32s(n * widest),
+      h0: f32s(n * hidden),
+      h1: f32s(n * hidden),
+      vel: f32s(h * n * 3, GPUBufferUsage.COPY_SRC),
+    };
+    const read = device.createBuffer({ size: 4 * h * n * 3, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST });
+    const uniform = (values) => {
+      const buf = device.createBuffer({ size: 32, usage: GPUBufferUsage.UNIFORM, mappedAtCreation: true });
+      new Uint32Array(buf.getMappedRange()).set(values);
+      buf.unmap();
+      return buf;
+    };
+    const whole = (buffer, offset = 0) => ({ buffer, offset });
+    // The first step's pose is row 0 of `inputs`; its latents start at `frame`.
+    const dense = (layer, aOffset, bBuf, bShared, inB, y, elu) => {
+      const l = this.layers[layer];
+      const inA = l.inputs - inB;
+      return {
+        pipeline: this.dense,
+        groups: [Math.ceil(l.outputs / COLS), Math.ceil(n / ROWS)],
+        bind: device.createBindGroup({
+          layout: this.dense.getBindGroupLayout(0),
+          entries: [uniform([n, inA, inB, l.outputs, aOffset, bShared ? 1 : 0, elu ? 1 : 0, 0]), b.inputs, bBuf, l.weight, l.bias, y]
+            .map((buf, i) => ({ binding: i, resource: whole(buf) })),
+        }),
+      };
+    };
+    const blend = (outputs, out, elu, step) => ({
+      pipeline: this.blend,
+      groups: [Math.ceil(outputs / 64), n],
+      bind: device.createBindGroup({
+        layout: this.blend.getBindGroupLayout(0),
+        entries: [uniform([n, experts, outputs, elu ? 1 : 0, step * n * 3, step >= 0 ? 1 : 0, 0, 0]), b.logits, b.ys, out, b.vel]
+          .map((buf, i) => ({ binding: i, resource: whole(buf) })),
+      }),
+    });
+    const passes = [];
+    for (let s = 0; s < h; s++) {
+      const z = frame + s * n * latent;
+      // The condition: the shared pose (at offset 0 of `inputs`, read through binding b) at the
+      // first step, each rollout's decoded pose after.
+      const [cond, shared] = s === 0 ? [b.inputs, true] : [b.cond, false];
+      passes.push(
+        dense(0, z, cond, shared, frame, b.g0, true),
+        dense(1, 0, b.g0, false, gateHidden, b.g1, true),
+        dense(2, 0, b.g1, false, gateHidden, b.logits, false),
+        dense(3, z, cond, shared, frame, b.ys, false),
+        blend(hidden, b.h0, true, -1),
+        dense(4, z, b.h0, false, hidden, b.ys, false),
+        blend(hidden, b.h1, true, -1),
+        dense(5, z, b.h1, false, hidden, b.ys, false),
+        blend(frame, b.cond, false, s),
+      );
+    }
+    const plan = { b, read, passes };
+    this.plans.set(key, plan);
+    return plan;
+  }
+
+  /**
+   * The normalised root velocities (`h × n × 3`) of n rollouts of h steps: `inputs` is what
+   * `mpc_decoder_inputs` returns (the normalised pose, then the latents `h × n × Z`).
+   */
+  async rollouts(inputs, n, h) {
+    if (this.error) throw new Error(this.error);
+    const { device } = this;
+    const plan = this.plan(n, h);
+    device.queue.writeBuffer(plan.b.inputs, 0, inputs);
+    const enc = device.createCommandEncoder();
+    const pass = enc.beginComputePass();
+    for (const d of plan.passes) {
+      pass.setPipeline(d.pipeline);
+      pass.setBindGroup(0, d.bind);
+      pass.dispatchWorkgroups(...d.groups);
+    }
+    pass.end();
+    enc.copyBufferToBuffer(plan.b.vel, 0, plan.read, 0, 4 * h * n * 3);
+    device.queue.submit([enc.finish()]);
+    await plan.read.mapAsync(GPUMapMode.READ);
+    const out = new Float32Array(plan.read.getMappedRange().slice(0));
+    plan.read.unmap();
+    if (this.error) throw new Error(this.error);
+    return out;
+  }
+}
