@@ -195,6 +195,35 @@ try {
     await p.close();
   });
 
+  await check('when WebGPU cannot start, the MPC falls back to the workers and says why', async () => {
+    const p = await browser.newPage({ viewport: { width: 1100, height: 900 } });
+    const errors = [];
+    p.on('pageerror', (e) => errors.push(e.message));
+    // gpu.js as served, but its decoder cannot be made (as on a GPU whose device request fails).
+    await p.route('**/gpu.js', async (route) => {
+      const body = (await (await route.fetch()).text()).replace('static async create(decoder) {', "static async create(decoder) {\n    throw new Error('no device, by the test');");
+      await route.fulfill({ contentType: 'text/javascript', body });
+    });
+    await p.goto(url);
+    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
+    const workers = await p.evaluate(() => window.mvae.status().cells.mpc.workers);
+    await p.evaluate(() => {
+      const el = document.getElementById('mpc-workers');
+      el.value = 'gpu';
+      el.dispatchEvent(new Event('change'));
+    });
+    await p.waitForFunction(() => /WebGPU failed to start: .*no device, by the test/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 20000 });
+    const s = await p.evaluate(() => window.mvae.status().cells.mpc);
+    assert.equal(s.planner, 'workers');
+    assert.equal(s.workers, workers, 'back on the default workers');
+    assert.equal(await p.evaluate(() => document.getElementById('mpc-workers').value), String(workers));
+    const steps = s.controlSteps;
+    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps > k + 10, steps, { timeout: 20000 });
+    assert.deepEqual(errors, []);
+    await p.close();
+  });
+
   // Helpers for the policy cells.
   const wrap = (a) => Math.atan2(Math.sin(a), Math.cos(a));
   const deg = (a) => (a * 180) / Math.PI;
