@@ -129,7 +129,8 @@ export class GpuDecoder {
     this.error = null;
     device.addEventListener('uncapturederror', (e) => (this.error ??= e.error.message));
     device.lost.then((info) => (this.error ??= `WebGPU device lost: ${info.message}`));
-    this.sizes = decoder;
+    const { latent, frame, hidden, experts, gateHidden } = decoder;
+    this.sizes = { latent, frame, hidden, experts, gateHidden }; // the weights' arrays are not kept
     const upload = (array) => {
       const buf = device.createBuffer({ size: array.byteLength, usage: GPUBufferUsage.STORAGE, mappedAtCreation: true });
       new Float32Array(buf.getMappedRange()).set(array);
@@ -140,13 +141,14 @@ export class GpuDecoder {
     const pipeline = (code) => device.createComputePipeline({ layout: 'auto', compute: { module: device.createShaderModule({ code }), entryPoint: 'main' } });
     this.dense = pipeline(DENSE);
     this.blend = pipeline(BLEND);
-    this.plans = new Map();
+    this.current = null; // the plan (buffers, bind groups) for the last N and H
   }
 
-  /** Buffers and bind groups for n rollouts of h steps, made once per (n, h). */
+  /** Buffers and bind groups for n rollouts of h steps, made when N or H changes. */
   plan(n, h) {
     const key = `${n}x${h}`;
-    if (this.plans.has(key)) return this.plans.get(key);
+    if (this.current?.key === key) return this.current;
+    this.current?.buffers.forEach((buf) => buf.destroy()); // N or H changed: only one plan is kept
     const { device } = this;
     const { latent, frame, hidden, experts, gateHidden } = this.sizes;
     const f32s = (count, usage = 0) => device.createBuffer({ size: 4 * Math.max(1, count), usage: GPUBufferUsage.STORAGE | usage });
@@ -163,13 +165,14 @@ export class GpuDecoder {
       vel: f32s(h * n * 3, GPUBufferUsage.COPY_SRC),
     };
     const read = device.createBuffer({ size: 4 * h * n * 3, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST });
+    const uniforms = [];
     const uniform = (values) => {
       const buf = device.createBuffer({ size: 32, usage: GPUBufferUsage.UNIFORM, mappedAtCreation: true });
       new Uint32Array(buf.getMappedRange()).set(values);
       buf.unmap();
+      uniforms.push(buf);
       return buf;
     };
-    const whole = (buffer, offset = 0) => ({ buffer, offset });
     // The first step's pose is row 0 of `inputs`; its latents start at `frame`.
     const dense = (layer, aOffset, bBuf, bShared, inB, y, elu) => {
       const l = this.layers[layer];
@@ -180,7 +183,7 @@ export class GpuDecoder {
         bind: device.createBindGroup({
           layout: this.dense.getBindGroupLayout(0),
           entries: [uniform([n, inA, inB, l.outputs, aOffset, bShared ? 1 : 0, elu ? 1 : 0, 0]), b.inputs, bBuf, l.weight, l.bias, y]
-            .map((buf, i) => ({ binding: i, resource: whole(buf) })),
+            .map((buffer, i) => ({ binding: i, resource: { buffer } })),
         }),
       };
     };
@@ -190,7 +193,7 @@ export class GpuDecoder {
       bind: device.createBindGroup({
         layout: this.blend.getBindGroupLayout(0),
         entries: [uniform([n, experts, outputs, elu ? 1 : 0, step * n * 3, step >= 0 ? 1 : 0, 0, 0]), b.logits, b.ys, out, b.vel]
-          .map((buf, i) => ({ binding: i, resource: whole(buf) })),
+          .map((buffer, i) => ({ binding: i, resource: { buffer } })),
       }),
     });
     const passes = [];
@@ -211,9 +214,8 @@ export class GpuDecoder {
         blend(frame, b.cond, false, s),
       );
     }
-    const plan = { b, read, passes };
-    this.plans.set(key, plan);
-    return plan;
+    this.current = { key, b, read, passes, buffers: [...Object.values(b), read, ...uniforms] };
+    return this.current;
   }
 
   /**

@@ -191,6 +191,16 @@ try {
     assert.equal(s.resets, 0, 'the pose diverged');
     assert.ok(Math.hypot(r[0] - r0[0], r[1] - r0[1]) > 0.3, `the character moved ${Math.hypot(r[0] - r0[0], r[1] - r0[1])} m in 15 steps`);
     await p.waitForFunction(() => /planned on WebGPU \(software adapter\), f32/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 5000 });
+    // A new N makes a new plan of buffers on the GPU (the old one is freed), and planning goes on.
+    await p.evaluate(() => {
+      const el = document.getElementById('mpc-n');
+      el.value = '10';
+      el.dispatchEvent(new Event('input'));
+    });
+    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps >= k + 5, s.controlSteps, { timeout: 30000 });
+    const after = await p.evaluate(() => window.mvae.status().cells.mpc);
+    assert.equal(after.samples, 10);
+    assert.equal(after.planner, 'webgpu');
     assert.deepEqual(errors, []);
     await p.close();
   });
