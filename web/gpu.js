@@ -173,29 +173,23 @@ export class GpuDecoder {
       uniforms.push(buf);
       return buf;
     };
+    // One dispatch of `pipeline` over `groups` workgroups, its buffers bound in binding order.
+    const dispatch = (pipeline, groups, buffers) => ({
+      pipeline,
+      groups,
+      bind: device.createBindGroup({ layout: pipeline.getBindGroupLayout(0), entries: buffers.map((buffer, i) => ({ binding: i, resource: { buffer } })) }),
+    });
     // The first step's pose is row 0 of `inputs`; its latents start at `frame`.
     const dense = (layer, aOffset, bBuf, bShared, inB, y, elu) => {
       const l = this.layers[layer];
       const inA = l.inputs - inB;
-      return {
-        pipeline: this.dense,
-        groups: [Math.ceil(l.outputs / COLS), Math.ceil(n / ROWS)],
-        bind: device.createBindGroup({
-          layout: this.dense.getBindGroupLayout(0),
-          entries: [uniform([n, inA, inB, l.outputs, aOffset, bShared ? 1 : 0, elu ? 1 : 0, 0]), b.inputs, bBuf, l.weight, l.bias, y]
-            .map((buffer, i) => ({ binding: i, resource: { buffer } })),
-        }),
-      };
+      const params = uniform([n, inA, inB, l.outputs, aOffset, bShared ? 1 : 0, elu ? 1 : 0, 0]);
+      return dispatch(this.dense, [Math.ceil(l.outputs / COLS), Math.ceil(n / ROWS)], [params, b.inputs, bBuf, l.weight, l.bias, y]);
     };
-    const blend = (outputs, out, elu, step) => ({
-      pipeline: this.blend,
-      groups: [Math.ceil(outputs / 64), n],
-      bind: device.createBindGroup({
-        layout: this.blend.getBindGroupLayout(0),
-        entries: [uniform([n, experts, outputs, elu ? 1 : 0, step * n * 3, step >= 0 ? 1 : 0, 0, 0]), b.logits, b.ys, out, b.vel]
-          .map((buffer, i) => ({ binding: i, resource: { buffer } })),
-      }),
-    });
+    const blend = (outputs, out, elu, step) => {
+      const params = uniform([n, experts, outputs, elu ? 1 : 0, step * n * 3, step >= 0 ? 1 : 0, 0, 0]);
+      return dispatch(this.blend, [Math.ceil(outputs / 64), n], [params, b.logits, b.ys, out, b.vel]);
+    };
     const passes = [];
     for (let s = 0; s < h; s++) {
       const z = frame + s * n * latent;

@@ -1,7 +1,7 @@
 // Per-step page-thread cost of each cell with only that cell on screen: tells the cost of a cell's
 // own work apart from the contention of a full page. Usage: node tests/bench/cell-cost.mjs URL
 import { launchChromium } from '../browser/chromium.mjs';
-import { chromiumCpu } from './mpc-cell.mjs';
+import { chromiumCpu, coresBetween, formatCores } from './mpc-cell.mjs';
 
 const [url] = process.argv.slice(2);
 const browser = await launchChromium();
@@ -18,7 +18,7 @@ try {
     await page.waitForTimeout(5000);
     const [b, t1, c1] = [await sample(), Date.now(), chromiumCpu()];
     const s = (t1 - t0) / 1000, steps = b.steps - a.steps;
-    const cores = Object.keys(c1).map((k) => `${k} ${((c1[k] - c0[k]) / s).toFixed(2)}`).join(', ');
+    const cores = formatCores(coresBetween(c0, c1, s));
     console.log(`${name}: ${(steps / s).toFixed(1)} steps/s, ${((b.stepMs - a.stepMs) / steps).toFixed(2)} ms simulate + ${((b.drawMs - a.drawMs) / steps).toFixed(2)} ms draw per step (cores: ${cores})`);
   }
 } finally {

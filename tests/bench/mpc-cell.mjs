@@ -44,6 +44,12 @@ export function chromiumCpu() {
   return out;
 }
 
+/** Cores each kind of thread used between two `chromiumCpu()` readings `secs` apart. */
+export const coresBetween = (c0, c1, secs) => Object.fromEntries(Object.keys(c1).map((k) => [k, (c1[k] - c0[k]) / secs]));
+
+/** Cores by kind of thread as text: `workers 1.10, main 0.58, …`. */
+export const formatCores = (cores) => Object.entries(cores).map(([k, v]) => `${k} ${v.toFixed(2)}`).join(', ');
+
 /**
  * Control steps/s of the MPC cell over `seconds`, after 4 s for the workers to start and V8 to
  * optimise their wasm (baseline tier first); the steps/s its simulation asked for (one per tick,
@@ -59,10 +65,9 @@ export async function measureMpc(page, seconds) {
   await page.waitForTimeout(seconds * 1000);
   const [[s1, a1], t1, c1] = [await counts(), Date.now(), chromiumCpu()];
   const secs = (t1 - t0) / 1000;
-  const cores = Object.fromEntries(Object.keys(c1).map((k) => [k, (c1[k] - c0[k]) / secs]));
-  return { rate: (s1 - s0) / secs, asked: (a1 - a0) / secs, cores };
+  return { rate: (s1 - s0) / secs, asked: (a1 - a0) / secs, cores: coresBetween(c0, c1, secs) };
 }
 
 /** A measurement as one line. */
 export const describe = ({ rate, asked, cores }) =>
-  `${rate.toFixed(1)} control steps/s of ${asked.toFixed(1)} asked (cores: ${Object.entries(cores).map(([k, v]) => `${k} ${v.toFixed(2)}`).join(', ')})`;
+  `${rate.toFixed(1)} control steps/s of ${asked.toFixed(1)} asked (cores: ${formatCores(cores)})`;

@@ -5,7 +5,7 @@
 // workers), capped by the 30 Hz simulation.
 // Usage: node tests/bench/page.mjs URL [max_workers]
 import { launchChromium } from '../browser/chromium.mjs';
-import { chromiumCpu, describe, measureMpc, openMpcCell, setInput } from './mpc-cell.mjs';
+import { chromiumCpu, coresBetween, describe, formatCores, measureMpc, openMpcCell, setInput } from './mpc-cell.mjs';
 
 const [url, maxWorkers = '4'] = process.argv.slice(2);
 const browser = await launchChromium();
@@ -37,8 +37,8 @@ try {
   per.push(`mpc control ${rate(a.cells.mpc.controlSteps, b.cells.mpc.controlSteps)}`);
   if (b.value) per.push(`value ${rate(a.value.refreshes, b.value.refreshes)}`);
   const ms = b.value?.refreshMs ?? 0;
-  const cores = Object.keys(c1).map((k) => `${k} ${((c1[k] - c0[k]) / ((t1 - t0) / 1000)).toFixed(2)}`);
-  console.log(`chromium, all cells visible at 1×, steps/s (value: refreshes/s, ${ms.toFixed(1)} ms of critic each): ${per.join(', ')} (cores: ${cores.join(', ')})`);
+  const cores = formatCores(coresBetween(c0, c1, (t1 - t0) / 1000));
+  console.log(`chromium, all cells visible at 1×, steps/s (value: refreshes/s, ${ms.toFixed(1)} ms of critic each): ${per.join(', ')} (cores: ${cores})`);
   // The page thread's time per second of wall clock on each cell, simulating and drawing
   // (drawing records the canvas commands; their rasterisation is the browser's, not counted here).
   const cost = Object.keys(b.cells).map((k) => `${k} ${rate(a.cells[k].stepMs, b.cells[k].stepMs)} + ${rate(a.cells[k].drawMs, b.cells[k].drawMs)}`);
