@@ -162,78 +162,6 @@ try {
     assert.deepEqual(r.onGpu.slice(2 + n, 2 + n + 32 * n), r.inWasm.slice(2 + n, 2 + n + 32 * n));
   });
 
-  await check('choosing WebGPU, the MPC cell plans on the GPU and its character moves', async () => {
-    const p = await browser.newPage({ viewport: { width: 1100, height: 900 } });
-    const errors = [];
-    p.on('pageerror', (e) => errors.push(e.message));
-    await p.goto(url);
-    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
-    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
-    const options = await p.evaluate(() => [...document.getElementById('mpc-workers').options].map((o) => [o.value, o.textContent]));
-    assert.deepEqual(options.at(-1), ['gpu', 'WebGPU (software adapter)']);
-    assert.notEqual(await p.evaluate(() => document.getElementById('mpc-workers').value), 'gpu', 'a software adapter is not the default');
-    // Few samples: SwiftShader is far slower than the wasm planner.
-    await p.evaluate(() => {
-      const set = (id, v, type) => {
-        const el = document.getElementById(id);
-        el.value = String(v);
-        el.dispatchEvent(new Event(type));
-      };
-      set('mpc-n', 20, 'input');
-      set('mpc-workers', 'gpu', 'change');
-    });
-    await p.waitForFunction(() => window.mvae.status().cells.mpc.planner === 'webgpu', null, { timeout: 20000 });
-    const [s0, r0] = await p.evaluate(() => [window.mvae.status().cells.mpc, Array.from(window.mvae.mpc.root())]);
-    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps >= k + 15, s0.controlSteps, { timeout: 60000 });
-    const [s, r] = await p.evaluate(() => [window.mvae.status().cells.mpc, Array.from(window.mvae.mpc.root())]);
-    assert.equal(s.samples, 20);
-    assert.match(s.workerKernel, /^WebGPU \(software adapter\), f32$/);
-    assert.equal(s.resets, 0, 'the pose diverged');
-    assert.ok(Math.hypot(r[0] - r0[0], r[1] - r0[1]) > 0.3, `the character moved ${Math.hypot(r[0] - r0[0], r[1] - r0[1])} m in 15 steps`);
-    await p.waitForFunction(() => /planned on WebGPU \(software adapter\), f32/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 5000 });
-    // A new N makes a new plan of buffers on the GPU (the old one is freed), and planning goes on.
-    await p.evaluate(() => {
-      const el = document.getElementById('mpc-n');
-      el.value = '10';
-      el.dispatchEvent(new Event('input'));
-    });
-    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps >= k + 5, s.controlSteps, { timeout: 30000 });
-    const after = await p.evaluate(() => window.mvae.status().cells.mpc);
-    assert.equal(after.samples, 10);
-    assert.equal(after.planner, 'webgpu');
-    assert.deepEqual(errors, []);
-    await p.close();
-  });
-
-  await check('when WebGPU cannot start, the MPC falls back to the workers and says why', async () => {
-    const p = await browser.newPage({ viewport: { width: 1100, height: 900 } });
-    const errors = [];
-    p.on('pageerror', (e) => errors.push(e.message));
-    // gpu.js as served, but its decoder cannot be made (as on a GPU whose device request fails).
-    await p.route('**/gpu.js', async (route) => {
-      const body = (await (await route.fetch()).text()).replace('static async create(decoder) {', "static async create(decoder) {\n    throw new Error('no device, by the test');");
-      await route.fulfill({ contentType: 'text/javascript', body });
-    });
-    await p.goto(url);
-    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
-    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
-    const workers = await p.evaluate(() => window.mvae.status().cells.mpc.workers);
-    await p.evaluate(() => {
-      const el = document.getElementById('mpc-workers');
-      el.value = 'gpu';
-      el.dispatchEvent(new Event('change'));
-    });
-    await p.waitForFunction(() => /WebGPU failed to start: .*no device, by the test/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 20000 });
-    const s = await p.evaluate(() => window.mvae.status().cells.mpc);
-    assert.equal(s.planner, 'workers');
-    assert.equal(s.workers, workers, 'back on the default workers');
-    assert.equal(await p.evaluate(() => document.getElementById('mpc-workers').value), String(workers));
-    const steps = s.controlSteps;
-    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps > k + 10, steps, { timeout: 20000 });
-    assert.deepEqual(errors, []);
-    await p.close();
-  });
-
   // Helpers for the policy cells.
   const wrap = (a) => Math.atan2(Math.sin(a), Math.cos(a));
   const deg = (a) => (a * 180) / Math.PI;
@@ -461,7 +389,8 @@ try {
     assert.ok(apart > 0.1, `p = 0.2: only ${apart} m apart`);
   });
 
-  // Degraded browsers, each a fresh page: the reason is shown instead of a page stuck loading.
+  // Fresh pages from here on (a new page sends the main one to the background, where it stops animating):
+  // degraded browsers, each showing its reason instead of a page stuck loading, and the WebGPU planner.
   await check('without WebAssembly SIMD the page says so instead of loading forever', async () => {
     const p = await browser.newPage();
     await p.addInitScript(() => {
@@ -498,6 +427,78 @@ try {
       return document.getElementById('error').textContent;
     });
     assert.equal(box, 'MPC worker: the same failure (×3)\nanother failure');
+    await p.close();
+  });
+
+  await check('choosing WebGPU, the MPC cell plans on the GPU and its character moves', async () => {
+    const p = await browser.newPage({ viewport: { width: 1100, height: 900 } });
+    const errors = [];
+    p.on('pageerror', (e) => errors.push(e.message));
+    await p.goto(url);
+    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
+    const options = await p.evaluate(() => [...document.getElementById('mpc-workers').options].map((o) => [o.value, o.textContent]));
+    assert.deepEqual(options.at(-1), ['gpu', 'WebGPU (software adapter)']);
+    assert.notEqual(await p.evaluate(() => document.getElementById('mpc-workers').value), 'gpu', 'a software adapter is not the default');
+    // Few samples: SwiftShader is far slower than the wasm planner.
+    await p.evaluate(() => {
+      const set = (id, v, type) => {
+        const el = document.getElementById(id);
+        el.value = String(v);
+        el.dispatchEvent(new Event(type));
+      };
+      set('mpc-n', 20, 'input');
+      set('mpc-workers', 'gpu', 'change');
+    });
+    await p.waitForFunction(() => window.mvae.status().cells.mpc.planner === 'webgpu', null, { timeout: 20000 });
+    const [s0, r0] = await p.evaluate(() => [window.mvae.status().cells.mpc, Array.from(window.mvae.mpc.root())]);
+    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps >= k + 15, s0.controlSteps, { timeout: 60000 });
+    const [s, r] = await p.evaluate(() => [window.mvae.status().cells.mpc, Array.from(window.mvae.mpc.root())]);
+    assert.equal(s.samples, 20);
+    assert.match(s.workerKernel, /^WebGPU \(software adapter\), f32$/);
+    assert.equal(s.resets, 0, 'the pose diverged');
+    assert.ok(Math.hypot(r[0] - r0[0], r[1] - r0[1]) > 0.3, `the character moved ${Math.hypot(r[0] - r0[0], r[1] - r0[1])} m in 15 steps`);
+    await p.waitForFunction(() => /planned on WebGPU \(software adapter\), f32/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 5000 });
+    // A new N makes a new plan of buffers on the GPU (the old one is freed), and planning goes on.
+    await p.evaluate(() => {
+      const el = document.getElementById('mpc-n');
+      el.value = '10';
+      el.dispatchEvent(new Event('input'));
+    });
+    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps >= k + 5, s.controlSteps, { timeout: 30000 });
+    const after = await p.evaluate(() => window.mvae.status().cells.mpc);
+    assert.equal(after.samples, 10);
+    assert.equal(after.planner, 'webgpu');
+    assert.deepEqual(errors, []);
+    await p.close();
+  });
+
+  await check('when WebGPU cannot start, the MPC falls back to the workers and says why', async () => {
+    const p = await browser.newPage({ viewport: { width: 1100, height: 900 } });
+    const errors = [];
+    p.on('pageerror', (e) => errors.push(e.message));
+    // gpu.js as served, but its decoder cannot be made (as on a GPU whose device request fails).
+    await p.route('**/gpu.js', async (route) => {
+      const body = (await (await route.fetch()).text()).replace('static async create(decoder) {', "static async create(decoder) {\n    throw new Error('no device, by the test');");
+      await route.fulfill({ contentType: 'text/javascript', body });
+    });
+    await p.goto(url);
+    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+    await p.locator('#mpc-canvas').scrollIntoViewIfNeeded();
+    const workers = await p.evaluate(() => window.mvae.status().cells.mpc.workers);
+    await p.evaluate(() => {
+      const el = document.getElementById('mpc-workers');
+      el.value = 'gpu';
+      el.dispatchEvent(new Event('change'));
+    });
+    await p.waitForFunction(() => /WebGPU failed to start: .*no device, by the test/.test(document.getElementById('mpc-readout').textContent), null, { timeout: 20000 });
+    const s = await p.evaluate(() => window.mvae.status().cells.mpc);
+    assert.equal(s.planner, 'workers');
+    assert.equal(s.workers, workers, 'back on the default workers');
+    assert.equal(await p.evaluate(() => document.getElementById('mpc-workers').value), String(workers));
+    const steps = s.controlSteps;
+    await p.waitForFunction((k) => window.mvae.status().cells.mpc.controlSteps > k + 10, steps, { timeout: 20000 });
+    assert.deepEqual(errors, []);
     await p.close();
   });
 
