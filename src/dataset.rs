@@ -24,6 +24,9 @@ pub struct Clip {
     pub style: Option<String>,
     /// True for the left/right mirrored copy of a source clip.
     pub mirrored: bool,
+    /// For a synthesised clip (`trainer import --transitions`): the clips it was made from.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sources: Vec<String>,
 }
 
 impl Clip {
@@ -33,6 +36,11 @@ impl Clip {
 
     pub fn is_empty(&self) -> bool {
         self.end == self.start
+    }
+
+    /// Made by the import, not captured: measures of the mocap leave it out.
+    pub fn is_synthetic(&self) -> bool {
+        !self.sources.is_empty()
     }
 
     /// A start frame a third of the way in: past the clip's first steps, mid-motion.
@@ -239,7 +247,7 @@ mod tests {
     fn tiny() -> Dataset {
         let layout = PoseLayout::new(1);
         let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
-        let clip = |name: &str| Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false };
+        let clip = |name: &str| Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false, sources: vec![] };
         let rows = |n: usize, v: f32| (0..n).map(|i| vec![v + i as f32; layout.dim()]).collect();
         Dataset::new(layout, skeleton, vec![(clip("a"), rows(5, 0.0)), (clip("b"), rows(3, 10.0))], 30.0)
     }

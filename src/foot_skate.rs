@@ -2,7 +2,7 @@
 //! The trainer's evaluations and the page's live readouts measure it the same way.
 
 use crate::character::Root;
-use crate::dataset::Dataset;
+use crate::dataset::{Clip, Dataset};
 use crate::skeleton::Skeleton;
 use glam::{Vec2, Vec3};
 
@@ -66,7 +66,7 @@ pub fn calibrated_threshold(steps: &[FootStep], target_cm: f64) -> f32 {
 /// skate is measured from.
 pub fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
     let mut hs = Vec::new();
-    for_each_mocap_step(d, |p, j| {
+    for_each_step(d, |c| !c.is_synthetic(), |p, j| {
         for &f in feet {
             if Vec2::new(j[f].x - p[f].x, j[f].z - p[f].z).length() < 0.005 {
                 hs.push(j[f].y);
@@ -80,9 +80,10 @@ pub fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
     hs[hs.len() / 2]
 }
 
-/// Call `f(previous, current)` with the world joints of every pair of consecutive mocap frames.
-fn for_each_mocap_step(d: &Dataset, mut f: impl FnMut(&[Vec3], &[Vec3])) {
-    for c in &d.clips {
+/// Call `f(previous, current)` with the world joints of every pair of consecutive frames of the
+/// clips `keep` accepts.
+fn for_each_step(d: &Dataset, keep: impl Fn(&Clip) -> bool, mut f: impl FnMut(&[Vec3], &[Vec3])) {
+    for c in d.clips.iter().filter(|c| keep(c)) {
         let mut root = Root::default();
         let mut prev: Option<Vec<Vec3>> = None;
         for i in c.start..c.end {
@@ -96,11 +97,17 @@ fn for_each_mocap_step(d: &Dataset, mut f: impl FnMut(&[Vec3], &[Vec3])) {
     }
 }
 
-/// The mocap's own foot skate (cm per foot and frame) of `feet` standing at `stance`, at threshold `h_max`.
-pub fn mocap_skate_cm(d: &Dataset, feet: &[usize], stance: f32, h_max: f32) -> f64 {
+/// The foot skate (cm per foot and frame) of `feet` standing at `stance`, at threshold `h_max`, in
+/// the dataset's clips that `keep` accepts.
+pub fn clips_skate_cm(d: &Dataset, keep: impl Fn(&Clip) -> bool, feet: &[usize], stance: f32, h_max: f32) -> f64 {
     let mut steps = Vec::new();
-    for_each_mocap_step(d, |p, j| steps.extend(feet.iter().map(|&f| FootStep::new(p[f], j[f], stance))));
+    for_each_step(d, keep, |p, j| steps.extend(feet.iter().map(|&f| FootStep::new(p[f], j[f], stance))));
     mean_skate_cm(&steps, h_max)
+}
+
+/// The mocap's own foot skate: [`clips_skate_cm`] of the captured clips (not the synthesised ones).
+pub fn mocap_skate_cm(d: &Dataset, feet: &[usize], stance: f32, h_max: f32) -> f64 {
+    clips_skate_cm(d, |c| !c.is_synthetic(), feet, stance, h_max)
 }
 
 /// The foot joints skate is measured on, their stance height in the mocap, and the mocap's own

@@ -30,12 +30,18 @@ use std::time::Instant;
 pub const PAPER_MOCAP_SKATE_CM: f64 = 0.10;
 /// Root speed above which a frame counts as running (the data's walks stay below it).
 pub const RUNNING_SPEED: f32 = 2.0;
-/// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding).
+/// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding), and
+/// of the speed histograms.
 const SPEED_BIN: f32 = 0.25;
+/// The speed histograms' last bin starts here (m/s): faster frames count in it.
+const HISTOGRAM_TOP: f32 = 4.0;
 
 pub struct EvalOptions {
     pub starts: usize,
     pub frames: usize,
+    /// The speeds of each walk's first frames are reported too: where a walk starts (a run or a
+    /// walk clip) still shows in them, as it does on the page.
+    pub early_frames: usize,
     pub diversity_starts: usize,
     pub diversity_walks: usize,
     pub diversity_frames: usize,
@@ -44,7 +50,7 @@ pub struct EvalOptions {
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        Self { starts: 64, frames: 10_000, diversity_starts: 8, diversity_walks: 8, diversity_frames: 300, seed: 7 }
+        Self { starts: 64, frames: 10_000, early_frames: 1_000, diversity_starts: 8, diversity_walks: 8, diversity_frames: 300, seed: 7 }
     }
 }
 
@@ -149,6 +155,22 @@ fn quantile(s: &[f32], p: f32) -> f32 {
     s[((s.len() - 1) as f32 * p).round() as usize]
 }
 
+/// Fraction of frames faster than [`RUNNING_SPEED`].
+fn running_fraction(speeds: &[f32]) -> f64 {
+    speeds.iter().filter(|&&v| v > RUNNING_SPEED).count() as f64 / speeds.len().max(1) as f64
+}
+
+/// Fraction of `speeds` in each [`SPEED_BIN`] from 0 to [`HISTOGRAM_TOP`] (the last bin holds all faster).
+fn speed_histogram(speeds: &[f32]) -> Vec<f64> {
+    let bins = (HISTOGRAM_TOP / SPEED_BIN) as usize + 1;
+    let mut h = vec![0f64; bins];
+    for v in speeds.iter().filter(|v| v.is_finite()) {
+        h[((v / SPEED_BIN) as usize).min(bins - 1)] += 1.0;
+    }
+    let n = speeds.len().max(1) as f64;
+    h.iter().map(|c| c / n).collect()
+}
+
 fn distribution(v: &[f32]) -> Value {
     let mut s: Vec<f32> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if s.is_empty() {
@@ -159,7 +181,7 @@ fn distribution(v: &[f32]) -> Value {
 }
 
 /// Mean and standard error of the mean.
-fn mean_and_se(v: &[f64]) -> (f64, f64) {
+pub fn mean_and_se(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let mean = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
@@ -204,7 +226,7 @@ fn summary(m: &Measures, calibrated: f32, floor: &[Option<f32>]) -> Value {
         "foot_skate_cm_per_frame_at_calibrated_threshold": mean_skate_cm(&m.feet, calibrated),
         "bone_error_cm": 100.0 * m.bone_err_sum / m.bone_err_n.max(1) as f64,
         "root_speed_m_per_s": distribution(&m.speeds),
-        "running_fraction": m.speeds.iter().filter(|&&v| v > RUNNING_SPEED).count() as f64 / m.speeds.len().max(1) as f64,
+        "running_fraction": running_fraction(&m.speeds),
         "turning_rate_deg_per_s_1s_window": distribution(&m.turns),
         "abs_turning_rate_deg_per_s_1s_window": distribution(&abs_turns),
         "signed_turning_rate_deg_per_s": { "mean": turn, "standard_error": turn_se, "tracks": m.track_turn_rates.len() },
@@ -213,9 +235,10 @@ fn summary(m: &Measures, calibrated: f32, floor: &[Option<f32>]) -> Value {
     })
 }
 
-/// Start frames spread over all non-empty clips: clip `k·C/n`, a third of the way in.
+/// Start frames spread over all non-empty captured clips (not synthesised ones): clip `k·C/n`, a
+/// third of the way in.
 pub fn spread_starts(d: &Dataset, n: usize) -> Vec<usize> {
-    let clips: Vec<_> = d.clips.iter().filter(|c| !c.is_empty()).collect();
+    let clips: Vec<_> = d.clips.iter().filter(|c| !c.is_empty() && !c.is_synthetic()).collect();
     (0..n).map(|k| clips[k * clips.len() / n].mid_motion()).collect()
 }
 
@@ -223,16 +246,16 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
     if model.info.layout != d.layout {
         bail!("the model's pose layout ({} joints) does not match the dataset's ({})", model.info.layout.joints, d.layout.joints);
     }
-    if d.clips.iter().all(|c| c.len() < 2) {
-        bail!("the dataset has no clip of two frames or more to evaluate against");
+    if d.clips.iter().all(|c| c.len() < 2 || c.is_synthetic()) {
+        bail!("the dataset has no captured clip of two frames or more to evaluate against");
     }
     let sk = &d.skeleton;
     let feet = foot_joints(sk);
     let stance = stance_height(d, &feet);
     let cx = Context { sk, layout: d.layout, feet: &feet, stance, fps: d.fps };
 
-    // Mocap.
-    let mocap = merge(d.clips.iter().map(|c| {
+    // Mocap: the captured clips only.
+    let mocap = merge(d.clips.iter().filter(|c| !c.is_synthetic()).map(|c| {
         let mut t = Track::new();
         let mut root = Root::default();
         for i in c.start..c.end {
@@ -266,6 +289,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             t.push(&cx, pose, &chars.roots[i], joints);
         }
     }
+    let early: Vec<f32> = tracks.iter().flat_map(|t| t.m.speeds.iter().take(o.early_frames).copied()).collect();
     let walks = merge(tracks.into_iter().map(|t| t.finish(d.fps)));
 
     // Diversity: several walks from one start frame, spread of their roots after some frames.
@@ -326,6 +350,18 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             "root_speed_p95": ws["root_speed_m_per_s"]["p95"].as_f64().unwrap_or(f64::NAN) / ms["root_speed_m_per_s"]["p95"].as_f64().unwrap_or(f64::NAN),
             "running_fraction": ratio("running_fraction"),
             "signed_turning_rate_in_standard_errors": turn_mean / turn_se,
+        },
+        "model_first_frames": {
+            "frames_per_walk": o.early_frames,
+            "root_speed_m_per_s": distribution(&early),
+            "running_fraction": running_fraction(&early),
+        },
+        "speed_histogram": {
+            "bin_m_per_s": SPEED_BIN,
+            "last_bin_from_m_per_s": HISTOGRAM_TOP,
+            "mocap": speed_histogram(&mocap.speeds),
+            "model": speed_histogram(&walks.speeds),
+            "model_first_frames": speed_histogram(&early),
         },
         "diversity": {
             "start_frames": o.diversity_starts,
@@ -421,11 +457,14 @@ pub struct EvalMvaeArgs {
     /// Also compare against this model (e.g. its f16 export): same latents, joint drift.
     #[arg(long)]
     pub against: Option<PathBuf>,
+    /// Write the root-speed histograms of the walks and the mocap here (SVG).
+    #[arg(long)]
+    pub speed_plot: Option<PathBuf>,
 }
 
 /// `trainer eval-mvae`: the report as JSON on stdout.
 pub fn run(args: EvalMvaeArgs) -> Result<()> {
-    let EvalMvaeArgs { model, dataset, json, walks, frames, against } = args;
+    let EvalMvaeArgs { model, dataset, json, walks, frames, against, speed_plot } = args;
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
     let m = MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
@@ -452,6 +491,9 @@ pub fn run(args: EvalMvaeArgs) -> Result<()> {
         report["against"] = compare(&m, &o, &data, walks, &[30, 100, 300], 11)?;
         report["against"]["model"] = serde_json::json!(other.display().to_string());
     }
+    if let Some(path) = speed_plot {
+        plot_speeds(&path, &report, &model)?;
+    }
     println!("{}", serde_json::to_string_pretty(&report)?);
     if !json {
         eprintln!("evaluated in {:.1} s", t.elapsed().as_secs_f32());
@@ -459,9 +501,33 @@ pub fn run(args: EvalMvaeArgs) -> Result<()> {
     Ok(())
 }
 
+/// The report's speed histograms as lines over the bins' centres (percent of frames).
+fn plot_speeds(path: &std::path::Path, report: &Value, model: &std::path::Path) -> Result<()> {
+    let h = &report["speed_histogram"];
+    let early = format!("model, first {} frames", report["model_first_frames"]["frames_per_walk"]);
+    let series: Vec<(&str, Vec<(f32, f32)>)> = [("mocap", "mocap"), ("model, whole walks", "model"), (early.as_str(), "model_first_frames")]
+        .into_iter()
+        .map(|(name, key)| {
+            let bins = h[key].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<f64>>()).unwrap_or_default();
+            (name, bins.iter().enumerate().map(|(i, f)| ((i as f32 + 0.5) * SPEED_BIN, 100.0 * *f as f32)).collect())
+        })
+        .collect();
+    let title = format!("root speed of random walks: {}", model.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
+    crate::plot::learning_curves(path, &title, "root speed (m/s; last bin: faster)", &series)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn speed_histogram_fractions_and_the_open_last_bin() {
+        let h = speed_histogram(&[0.1, 0.2, 1.1, 9.0]);
+        assert_eq!(h.len(), 17);
+        assert_eq!((h[0], h[4], h[16]), (0.5, 0.25, 0.25));
+        assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert_eq!(running_fraction(&[1.0, 2.5, 3.0, 1.9]), 0.5);
+    }
 
     #[test]
     fn gliding_is_body_motion_below_the_mocap_floor() {

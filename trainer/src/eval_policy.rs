@@ -14,6 +14,7 @@ use mvae::env::{Envs, Step, ACTION_SCALE};
 use mvae::model::{MotionModel, Precision};
 use mvae::controller::random_latents;
 use mvae::task::path::Path;
+use mvae::task::joystick::SPEED_FRAMES;
 use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
@@ -39,8 +40,9 @@ pub struct EvalPolicyArgs {
     /// Episodes (1200 frames, the Maze's 1500), run side by side; the Path's on each path.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
-    /// Episodes of the MPC baseline (Target tasks; each control step plans 200 × 4 rollouts).
-    #[arg(long, default_value_t = 4)]
+    /// Episodes of the MPC baseline (Target tasks; each control step plans 200 × 4 rollouts): 50
+    /// keep its targets per minute's standard error near 10 % (both are reported).
+    #[arg(long, default_value_t = 50)]
     pub mpc_episodes: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -104,7 +106,15 @@ fn common_json(c: &Common, mocap_skate: f64) -> Value {
     })
 }
 
-/// Per target: when it appeared and how far it was; reached ones with their time (s).
+/// A character has stalled when it moves slower than this (m/s) ...
+const STALL_SPEED: f32 = 0.2;
+/// ... for this long (s) ...
+const STALL_SECONDS: f32 = 5.0;
+/// ... while at least this far from its target (m).
+const STALL_DISTANCE: f32 = 2.0;
+
+/// Per target: when it appeared and how far it was; reached ones with their time (s); per
+/// character, how long it has been stalled.
 #[derive(Default)]
 struct Targets {
     open: Vec<(usize, f32)>,
@@ -112,19 +122,40 @@ struct Targets {
     /// Targets still open at the end after more than the time limit.
     missed: usize,
     frame: usize,
+    /// Per character: its root after the last step and the frames it has been stalled so far.
+    last: Vec<(Vec2, usize)>,
+    /// Stalls of [`STALL_SECONDS`] (one per stretch) and the characters that had one.
+    stalls: usize,
+    stalled: Vec<bool>,
+    /// Targets reached per character: the spread of the rate between episodes.
+    reached_by: Vec<usize>,
 }
 
 impl Targets {
     fn watch(&mut self, before: &[&Target], after: &[&Target], roots: &[mvae::character::Root], s: &Step) {
         if self.open.is_empty() {
             self.open = before.iter().zip(roots).map(|(t, r)| (0, t.distance(r))).collect();
+            self.last = roots.iter().map(|r| (r.position, 0)).collect();
+            self.stalled = vec![false; roots.len()];
+            self.reached_by = vec![0; roots.len()];
         }
         self.frame += 1;
+        let stall_frames = (STALL_SECONDS * FPS) as usize;
         for i in 0..after.len() {
+            let (prev, slow) = self.last[i];
+            let speed = (roots[i].position - prev).length() * FPS;
+            let stuck = !s.terminal[i] && speed < STALL_SPEED && after[i].distance(&roots[i]) >= STALL_DISTANCE;
+            let slow = if stuck { slow + 1 } else { 0 };
+            if slow == stall_frames {
+                self.stalls += 1;
+                self.stalled[i] = true;
+            }
+            self.last[i] = (roots[i].position, slow);
             let new_target = s.diverged[i] || after[i].reached_count != before[i].reached_count || after[i].target != before[i].target;
             if after[i].reached_count > before[i].reached_count && !s.diverged[i] {
                 let (start, d) = self.open[i];
                 self.reached.push(((self.frame - start) as f32 / FPS, d));
+                self.reached_by[i] += 1;
             }
             if new_target {
                 self.open[i] = (self.frame, after[i].distance(&roots[i]));
@@ -139,9 +170,19 @@ impl Targets {
         let within = self.reached.iter().filter(|(t, _)| *t <= TARGET_TIME_LIMIT_S).count();
         let judged = self.reached.len() + self.missed;
         let per_m: Vec<f32> = self.reached.iter().filter(|(_, d)| *d > 1.0).map(|(t, d)| t / d).collect();
+        let per_episode: Vec<f64> = self.reached_by.iter().map(|&n| n as f64 * episodes as f64 / minutes as f64).collect();
+        let rate_se = crate::eval::mean_and_se(&per_episode).1;
+        let open_s: Vec<f32> = self.open.iter().map(|(start, _)| (self.frame - start) as f32 / FPS).collect();
         json!({
             "targets_reached": self.reached.len(),
             "targets_per_minute": self.reached.len() as f32 / minutes,
+            "targets_per_minute_standard_error": rate_se,
+            // Targets every episode ended with, and how long they had been open (s).
+            "targets_open_at_end": open_s.len(),
+            "targets_open_at_end_mean_seconds": open_s.iter().sum::<f32>() / open_s.len().max(1) as f32,
+            "stall_definition": format!("slower than {STALL_SPEED} m/s for {STALL_SECONDS} s while {STALL_DISTANCE} m or more from the target"),
+            "stalls": self.stalls,
+            "characters_stalled": self.stalled.iter().filter(|s| **s).count(),
             "reached_within_30_s": within as f64 / judged.max(1) as f64,
             "targets_judged": judged,
             "seconds_per_metre": if per_m.is_empty() { Value::Null } else { json!(per_m.iter().sum::<f32>() / per_m.len() as f32) },
@@ -260,15 +301,23 @@ fn target_eval(model: &MotionModel, data: &Dataset, feet: &Feet, task: Target, e
     merge(common_json(&c, feet.mocap_skate_cm), targets.json(episodes))
 }
 
-/// The paper's MPC (N = 200, H = 4) as actions: the best rollout's first latent over 4.
+/// The paper's MPC (N = 200, H = 4) as actions: the best rollout's first latent over 4. Each
+/// character plans with its own random numbers (from the seed, its index and its position), so
+/// the characters are split over the cores without changing the result.
 fn mpc_actions(model: &MotionModel, e: &Envs<Target>, seed: u64) -> Vec<f32> {
-    let mut rng = SmallRng::seed_from_u64(seed ^ e.chars.roots.iter().map(|r| r.position.x.to_bits() as u64).sum::<u64>());
-    (0..e.len())
-        .flat_map(|i| {
-            let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, Precision::F32, &mut rng);
-            best([&r], model.latent_size()).map_or(vec![0.0; model.latent_size()], |(_, z)| z).into_iter().map(|z| z / ACTION_SCALE)
-        })
-        .collect()
+    let z = model.latent_size();
+    let plan = |i: usize| -> Vec<f32> {
+        let p = e.chars.roots[i].position;
+        let mut rng = SmallRng::seed_from_u64(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((p.x.to_bits() as u64) << 32 | p.y.to_bits() as u64));
+        let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, Precision::F32, &mut rng);
+        best([&r], z).map_or(vec![0.0; z], |(_, z)| z).into_iter().map(|z| z / ACTION_SCALE).collect()
+    };
+    let chunk = e.len().div_ceil(crate::train::cores()).max(1);
+    let chunks: Vec<Vec<f32>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..e.len()).step_by(chunk).map(|lo| s.spawn(move || (lo..(lo + chunk).min(e.len())).flat_map(plan).collect())).collect();
+        handles.into_iter().map(|h| h.join().expect("an MPC planning thread panicked")).collect()
+    });
+    chunks.concat()
 }
 
 /// Responsiveness to new directions (the paper's Table 2) and tracking errors.
@@ -284,10 +333,34 @@ struct JoystickMeasures {
     changes: usize,
     /// Per bin of asked speed ([`SPEED_BIN`] m/s wide): the sum of actual speeds and frames.
     speed_bins: Vec<(f64, usize)>,
+    /// The same over the frames at least [`STEADY_AFTER_S`] after the speed was last asked.
+    steady_bins: Vec<(f64, usize)>,
+    /// Directions the character did not meet before the next one came: frames it had, and side.
+    unmet: Vec<(f32, bool)>,
 }
 
 /// Width of the asked-speed bins the actual speed is reported in (m/s).
 const SPEED_BIN: f32 = 0.5;
+/// The steady speed is measured this long after a new speed (s): the time to reach it is not counted.
+const STEADY_AFTER_S: f32 = 2.0;
+
+/// Add `v` to the bin of `asked` in `bins` (grown as needed).
+fn add_to_bin(bins: &mut Vec<(f64, usize)>, asked: f32, v: f32) {
+    let bin = (asked / SPEED_BIN) as usize;
+    if bins.len() <= bin {
+        bins.resize(bin + 1, (0.0, 0));
+    }
+    bins[bin].0 += v as f64;
+    bins[bin].1 += 1;
+}
+
+/// Mean actual speed per bin of asked speed, with the bin's range and frames.
+fn bins_json(bins: &[(f64, usize)]) -> Value {
+    let rows = bins.iter().enumerate().filter(|(_, b)| b.1 > 0).map(|(k, b)| {
+        json!({ "asked_m_per_s": [k as f32 * SPEED_BIN, (k + 1) as f32 * SPEED_BIN], "mean_m_per_s": b.0 / b.1 as f64, "frames": b.1 })
+    });
+    json!(rows.collect::<Vec<_>>())
+}
 
 impl JoystickMeasures {
     fn watch(&mut self, before: &[Joystick], e: &Envs<Joystick>, s: &Step) {
@@ -303,12 +376,10 @@ impl JoystickMeasures {
             let v = Vec2::new(e.chars.pose(i)[0], e.chars.pose(i)[1]).length() * FPS;
             self.speed_error += (v - before[i].speed).abs() as f64;
             self.frames += 1;
-            let bin = (before[i].speed / SPEED_BIN) as usize;
-            if self.speed_bins.len() <= bin {
-                self.speed_bins.resize(bin + 1, (0.0, 0));
+            add_to_bin(&mut self.speed_bins, before[i].speed, v);
+            if (before[i].frame % SPEED_FRAMES) as f32 >= STEADY_AFTER_S * FPS {
+                add_to_bin(&mut self.steady_bins, before[i].speed, v);
             }
-            self.speed_bins[bin].0 += v as f64;
-            self.speed_bins[bin].1 += 1;
             if let Some((n, left)) = self.pending[i].as_mut() {
                 *n += 1;
                 if rel.abs() < ON_HEADING.to_radians() {
@@ -317,6 +388,10 @@ impl JoystickMeasures {
                 }
             }
             if t.direction != before[i].direction {
+                // A direction still not met when the next one comes counts at its whole window.
+                if let Some((n, left)) = self.pending[i] {
+                    self.unmet.push((n as f32 / FPS, left));
+                }
                 self.pending[i] = Some((0, rel > 0.0));
                 self.changes += 1;
             }
@@ -324,24 +399,30 @@ impl JoystickMeasures {
     }
 
     fn json(&self) -> Value {
-        let mean = |f: &dyn Fn(&(f32, bool)) -> bool| {
-            let v: Vec<f32> = self.times.iter().filter(|x| f(x)).map(|x| x.0).collect();
+        let mean = |times: &[&(f32, bool)], side: Option<bool>| {
+            let v: Vec<f32> = times.iter().filter(|x| side.is_none_or(|s| x.1 == s)).map(|x| x.0).collect();
             json!({"seconds": v.iter().sum::<f32>() / v.len().max(1) as f32, "changes": v.len()})
         };
+        let met: Vec<&(f32, bool)> = self.times.iter().collect();
+        let all: Vec<&(f32, bool)> = self.times.iter().chain(&self.unmet).collect();
         json!({
-            "seconds_to_new_direction": mean(&|_| true),
-            // The times above are of the directions met before the next one came (4 s later).
+            // Of the directions met before the next one came (DIRECTION_FRAMES later).
+            "seconds_to_new_direction": mean(&met, None),
             "new_directions_met": self.times.len() as f64 / self.changes.max(1) as f64,
-            "seconds_to_new_direction_left": mean(&|x| x.1),
-            "seconds_to_new_direction_right": mean(&|x| !x.1),
+            "seconds_to_new_direction_left": mean(&met, Some(true)),
+            "seconds_to_new_direction_right": mean(&met, Some(false)),
+            // The paper's mean over every new direction: one never met counts at its whole window;
+            // directions the episode's end cut short are left out.
+            "seconds_to_new_direction_counting_unmet": mean(&all, None),
+            "seconds_to_new_direction_counting_unmet_left": mean(&all, Some(true)),
+            "seconds_to_new_direction_counting_unmet_right": mean(&all, Some(false)),
+            "new_directions_unmet": self.unmet.len(),
             "mean_abs_direction_error_deg": self.angle_error / self.frames.max(1) as f64,
             "mean_abs_speed_error_m_per_s": self.speed_error / self.frames.max(1) as f64,
             // What the character does at each asked speed: the decoder sets the reachable range.
-            "mean_speed_by_asked_speed": self.speed_bins.iter().enumerate().filter(|(_, b)| b.1 > 0).map(|(k, b)| json!({
-                "asked_m_per_s": [k as f32 * SPEED_BIN, (k + 1) as f32 * SPEED_BIN],
-                "mean_m_per_s": b.0 / b.1 as f64,
-                "frames": b.1,
-            })).collect::<Vec<_>>(),
+            "mean_speed_by_asked_speed": bins_json(&self.speed_bins),
+            "steady_speed_after_s": STEADY_AFTER_S,
+            "steady_speed_by_asked_speed": bins_json(&self.steady_bins),
         })
     }
 }

@@ -34,12 +34,13 @@ pub struct ExportClipsArgs {
     pub dataset: PathBuf,
     #[arg(long, default_value = "assets/clips.safetensors")]
     pub out: PathBuf,
-    /// Clips taken per content label (unmirrored, in file order).
+    /// Clips taken per content label (captured and unmirrored, in file order).
     #[arg(long, default_value_t = 2)]
     pub per_content: usize,
 }
 
-/// `trainer export-clips`: up to `per_content` unmirrored clips of each content label.
+/// `trainer export-clips`: up to `per_content` captured (not synthesised), unmirrored clips of each
+/// content label.
 pub fn clips(args: ExportClipsArgs) -> Result<()> {
     let ExportClipsArgs { dataset, out, per_content } = args;
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
@@ -48,7 +49,7 @@ pub fn clips(args: ExportClipsArgs) -> Result<()> {
         .filter(|&i| {
             let c = &data.clips[i];
             let n = taken.entry(c.content.clone()).or_default();
-            let take = !c.mirrored && *n < per_content;
+            let take = !c.mirrored && !c.is_synthetic() && *n < per_content;
             *n += usize::from(take);
             take
         })

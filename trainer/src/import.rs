@@ -4,7 +4,9 @@ use crate::bvh::{Bvh, BvhError};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
+use crate::transition::{synthesize, SourceClip, TransitionOptions};
 use mvae::dataset::{Clip, Dataset};
+use mvae::foot_skate::{clips_skate_cm, foot_joints, Feet, SKATE_HEIGHT};
 use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
 use mvae::skeleton::{mates_of, mirrored_name, Skeleton};
 use std::collections::BTreeMap;
@@ -23,13 +25,18 @@ pub struct ImportOptions {
     pub up: Vec3,
     /// BVH units to metres.
     pub scale: f32,
+    /// Add synthesised transitions between gaits and speeds (`crate::transition`).
+    pub transitions: Option<TransitionOptions>,
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { mirror: false, skip_bad: false, root_joint: None, forward: Vec3::Z, up: Vec3::X, scale: 0.01 }
+        Self { mirror: false, skip_bad: false, root_joint: None, forward: Vec3::Z, up: Vec3::X, scale: 0.01, transitions: None }
     }
 }
+
+/// The `content` label of synthesised transition clips.
+pub const TRANSITION_CONTENT: &str = "transition";
 
 /// Parse `+z`, `-x`, ... into a unit axis.
 pub fn parse_axis(s: &str) -> Result<Vec3, String> {
@@ -269,7 +276,7 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
     let mirror = opts.mirror.then(|| Mirror::new(&names, &parents, &sources[0].frames));
 
     let layout = PoseLayout::new(names.len());
-    let mut clips = Vec::new();
+    let mut clips: Vec<(Clip, Vec<WorldFrame>)> = Vec::new();
     for s in &sources {
         if s.frames.len() < 2 {
             let msg = format!("{}: needs at least 2 frames for velocities", s.path.display());
@@ -282,14 +289,37 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         let name = s.path.file_stem().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
         // A mirrored left turn is a right turn: swap side words in the content label too.
         let content = |mirrored: bool| s.content.as_deref().map(|c| if mirrored { mirrored_name(c) } else { c.to_string() });
-        let clip = |name: String, mirrored| Clip { name, start: 0, end: 0, content: content(mirrored), style: s.style.clone(), mirrored };
-        clips.push((clip(name.clone(), false), features(&s.frames, &axes)));
+        let clip = |name: String, mirrored| Clip { name, start: 0, end: 0, content: content(mirrored), style: s.style.clone(), mirrored, sources: vec![] };
+        clips.push((clip(name.clone(), false), s.frames.clone()));
         if let Some(m) = &mirror {
-            let mirrored: Vec<WorldFrame> = s.frames.iter().map(|f| m.apply(f)).collect();
-            clips.push((clip(format!("{name}_mirror"), true), features(&mirrored, &axes)));
+            clips.push((clip(format!("{name}_mirror"), true), s.frames.iter().map(|f| m.apply(f)).collect()));
         }
     }
+    if let Some(t) = &opts.transitions {
+        let synthesised = transitions(&clips, &skeleton, &axes, t)?;
+        clips.extend(synthesised);
+    }
+    let clips = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
     Ok(ImportReport { dataset: Dataset::new(layout, skeleton, clips, 1.0 / frame_time), skipped })
+}
+
+/// Transition clips between the captured `clips` (`crate::transition`), labelled
+/// [`TRANSITION_CONTENT`] with the two clips they join as their sources.
+fn transitions(clips: &[(Clip, Vec<WorldFrame>)], skeleton: &Skeleton, axes: &RootAxes, opts: &TransitionOptions) -> Result<Vec<(Clip, Vec<WorldFrame>)>> {
+    let feet: [usize; 2] = foot_joints(skeleton).try_into().map_err(|f: Vec<usize>| {
+        let names: Vec<&str> = f.iter().map(|&j| skeleton.names[j].as_str()).collect();
+        anyhow::anyhow!("--transitions needs two foot joints (names with `toe`, else `foot`), found {names:?}")
+    })?;
+    let sources: Vec<SourceClip> = clips.iter().map(|(c, frames)| SourceClip { name: &c.name, content: c.content.as_deref(), frames }).collect();
+    let style_of = |name: &str| clips.iter().find(|(c, _)| c.name == name).and_then(|(c, _)| c.style.clone());
+    Ok(synthesize(&sources, feet, axes, opts)
+        .into_iter()
+        .map(|t| {
+            let style = Some(style_of(&t.from)).filter(|s| *s == style_of(&t.to)).flatten();
+            let clip = Clip { name: t.name(), start: 0, end: 0, content: Some(TRANSITION_CONTENT.into()), style, mirrored: false, sources: vec![t.from.clone(), t.to.clone()] };
+            (clip, t.frames)
+        })
+        .collect())
 }
 
 /// The summary `trainer import` prints.
@@ -316,6 +346,26 @@ pub fn summary(d: &Dataset) -> String {
         for (k, v) in map {
             s += &format!("  {k:<24} {v:>7}\n");
         }
+    }
+    let synthetic: Vec<&Clip> = d.clips.iter().filter(|c| c.is_synthetic()).collect();
+    if !synthetic.is_empty() {
+        let frames: usize = synthetic.iter().map(|c| c.len()).sum();
+        s += &format!("synthesised transitions: {} clips, {frames} frames ({:.1} % of the dataset)\n", synthetic.len(), 100.0 * frames as f32 / n.max(1) as f32);
+        let mut by_kind: BTreeMap<&str, usize> = BTreeMap::new();
+        for c in &synthetic {
+            *by_kind.entry(c.name.split('_').nth(1).unwrap_or("?")).or_default() += 1;
+        }
+        for (k, v) in by_kind {
+            s += &format!("  {k:<24} {v:>7} clips\n");
+        }
+        let feet = Feet::of(d);
+        let skate = clips_skate_cm(d, Clip::is_synthetic, &feet.joints, feet.stance, SKATE_HEIGHT);
+        s += &format!(
+            "foot skate (H = {:.1} cm): transitions {skate:.3} cm/frame, mocap {:.3} ({:.2} ×)\n",
+            100.0 * SKATE_HEIGHT,
+            feet.mocap_skate_cm,
+            skate / feet.mocap_skate_cm
+        );
     }
     s
 }
@@ -350,14 +400,25 @@ pub struct ImportArgs {
     /// Scale from BVH units to metres.
     #[arg(long, default_value_t = 0.01)]
     pub scale: f32,
+    /// Add synthesised transitions between walks and runs and between slow and fast clips of each
+    /// gait (content `transition`; docs/mvae-training.md).
+    #[arg(long)]
+    pub transitions: bool,
+    /// Pairs of clips drawn per kind of transition; each gives one clip per stance foot.
+    #[arg(long, default_value_t = TransitionOptions::default().pairs_per_kind)]
+    pub transition_pairs: usize,
+    /// Frames over which a transition blends pose and root velocity.
+    #[arg(long, default_value_t = TransitionOptions::default().window)]
+    pub transition_window: usize,
 }
 
 /// `trainer import`: read the files, write the dataset, print its summary.
 pub fn run(args: ImportArgs) -> Result<()> {
-    let ImportArgs { data, out, mirror, list, skip_bad, root_joint, forward_axis, up_axis, scale } = args;
+    let ImportArgs { data, out, mirror, list, skip_bad, root_joint, forward_axis, up_axis, scale, transitions, transition_pairs, transition_window } = args;
     let t = Instant::now();
     let files = collect_files(&data, list.as_deref())?;
-    let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale };
+    let transitions = transitions.then_some(TransitionOptions { pairs_per_kind: transition_pairs, window: transition_window, ..Default::default() });
+    let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale, transitions };
     let report = import(&files, &opts, true)?;
     write_atomic(&out, &report.dataset.to_bytes())?;
     print!("{}", summary(&report.dataset));

@@ -14,3 +14,4 @@ pub mod plot;
 pub mod ppo;
 pub mod train;
 pub mod train_policy;
+pub mod transition;

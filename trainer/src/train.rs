@@ -53,8 +53,16 @@ pub struct TrainConfig {
 
 /// Whether `clip` is held out of training with `hold_out_every = every`: decided by a hash of its
 /// name, so a clip and its mirrored copy go together and the choice does not depend on file order.
+/// A synthesised clip is held out with any clip it was made from, so no held-out motion is trained on.
 pub fn held_out(clip: &mvae::dataset::Clip, every: usize) -> bool {
-    let source = if clip.mirrored { clip.name.strip_suffix("_mirror").unwrap_or(&clip.name) } else { &clip.name };
+    if clip.is_synthetic() {
+        return clip.sources.iter().any(|s| held_out_name(s, every));
+    }
+    held_out_name(&clip.name, every)
+}
+
+fn held_out_name(name: &str, every: usize) -> bool {
+    let source = name.strip_suffix("_mirror").unwrap_or(name);
     every > 0 && fnv1a(source.bytes()) % every as u64 == 0
 }
 

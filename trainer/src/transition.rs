@@ -1,0 +1,352 @@
+//! Synthetic transitions between clips of different gait or speed (`trainer import --transitions`).
+//!
+//! No locomotion clip of the data starts, stops or changes gait, so an MVAE trained on it never
+//! sees a walk become a run. These clips supply it the way motion graphs build transitions
+//! (Kovar, Gleicher and Pighin 2002): the pair of frames of two clips whose root-space poses match
+//! best (joint positions and velocities, so the feet are in the same phase), a blend over a short
+//! window in root space with the root velocity ramped from the first clip's to the second's, and
+//! a margin of each clip's own frames around the blend so that training rollouts cross it.
+
+use glam::{Mat3, Quat, Vec3};
+use mvae::pose::{root_of, wrap_angle, RootAxes, WorldFrame};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+
+/// Velocities weigh in the match as the displacement they make in this many frames (1/6 s at
+/// 30 Hz): large enough that a foot going down does not match one going up.
+const VELOCITY_FRAMES: f32 = 5.0;
+
+/// How many transitions, how long, which random pairs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TransitionOptions {
+    /// Pairs of source clips drawn for each [`Kind`]; each pair gives one transition per stance foot.
+    pub pairs_per_kind: usize,
+    /// Frames over which the pose and the root velocity are blended.
+    pub window: usize,
+    /// Frames of each source clip kept before and after the blend (at least the rollout length,
+    /// so that rollouts start before the blend and end after it).
+    pub margin: usize,
+    pub seed: u64,
+}
+
+impl Default for TransitionOptions {
+    fn default() -> Self {
+        Self { pairs_per_kind: 20, window: 15, margin: 10, seed: 1 }
+    }
+}
+
+/// A gait, and for transitions between speeds of one gait the slowest or fastest third of its clips.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Class {
+    Walk,
+    Run,
+    SlowWalk,
+    FastWalk,
+    SlowRun,
+    FastRun,
+}
+
+/// The transitions made: from one class of clips to another.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    WalkToRun,
+    RunToWalk,
+    SlowToFastWalk,
+    FastToSlowWalk,
+    SlowToFastRun,
+    FastToSlowRun,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 6] = [Kind::WalkToRun, Kind::RunToWalk, Kind::SlowToFastWalk, Kind::FastToSlowWalk, Kind::SlowToFastRun, Kind::FastToSlowRun];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::WalkToRun => "walk-to-run",
+            Kind::RunToWalk => "run-to-walk",
+            Kind::SlowToFastWalk => "slow-to-fast-walk",
+            Kind::FastToSlowWalk => "fast-to-slow-walk",
+            Kind::SlowToFastRun => "slow-to-fast-run",
+            Kind::FastToSlowRun => "fast-to-slow-run",
+        }
+    }
+
+    fn classes(self) -> (Class, Class) {
+        match self {
+            Kind::WalkToRun => (Class::Walk, Class::Run),
+            Kind::RunToWalk => (Class::Run, Class::Walk),
+            Kind::SlowToFastWalk => (Class::SlowWalk, Class::FastWalk),
+            Kind::FastToSlowWalk => (Class::FastWalk, Class::SlowWalk),
+            Kind::SlowToFastRun => (Class::SlowRun, Class::FastRun),
+            Kind::FastToSlowRun => (Class::FastRun, Class::SlowRun),
+        }
+    }
+}
+
+/// A clip transitions may start or end in: its world frames and content label.
+pub struct SourceClip<'a> {
+    pub name: &'a str,
+    pub content: Option<&'a str>,
+    pub frames: &'a [WorldFrame],
+}
+
+/// One synthesised clip.
+#[derive(Clone, Debug)]
+pub struct Transition {
+    pub kind: Kind,
+    pub from: String,
+    pub to: String,
+    /// The matched frames: the blend starts after frame `from_frame` of `from`, aligned with `to_frame` of `to`.
+    pub from_frame: usize,
+    pub to_frame: usize,
+    /// The foot joint in stance (the lower one) at the first blended frame.
+    pub stance_foot: usize,
+    /// The match's cost (squared metres summed over joints, see [`VELOCITY_FRAMES`]).
+    pub cost: f32,
+    pub frames: Vec<WorldFrame>,
+}
+
+impl Transition {
+    pub fn name(&self) -> String {
+        format!("transition_{}_{}_to_{}_foot{}", self.kind.name(), self.from, self.to, self.stance_foot)
+    }
+}
+
+/// A clip in root space: per frame its root (ground position, heading), joint positions and
+/// rotations relative to the root, and the root's displacement from the previous frame measured
+/// in that frame's root space (`[dx, dz]`, heading change), as `mvae::pose::features` measures it.
+struct Local {
+    roots: Vec<(Vec3, f32)>,
+    positions: Vec<Vec<Vec3>>,
+    rotations: Vec<Vec<Quat>>,
+    deltas: Vec<(Vec3, f32)>,
+    mean_speed: f32,
+}
+
+impl Local {
+    fn new(frames: &[WorldFrame], axes: &RootAxes) -> Self {
+        let roots: Vec<(Vec3, f32)> = frames.iter().map(|f| root_of(f, axes)).collect();
+        let to_root = |t: usize| Mat3::from_rotation_y(-roots[t].1);
+        let positions = (0..frames.len()).map(|t| frames[t].positions.iter().map(|p| to_root(t) * (*p - roots[t].0)).collect()).collect();
+        let rotations = (0..frames.len()).map(|t| frames[t].rotations.iter().map(|g| Quat::from_mat3(&(to_root(t) * *g)).normalize()).collect()).collect();
+        let deltas: Vec<(Vec3, f32)> = (0..frames.len())
+            .map(|t| if t == 0 { (Vec3::ZERO, 0.0) } else { (to_root(t - 1) * (roots[t].0 - roots[t - 1].0), wrap_angle(roots[t].1 - roots[t - 1].1)) })
+            .collect();
+        let n = (frames.len() - 1).max(1) as f32;
+        let mean_speed = deltas.iter().skip(1).map(|d| d.0.length()).sum::<f32>() / n;
+        Self { roots, positions, rotations, deltas, mean_speed }
+    }
+
+    /// Joint `j`'s displacement into frame `t` (`t ≥ 1`) in frame `t`'s root space.
+    fn velocity(&self, t: usize, j: usize) -> Vec3 {
+        let (r0, h0) = self.roots[t - 1];
+        let (r1, h1) = self.roots[t];
+        let world_prev = Mat3::from_rotation_y(h0) * self.positions[t - 1][j] + r0;
+        let world_cur = Mat3::from_rotation_y(h1) * self.positions[t][j] + r1;
+        Mat3::from_rotation_y(-h1) * (world_cur - world_prev)
+    }
+}
+
+/// The match cost of frame `a` of `x` against frame `b` of `y` (both `≥ 1`).
+fn cost(x: &Local, a: usize, y: &Local, b: usize) -> f32 {
+    (0..x.positions[a].len())
+        .map(|j| (x.positions[a][j] - y.positions[b][j]).length_squared() + (VELOCITY_FRAMES * (x.velocity(a, j) - y.velocity(b, j))).length_squared())
+        .sum()
+}
+
+fn smoothstep(x: f32) -> f32 {
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// The frames of a transition from frame `a` of `x` to frame `b` of `y`: `x`'s frames
+/// `a − margin ..= a` as they are, then `window` blended frames (`x`'s `a + k` with `y`'s `b + k`,
+/// weight of `y` rising smoothly), then `y`'s frames up to `b + window + margin`, the root
+/// integrated from the blended displacements so the path is continuous.
+fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: usize, margin: usize) -> Vec<WorldFrame> {
+    let mut out: Vec<WorldFrame> = xf[a - margin..=a].to_vec();
+    let (mut root, mut heading) = x.roots[a];
+    for k in 1..=window + margin {
+        let w = if k <= window { smoothstep(k as f32 / (window + 1) as f32) } else { 1.0 };
+        let (ta, tb) = ((a + k).min(x.positions.len() - 1), b + k);
+        let (dx, dhx) = x.deltas[ta];
+        let (dy, dhy) = y.deltas[tb];
+        root += Mat3::from_rotation_y(heading) * dx.lerp(dy, w);
+        heading = wrap_angle(heading + dhx + (dhy - dhx) * w);
+        let to_world = Mat3::from_rotation_y(heading);
+        let joints = y.positions[tb].len();
+        let positions = (0..joints).map(|j| root + to_world * x.positions[ta][j].lerp(y.positions[tb][j], w)).collect();
+        let rotations = (0..joints)
+            .map(|j| {
+                let (qa, mut qb) = (x.rotations[ta][j], y.rotations[tb][j]);
+                if qa.dot(qb) < 0.0 {
+                    qb = -qb;
+                }
+                to_world * Mat3::from_quat(qa.slerp(qb, w))
+            })
+            .collect();
+        out.push(WorldFrame { positions, rotations });
+    }
+    out
+}
+
+/// The class of a clip by its content label (`run`, or any label with `walk`) and, for speed
+/// classes, its mean speed against the terciles of its gait.
+fn classes_of(content: Option<&str>, speed: f32, walk_terciles: (f32, f32), run_terciles: (f32, f32)) -> Vec<Class> {
+    let gait = match content {
+        Some("run") => Class::Run,
+        Some(c) if c.contains("walk") => Class::Walk,
+        _ => return Vec::new(),
+    };
+    let ((lo, hi), slow, fast) = match gait {
+        Class::Run => (run_terciles, Class::SlowRun, Class::FastRun),
+        _ => (walk_terciles, Class::SlowWalk, Class::FastWalk),
+    };
+    let mut c = vec![gait];
+    if speed <= lo {
+        c.push(slow);
+    }
+    if speed >= hi {
+        c.push(fast);
+    }
+    c
+}
+
+/// The first and second tercile of `speeds` (0 and ∞ when there are none).
+fn terciles(mut speeds: Vec<f32>) -> (f32, f32) {
+    if speeds.is_empty() {
+        return (0.0, f32::INFINITY);
+    }
+    speeds.sort_by(f32::total_cmp);
+    (speeds[speeds.len() / 3], speeds[(2 * speeds.len()) / 3])
+}
+
+/// Transitions of every [`Kind`] between `clips`, with `feet` the two foot joints (one
+/// transition per pair of clips and stance foot). Pairs whose clips are too short for the
+/// window and margins are skipped.
+pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts: &TransitionOptions) -> Vec<Transition> {
+    let locals: Vec<Local> = clips.iter().map(|c| Local::new(c.frames, axes)).collect();
+    let gait_speeds = |gait: &str| -> Vec<f32> {
+        clips.iter().zip(&locals).filter(|(c, _)| c.content.is_some_and(|x| if gait == "run" { x == "run" } else { x.contains("walk") })).map(|(_, l)| l.mean_speed).collect()
+    };
+    let (walk_t, run_t) = (terciles(gait_speeds("walk")), terciles(gait_speeds("run")));
+    let classes: Vec<Vec<Class>> = clips.iter().zip(&locals).map(|(c, l)| classes_of(c.content, l.mean_speed, walk_t, run_t)).collect();
+    let (window, margin) = (opts.window, opts.margin);
+    let mut out = Vec::new();
+    for (ki, kind) in Kind::ALL.into_iter().enumerate() {
+        let (from_class, to_class) = kind.classes();
+        let from: Vec<usize> = (0..clips.len()).filter(|&i| classes[i].contains(&from_class)).collect();
+        let to: Vec<usize> = (0..clips.len()).filter(|&i| classes[i].contains(&to_class)).collect();
+        if from.is_empty() || to.is_empty() {
+            continue;
+        }
+        let mut rng = SmallRng::seed_from_u64(opts.seed ^ (ki as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        for _ in 0..opts.pairs_per_kind {
+            let (i, k) = (from[rng.random_range(0..from.len())], to[rng.random_range(0..to.len())]);
+            let (x, y) = (&locals[i], &locals[k]);
+            // a needs `margin` frames before it and `window` after; b needs `window + margin` after.
+            let (na, nb) = (x.positions.len(), y.positions.len());
+            if i == k || na < margin + window + 2 || nb < window + margin + 2 {
+                continue;
+            }
+            let mut best: [Option<(f32, usize, usize)>; 2] = [None, None];
+            for a in margin.max(1)..na - window {
+                let lower = usize::from(x.positions[a][feet[1]].y < x.positions[a][feet[0]].y);
+                for b in 1..nb - window - margin {
+                    let c = cost(x, a, y, b);
+                    if best[lower].is_none_or(|(bc, _, _)| c < bc) {
+                        best[lower] = Some((c, a, b));
+                    }
+                }
+            }
+            for (f, m) in best.into_iter().enumerate() {
+                let Some((cost, a, b)) = m else { continue };
+                let frames = blend(x, clips[i].frames, a, y, b, window, margin);
+                out.push(Transition { kind, from: clips[i].name.to_string(), to: clips[k].name.to_string(), from_frame: a, to_frame: b, stance_foot: feet[f], cost, frames });
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mvae::pose::features;
+
+    const AXES: RootAxes = RootAxes { root_joint: 0, forward: Vec3::Z, up: Vec3::X };
+
+    /// A two-joint "character": a root at height 1 m and a foot swinging forward and back with
+    /// period `period` frames, walking along its heading at `speed` m/frame while turning `turn`
+    /// rad/frame.
+    fn clip(n: usize, speed: f32, period: f32, turn: f32) -> Vec<WorldFrame> {
+        let (mut p, mut h) = (Vec3::ZERO, 0.3f32);
+        (0..n)
+            .map(|t| {
+                let r = Mat3::from_rotation_y(h);
+                let phase = std::f32::consts::TAU * t as f32 / period;
+                let foot = Vec3::new(0.1, 0.05 + 0.05 * phase.cos(), 0.2 * phase.sin());
+                let frame = WorldFrame { positions: vec![p + Vec3::Y, p + r * foot], rotations: vec![r, r] };
+                p += r * Vec3::new(0.0, 0.0, speed);
+                h += turn;
+                frame
+            })
+            .collect()
+    }
+
+    #[test]
+    fn blending_a_clip_with_itself_reproduces_it() {
+        let frames = clip(60, 0.04, 30.0, 0.01);
+        let l = Local::new(&frames, &AXES);
+        let out = blend(&l, &frames, 20, &l, 20, 15, 10);
+        assert_eq!(out.len(), 10 + 1 + 15 + 10);
+        for (k, f) in out.iter().enumerate() {
+            let g = &frames[10 + k];
+            for j in 0..2 {
+                assert!((f.positions[j] - g.positions[j]).length() < 1e-4, "frame {k} joint {j}");
+                assert!((f.rotations[j] - g.rotations[j]).abs_diff_eq(Mat3::ZERO, 1e-4), "frame {k} joint {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_root_velocity_ramps_from_one_clip_to_the_other() {
+        let (slow, fast) = (clip(80, 0.03, 36.0, 0.0), clip(80, 0.08, 24.0, 0.02));
+        let (ls, lf) = (Local::new(&slow, &AXES), Local::new(&fast, &AXES));
+        let (window, margin) = (15, 10);
+        let out = blend(&ls, &slow, 30, &lf, 12, window, margin);
+        let rows = features(&out, &AXES);
+        let speed: Vec<f32> = rows.iter().map(|r| (r[0] * r[0] + r[1] * r[1]).sqrt()).collect();
+        // Before the blend: the slow clip's 3 cm per frame; after it: the fast clip's 8 cm and its turn.
+        assert!(speed[..margin].iter().all(|s| (s - 0.03).abs() < 1e-4), "{speed:?}");
+        assert!(speed[margin + window..].iter().all(|s| (s - 0.08).abs() < 1e-4), "{speed:?}");
+        assert!(rows[margin + window..].iter().all(|r| (r[2] - 0.02).abs() < 1e-4));
+        // In between it never falls back or jumps: monotone, steps under a fifth of the change.
+        for w in speed.windows(2) {
+            assert!(w[1] >= w[0] - 1e-5 && w[1] - w[0] < 0.2 * 0.05, "{speed:?}");
+        }
+    }
+
+    #[test]
+    fn the_match_is_in_phase_and_both_stance_feet_are_made() {
+        // Same gait at two speeds: the best match of a frame is one in the same phase.
+        let (walk, run) = (clip(120, 0.035, 30.0, 0.0), clip(120, 0.08, 30.0, 0.0));
+        let clips = [
+            SourceClip { name: "w", content: Some("walk"), frames: &walk },
+            SourceClip { name: "r", content: Some("run"), frames: &run },
+        ];
+        let opts = TransitionOptions { pairs_per_kind: 4, ..Default::default() };
+        let ts = synthesize(&clips, [1, 0], &AXES, &opts);
+        let walk_to_run: Vec<&Transition> = ts.iter().filter(|t| t.kind == Kind::WalkToRun).collect();
+        assert!(!walk_to_run.is_empty());
+        assert!(ts.iter().all(|t| t.from != t.to));
+        // One clip per pair and stance foot: with joint 0 (the root, always higher) and the foot
+        // as the two "feet", only the foot is ever the lower, so every transition names it.
+        assert!(walk_to_run.iter().all(|t| t.stance_foot == 1 && t.from == "w" && t.to == "r"));
+        for t in &walk_to_run {
+            assert_eq!(t.from_frame % 30, t.to_frame % 30, "in phase");
+            assert_eq!(t.frames.len(), opts.margin + 1 + opts.window + opts.margin);
+        }
+        // Speed classes need more than one clip per gait: none of the speed kinds here.
+        assert!(ts.iter().all(|t| matches!(t.kind, Kind::WalkToRun | Kind::RunToWalk)));
+    }
+}
