@@ -162,10 +162,9 @@ impl Dataset {
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = TensorFileWriter::default();
         let d = self.layout.dim();
-        w.meta("format", FORMAT).meta("fps", self.fps.to_string()).meta(
-            "units",
-            "metres and radians; velocities per frame; root space: +Z forward, +X left, +Y up",
-        );
+        w.meta("format", FORMAT)
+            .meta("fps", self.fps.to_string())
+            .meta("units", "metres and radians; velocities per frame; root space: +Z forward, +X left, +Y up");
         w.f32("frames", &[self.num_frames(), d], &self.frames);
         let ranges: Vec<i64> = self.clips.iter().flat_map(|c| [c.start as i64, c.end as i64]).collect();
         w.i64("clip_ranges", &[self.clips.len(), 2], &ranges);

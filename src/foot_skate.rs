@@ -66,13 +66,17 @@ pub fn calibrated_threshold(steps: &[FootStep], target_cm: f64) -> f32 {
 /// skate is measured from.
 pub fn stance_height(d: &Dataset, feet: &[usize]) -> f32 {
     let mut hs = Vec::new();
-    for_each_step(d, |c| !c.is_synthetic(), |p, j| {
-        for &f in feet {
-            if Vec2::new(j[f].x - p[f].x, j[f].z - p[f].z).length() < 0.005 {
-                hs.push(j[f].y);
+    for_each_step(
+        d,
+        |c| !c.is_synthetic(),
+        |p, j| {
+            for &f in feet {
+                if Vec2::new(j[f].x - p[f].x, j[f].z - p[f].z).length() < 0.005 {
+                    hs.push(j[f].y);
+                }
             }
-        }
-    });
+        },
+    );
     if hs.is_empty() {
         return 0.0;
     }

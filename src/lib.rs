@@ -8,7 +8,6 @@
 
 pub mod character;
 pub mod controller;
-pub mod task;
 pub mod dataset;
 pub mod divergence;
 pub mod env;
@@ -19,6 +18,7 @@ pub mod model;
 pub mod pose;
 pub mod render;
 pub mod skeleton;
+pub mod task;
 pub mod tensor_file;
 
 #[cfg(target_arch = "wasm32")]

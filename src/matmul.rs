@@ -13,7 +13,20 @@ pub fn column_sums(out: &mut [f32], x: &[f32], n: usize) {
 /// `c = a·b` with row-major operands of row strides `lda`, `ldb`, `ldc`; `a_t` / `b_t` read the
 /// stored matrix transposed (`a` stored `[k, m]`, `b` stored `[n, k]`).
 #[allow(clippy::too_many_arguments)]
-pub fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], ldc: usize, acc: bool, a: &[f32], lda: usize, a_t: bool, b: &[f32], ldb: usize, b_t: bool) {
+pub fn matmul(
+    m: usize,
+    n: usize,
+    k: usize,
+    c: &mut [f32],
+    ldc: usize,
+    acc: bool,
+    a: &[f32],
+    lda: usize,
+    a_t: bool,
+    b: &[f32],
+    ldb: usize,
+    b_t: bool,
+) {
     if m == 0 || n == 0 {
         return;
     }

@@ -84,10 +84,8 @@ mod tests {
 
     #[test]
     fn mates_swap_both_naming_styles() {
-        let names: Vec<String> = ["Hips", "UpperLeg_L", "UpperLeg_R", "LeftHand", "RightHand", "Spine"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let names: Vec<String> =
+            ["Hips", "UpperLeg_L", "UpperLeg_R", "LeftHand", "RightHand", "Spine"].iter().map(|s| s.to_string()).collect();
         assert_eq!(mates_of(&names), vec![0, 2, 1, 4, 3, 5]);
         assert_eq!(side_of("Toes_R"), Side::Right);
         assert_eq!(side_of("LeftFoot"), Side::Left);

@@ -60,16 +60,15 @@ impl TensorFile {
                     f32s.insert(name, Array { shape, data });
                 }
                 Dtype::F16 => {
-                    let (name, data) = finite(raw.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32()).collect(), name)?;
+                    let (name, data) =
+                        finite(raw.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32()).collect(), name)?;
                     f32s.insert(name, Array { shape, data });
                 }
                 Dtype::I64 => {
                     let data = raw.chunks_exact(8).map(|b| i64::from_le_bytes(b.try_into().unwrap())).collect();
                     i64s.insert(name, Array { shape, data });
                 }
-                other => {
-                    return Err(FileError::Dtype { name, got: format!("{other:?}"), expected: "F32, F16 or I64".into() })
-                }
+                other => return Err(FileError::Dtype { name, got: format!("{other:?}"), expected: "F32, F16 or I64".into() }),
             }
         }
         let meta = header.metadata().clone().unwrap_or_default();
@@ -143,11 +142,8 @@ impl TensorFileWriter {
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
-        let views: Vec<(String, TensorView)> = self
-            .tensors
-            .iter()
-            .map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).expect("valid tensor view")))
-            .collect();
+        let views: Vec<(String, TensorView)> =
+            self.tensors.iter().map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).expect("valid tensor view"))).collect();
         safetensors::serialize(views, Some(self.meta.clone())).expect("safetensors serialisation")
     }
 }

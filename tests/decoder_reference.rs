@@ -11,8 +11,8 @@ use candle_core::{Device, Tensor};
 use common::*;
 use mvae::dataset::Dataset;
 use mvae::model::Condition;
-use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use mvae::model::MotionModel;
+use mvae::tensor_file::{TensorFile, TensorFileWriter};
 
 #[test]
 fn fixture_matches_the_native_decoder() {

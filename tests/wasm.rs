@@ -10,11 +10,11 @@ use mvae::character::Root;
 use mvae::controller::mpc::control_step;
 use mvae::controller::Characters;
 use mvae::dataset::Dataset;
+use mvae::model::MotionModel;
 use mvae::model::{Condition, Precision};
 use mvae::pose::PoseLayout;
 use mvae::task::Target;
 use mvae::tensor_file::TensorFile;
-use mvae::model::MotionModel;
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use wasm_bindgen_test::*;
@@ -142,7 +142,10 @@ fn decoded_poses_keep_the_skeletons_bone_lengths() {
     for step in 0..30 {
         chars.step(&model, &vec![0.0; model.latent_size()]);
         let joints = chars.roots[0].world_joints(&layout, chars.pose(0));
-        let bones: Vec<f32> = (1..joints.len()).filter(|&j| sk.parents[j] >= 0).map(|j| ((joints[j] - joints[sk.parents[j] as usize]).length() - sk.bone_lengths[j]).abs()).collect();
+        let bones: Vec<f32> = (1..joints.len())
+            .filter(|&j| sk.parents[j] >= 0)
+            .map(|j| ((joints[j] - joints[sk.parents[j] as usize]).length() - sk.bone_lengths[j]).abs())
+            .collect();
         let mean = bones.iter().sum::<f32>() / bones.len() as f32;
         assert!(mean < 0.02, "step {step}: mean bone length error {mean} m");
     }

@@ -30,7 +30,10 @@ fn a_synced_cell_shows_what_the_planning_cell_computed() {
     assert_ne!(leader.target(), first);
     for step in 0..5 {
         let request = leader.plan_request();
-        let parts = vec![mpc_rollouts(&model, &request, 60, 4, true, step).unwrap(), mpc_rollouts(&model, &request, 40, 4, true, step + 100).unwrap()];
+        let parts = vec![
+            mpc_rollouts(&model, &request, 60, 4, true, step).unwrap(),
+            mpc_rollouts(&model, &request, 40, 4, true, step + 100).unwrap(),
+        ];
         leader.apply_rollouts(shares(&parts)).unwrap();
         page.sync(&leader.plan_request(), leader.reached(), leader.resets(), shares(&parts)).unwrap();
         assert_eq!(page.plan_request(), leader.plan_request(), "step {step}");

@@ -6,10 +6,10 @@
 
 use super::{random_latents, Characters};
 use crate::character::Root;
+use crate::model::MotionModel;
 use crate::model::{Condition, Precision};
 use crate::pose::PoseLayout;
 use crate::task::Target;
-use crate::model::MotionModel;
 use glam::Vec2;
 use rand::rngs::SmallRng;
 
@@ -72,7 +72,16 @@ pub fn rollout_latents(rng: &mut SmallRng, n: usize, horizon: usize, zdim: usize
 /// `n` rollouts of `horizon` steps with `z ~ N(0, I)` from one character state, decoded in
 /// `precision`. Only roots matter here, so the decoder is asked for whole poses only where a
 /// later step is conditioned on them; the first step's shared pose enters the decoder once.
-pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, n: usize, horizon: usize, precision: Precision, rng: &mut SmallRng) -> Rollouts {
+pub fn rollouts(
+    model: &MotionModel,
+    pose: &[f32],
+    root: Root,
+    task: &Target,
+    n: usize,
+    horizon: usize,
+    precision: Precision,
+    rng: &mut SmallRng,
+) -> Rollouts {
     let (zdim, f) = (model.latent_size(), model.frame_size());
     let rv = PoseLayout::ROOT_VELOCITY.len();
     let latents = rollout_latents(rng, n, horizon, zdim);
@@ -144,7 +153,15 @@ impl std::error::Error for AllDiverged {}
 
 /// One control step on one character: plan with `samples × horizon` rollouts in `precision`,
 /// apply the best first latent (in f32).
-pub fn control_step(model: &MotionModel, chars: &mut Characters, task: &Target, samples: usize, horizon: usize, precision: Precision, rng: &mut SmallRng) -> Result<Rollouts, AllDiverged> {
+pub fn control_step(
+    model: &MotionModel,
+    chars: &mut Characters,
+    task: &Target,
+    samples: usize,
+    horizon: usize,
+    precision: Precision,
+    rng: &mut SmallRng,
+) -> Result<Rollouts, AllDiverged> {
     let r = rollouts(model, chars.pose(0), chars.roots[0], task, samples, horizon, precision, rng);
     let (_, z) = best([&r], model.latent_size()).ok_or(AllDiverged)?;
     chars.step(model, &z);

@@ -7,8 +7,8 @@
 //! (`trainer/src/mlp.rs`) is tested against it.
 
 use crate::model::fast_decoder::{F32Layer, Layer};
-use crate::model::mvae::{Dense, RawLayer};
 use crate::model::motion_model::tensors_with_prefix;
+use crate::model::mvae::{Dense, RawLayer};
 use crate::model::MotionModel;
 use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
 use candle_core::{DType, Device, Module, Tensor};
@@ -117,7 +117,10 @@ impl PolicyInfo {
             return Err(FileError::Invalid(format!("the policy was trained for the {} task, not {task}", self.task)));
         }
         if self.decoder != model.file_hash {
-            return Err(FileError::Invalid(format!("the policy was trained with decoder {}, this model is {}", self.decoder, model.file_hash)));
+            return Err(FileError::Invalid(format!(
+                "the policy was trained with decoder {}, this model is {}",
+                self.decoder, model.file_hash
+            )));
         }
         if self.pose != model.frame_size() || self.config.action != action {
             return Err(FileError::Invalid("the policy's pose or action size does not match the model".into()));

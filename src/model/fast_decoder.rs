@@ -461,7 +461,13 @@ impl Layer for Int16Layer {
         for r in 0..rows {
             let row = &x[r * xs..r * xs + inputs];
             let m = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-            let s = if !row.iter().all(|v| v.is_finite()) { f32::NAN } else if m > 0.0 { m / self.q } else { 0.0 };
+            let s = if !row.iter().all(|v| v.is_finite()) {
+                f32::NAN
+            } else if m > 0.0 {
+                m / self.q
+            } else {
+                0.0
+            };
             row_quantum[r] = s;
             let dst = &mut packed[(r / MR) * used * MR * 2 + (r % MR) * 2..];
             if s > 0.0 {

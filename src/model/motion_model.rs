@@ -1,9 +1,9 @@
 //! The self-describing MVAE weights file (`assets/mvae.safetensors`, docs/formats.md): network
 //! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
 
-use crate::dataset::Normalisation;
 use super::fast_decoder::{Condition, F32Layer, FastDecoder, Int16Layer, Precision};
 use super::mvae::{Decoder, MvaeConfig};
+use crate::dataset::Normalisation;
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
 use crate::tensor_file::{fnv1a, FileError, Result, TensorFile, TensorFileWriter};
@@ -58,9 +58,7 @@ pub fn tensors_with_prefix(f: &TensorFile, prefix: &str, device: &Device) -> Res
         .iter()
         .filter_map(|(k, a)| k.strip_prefix(prefix).map(|n| (n.to_string(), a)))
         .map(|(n, a)| {
-            Tensor::from_slice(&a.data, a.shape.as_slice(), device)
-                .map(|t| (n, t))
-                .map_err(|e| FileError::Invalid(e.to_string()))
+            Tensor::from_slice(&a.data, a.shape.as_slice(), device).map(|t| (n, t)).map_err(|e| FileError::Invalid(e.to_string()))
         })
         .collect()
 }

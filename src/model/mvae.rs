@@ -74,10 +74,7 @@ impl ExpertLayer {
     pub fn forward(&self, x: &Tensor, gate: &Tensor) -> Result<Tensor> {
         let (b, in_dim) = x.dims2()?;
         let (e, o) = (self.num_experts, self.out_dim);
-        let y = x
-            .matmul(&self.weight.reshape((in_dim, e * o))?)?
-            .broadcast_add(&self.bias.reshape(e * o)?)?
-            .reshape((b, e, o))?;
+        let y = x.matmul(&self.weight.reshape((in_dim, e * o))?)?.broadcast_add(&self.bias.reshape(e * o)?)?.reshape((b, e, o))?;
         y.broadcast_mul(&gate.unsqueeze(2)?)?.sum(1)
     }
 }
@@ -139,11 +136,7 @@ impl Decoder {
         let gvb = vb.pp("gate");
         let evb = vb.pp("experts");
         Ok(Self {
-            gate: [
-                Dense::new(z + f, g, gvb.pp("0"))?,
-                Dense::new(g, g, gvb.pp("1"))?,
-                Dense::new(g, e, gvb.pp("2"))?,
-            ],
+            gate: [Dense::new(z + f, g, gvb.pp("0"))?, Dense::new(g, g, gvb.pp("1"))?, Dense::new(g, e, gvb.pp("2"))?],
             experts: [
                 ExpertLayer::new(z + f, h, e, evb.pp("0"))?,
                 ExpertLayer::new(z + h, h, e, evb.pp("1"))?,

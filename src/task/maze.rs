@@ -53,7 +53,10 @@ impl Walls {
             [50.0, 0.0, 50.0, 50.0], [25.0, 0.0, 25.0, 50.0], [0.0, 0.0, 0.0, 50.0], [-25.0, 0.0, -25.0, 50.0],
         ];
         let s = 0.8 * FOOT;
-        Self { segments: code_ft.iter().map(|w| [Vec2::new(w[0], w[1]) * s, Vec2::new(w[2], w[3]) * s]).collect(), half_extent: 80.0 * FOOT }
+        Self {
+            segments: code_ft.iter().map(|w| [Vec2::new(w[0], w[1]) * s, Vec2::new(w[2], w[3]) * s]).collect(),
+            half_extent: 80.0 * FOOT,
+        }
     }
 
     /// Distance from `p` to the nearest wall (segments with their ends).
@@ -87,7 +90,8 @@ impl Walls {
 
     /// The sector (row-major index over world z, then x) holding `p`, clamped to the arena.
     pub fn sector(&self, p: Vec2) -> usize {
-        let cell = |v: f32| (((v + self.half_extent) / (2.0 * self.half_extent) * SECTORS as f32).floor().max(0.0) as usize).min(SECTORS - 1);
+        let cell =
+            |v: f32| (((v + self.half_extent) / (2.0 * self.half_extent) * SECTORS as f32).floor().max(0.0) as usize).min(SECTORS - 1);
         cell(p.y) * SECTORS + cell(p.x)
     }
 }
@@ -114,7 +118,15 @@ impl Maze {
     pub const WALL_PENALTY: f32 = 10.0;
 
     pub fn new(low_level: Option<LowLevel>) -> Self {
-        Self { walls: Arc::new(Walls::paper()), sector_bonus: 0.5, wall_penalty: Self::WALL_PENALTY, visited: vec![false; SECTORS * SECTORS], visits: 0, hit: false, low_level }
+        Self {
+            walls: Arc::new(Walls::paper()),
+            sector_bonus: 0.5,
+            wall_penalty: Self::WALL_PENALTY,
+            visited: vec![false; SECTORS * SECTORS],
+            visits: 0,
+            hit: false,
+            low_level,
+        }
     }
 
     /// The direction of ray `k` in the character's root space (x left, y forward).

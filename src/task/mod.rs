@@ -90,7 +90,7 @@ mod tests {
         pose[..3].copy_from_slice(&[0.3048, 0.0, 0.5]); // 1 ft sideways, 0.5 rad
         let v = layout.velocities().start;
         pose[v..v + 3].copy_from_slice(&[0.0, 2.0 * FOOT, 0.0]); // joint 0: 2 ft/frame; joint 1 still
-        // 1 + 0.25 + (4 + 0) / 2
+                                                                 // 1 + 0.25 + (4 + 0) / 2
         assert!((energy(&pose, &layout) - 3.25).abs() < 1e-5, "{}", energy(&pose, &layout));
     }
 }

@@ -171,7 +171,6 @@ impl Task for PathFollower {
         self.start_at(t)
     }
 
-
     fn reset(&mut self, _root: &Root, _rng: &mut SmallRng) {
         self.on_target = 0;
     }

@@ -274,7 +274,12 @@ pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&s
     let n = series.iter().map(|s| s.len()).max().unwrap_or(0).max(2);
     for (s, colour) in series.iter().zip(colours.iter().cycle()) {
         ctx.set_stroke_style_str(colour);
-        polyline(ctx, s.iter().enumerate().map(|(i, v)| (30.0 + (w - 30.0) * i as f64 / (n - 1) as f64, h - 20.0 - (h - 30.0) * v.clamp(0.0, 1.0) as f64)));
+        polyline(
+            ctx,
+            s.iter()
+                .enumerate()
+                .map(|(i, v)| (30.0 + (w - 30.0) * i as f64 / (n - 1) as f64, h - 20.0 - (h - 30.0) * v.clamp(0.0, 1.0) as f64)),
+        );
         ctx.stroke();
     }
     ctx.set_fill_style_str("#666");

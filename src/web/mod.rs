@@ -7,21 +7,21 @@ mod draw;
 mod meter;
 mod view;
 
-pub use cells::mocap_player::ClipPlayer;
-pub use cells::mpc_target::{mpc_decoder_inputs, mpc_rollouts, mpc_score_rollouts, MpcTargetCell};
-pub use cells::random_walk::RandomWalkCell;
 pub use cells::joystick::JoystickCell;
 pub use cells::maze::MazeCell;
+pub use cells::mocap_player::ClipPlayer;
+pub use cells::mpc_target::{mpc_decoder_inputs, mpc_rollouts, mpc_score_rollouts, MpcTargetCell};
 pub use cells::path_follower::PathFollowerCell;
+pub use cells::random_walk::RandomWalkCell;
 pub use cells::target_policy::TargetPolicyCell;
 pub use cells::value_function::ValueFunctionCell;
 pub use cells::variations::VariationsCell;
 
 use crate::controller::policy::Policy;
 use crate::dataset::Dataset;
+use crate::env::Envs;
 use crate::foot_skate::Feet;
 use crate::model::MotionModel;
-use crate::env::Envs;
 use crate::task::Task;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
@@ -67,7 +67,10 @@ impl Model {
     /// A one-line description for the page.
     pub fn describe(&self) -> String {
         let c = &self.0.info.config;
-        let shape = format!("latent {}, {} experts, hidden {}, {} joints, F = {}", c.latent_size, c.num_experts, c.hidden_size, self.0.info.layout.joints, c.frame_size);
+        let shape = format!(
+            "latent {}, {} experts, hidden {}, {} joints, F = {}",
+            c.latent_size, c.num_experts, c.hidden_size, self.0.info.layout.joints, c.frame_size
+        );
         match self.0.training_summary() {
             t if t.is_empty() => shape,
             t => format!("{shape}; {t}"),
@@ -80,7 +83,9 @@ impl Model {
     /// outputs are its experts' side by side).
     pub fn decoder_layers(&self) -> Result<js_sys::Object, JsError> {
         use js_sys::{Float32Array, Object, Reflect};
-        let set = |o: &Object, k: &str, v: JsValue| Reflect::set(o, &k.into(), &v).map(|_| ()).map_err(|_| JsError::new("decoder_layers: cannot build the object"));
+        let set = |o: &Object, k: &str, v: JsValue| {
+            Reflect::set(o, &k.into(), &v).map(|_| ()).map_err(|_| JsError::new("decoder_layers: cannot build the object"))
+        };
         let (gate, experts) = self.0.decoder.raw_layers().map_err(js_err)?;
         let layers = js_sys::Array::new();
         for l in gate.iter().chain(&experts) {
@@ -92,7 +97,13 @@ impl Model {
         }
         let c = &self.0.info.config;
         let out = Object::new();
-        for (k, v) in [("latent", c.latent_size), ("frame", c.frame_size), ("hidden", c.hidden_size), ("experts", c.num_experts), ("gateHidden", c.gate_hidden_size)] {
+        for (k, v) in [
+            ("latent", c.latent_size),
+            ("frame", c.frame_size),
+            ("hidden", c.hidden_size),
+            ("experts", c.num_experts),
+            ("gateHidden", c.gate_hidden_size),
+        ] {
             set(&out, k, v.into())?;
         }
         set(&out, "layers", layers.into())?;

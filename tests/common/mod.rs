@@ -99,7 +99,10 @@ pub fn assert_int16_close(model: &MotionModel, clips: &Dataset) {
         let mean = got.iter().zip(&want).map(|(x, y)| (x - y).abs()).sum::<f32>() / got.len() as f32;
         // Normalised features (unit variance): 11-bit weights and activations, three layers
         // (measured with the committed decoder: 0.003 at most, 0.0004 on average).
-        assert!(d < INT16_MAX_ERROR && mean < INT16_MEAN_ERROR && g < INT16_MAX_ERROR, "int16 ({name}) differs from f32 by {d} at most, {mean} on average, gates by {g}");
+        assert!(
+            d < INT16_MAX_ERROR && mean < INT16_MEAN_ERROR && g < INT16_MAX_ERROR,
+            "int16 ({name}) differs from f32 by {d} at most, {mean} on average, gates by {g}"
+        );
         let v = model.decode_root_velocities(Precision::Int16, cond, &z, b);
         let w = model.decode_root_velocities(Precision::F32, cond, &z, b);
         let scale = w.iter().fold(0f32, |m, x| m.max(x.abs()));

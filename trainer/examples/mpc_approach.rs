@@ -10,8 +10,8 @@ use glam::Vec2;
 use mvae::character::Root;
 use mvae::controller::{mpc, Characters};
 use mvae::dataset::Dataset;
-use mvae::task::Target;
 use mvae::model::{MotionModel, Precision};
+use mvae::task::Target;
 use rand::SeedableRng;
 
 fn main() -> anyhow::Result<()> {
@@ -37,7 +37,8 @@ fn main() -> anyhow::Result<()> {
             task.set_target(r.position + distance * Vec2::new((r.heading + bearing).sin(), (r.heading + bearing).cos()));
             let d0 = task.distance(&r);
             let approached = (1..=300).find(|_| {
-                mpc::control_step(&model, &mut chars, &task, 200, 4, precision, &mut rng).is_ok_and(|_| task.distance(&chars.roots[0]) <= d0 - 1.0)
+                mpc::control_step(&model, &mut chars, &task, 200, 4, precision, &mut rng)
+                    .is_ok_and(|_| task.distance(&chars.roots[0]) <= d0 - 1.0)
             });
             steps_taken.extend(approached);
         }

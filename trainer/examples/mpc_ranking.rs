@@ -43,7 +43,15 @@ fn main() -> anyhow::Result<()> {
     regrets.sort_by(f32::total_cmp);
     let n = regrets.len();
     let mean = regrets.iter().sum::<f32>() / n as f32;
-    println!("{n} states, N = 200, H = 4: int16 picks the f32 best in {:.1} %, one of the f32 top 5 in {:.1} %", 100.0 * same as f32 / n as f32, 100.0 * top5 as f32 / n as f32);
-    println!("regret (f32 best − f32 score of the int16 pick) / (best − median): mean {mean:.4}, 95th percentile {:.4}, max {:.4}", regrets[n * 95 / 100], regrets[n - 1]);
+    println!(
+        "{n} states, N = 200, H = 4: int16 picks the f32 best in {:.1} %, one of the f32 top 5 in {:.1} %",
+        100.0 * same as f32 / n as f32,
+        100.0 * top5 as f32 / n as f32
+    );
+    println!(
+        "regret (f32 best − f32 score of the int16 pick) / (best − median): mean {mean:.4}, 95th percentile {:.4}, max {:.4}",
+        regrets[n * 95 / 100],
+        regrets[n - 1]
+    );
     Ok(())
 }

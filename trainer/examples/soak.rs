@@ -33,7 +33,11 @@ fn main() -> anyhow::Result<()> {
         resets += (0..n).filter(|&i| chars.restart_if_diverged(&model, i, &start)).count();
         if f % (frames / 10).max(1) == 0 {
             let per_100k = resets as f64 / (f * n) as f64 * 1e5;
-            println!("frame {f:>7}: {resets} resets ({per_100k:.1} per 100k character-frames), RSS {:.1} MiB, {:.0} s", rss_mib(), t0.elapsed().as_secs_f32());
+            println!(
+                "frame {f:>7}: {resets} resets ({per_100k:.1} per 100k character-frames), RSS {:.1} MiB, {:.0} s",
+                rss_mib(),
+                t0.elapsed().as_secs_f32()
+            );
         }
     }
     Ok(())

@@ -105,7 +105,11 @@ impl Net {
             mu: dense("encoder.mu", f + h, z)?,
             logvar: dense("encoder.logvar", f + h, z)?,
             gate: [dense("decoder.gate.0", z + f, g)?, dense("decoder.gate.1", g, g)?, dense("decoder.gate.2", g, e)?],
-            experts: [experts("decoder.experts.0", z + f, h)?, experts("decoder.experts.1", z + h, h)?, experts("decoder.experts.2", z + h, f)?],
+            experts: [
+                experts("decoder.experts.0", z + f, h)?,
+                experts("decoder.experts.1", z + h, h)?,
+                experts("decoder.experts.2", z + h, f)?,
+            ],
         })
     }
 }
@@ -355,7 +359,18 @@ fn dense_forward(p: &[f32], d: &Dense, r: usize, x: &[f32], ldx: usize, y: &mut 
 /// and the input gradient of the `cols` input columns from `from` on into `dx` (`[r, cols]`;
 /// added to it with `acc`).
 #[allow(clippy::too_many_arguments)]
-fn dense_backward(p: &[f32], grad: &mut [f32], d: &Dense, r: usize, x: &[f32], dy: &[f32], dx: &mut [f32], cols: usize, from: usize, acc: bool) {
+fn dense_backward(
+    p: &[f32],
+    grad: &mut [f32],
+    d: &Dense,
+    r: usize,
+    x: &[f32],
+    dy: &[f32],
+    dx: &mut [f32],
+    cols: usize,
+    from: usize,
+    acc: bool,
+) {
     let (inp, out) = (d.inp, d.out);
     matmul(inp, out, r, &mut grad[d.w..d.w + inp * out], out, false, x, inp, true, dy, out, false);
     column_sums(&mut grad[d.b..d.b + out], dy, out);

@@ -58,7 +58,10 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
             mvae::controller::mpc::control_step(&m, &mut chars, &task, 200, 4, precision, &mut rng)?;
             steps += 1;
         }
-        println!("native MPC N=200 H=4 (kernel, rollouts in {precision:?}): {:.1} control steps/s", steps as f64 / t.elapsed().as_secs_f64());
+        println!(
+            "native MPC N=200 H=4 (kernel, rollouts in {precision:?}): {:.1} control steps/s",
+            steps as f64 / t.elapsed().as_secs_f64()
+        );
     }
     Ok(())
 }
@@ -80,7 +83,8 @@ pub fn train(args: BenchTrainArgs) -> Result<()> {
     let BenchTrainArgs { dataset, batch_sizes, batches } = args;
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     for b in batch_sizes {
-        let cfg = |n: usize| TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * n), shards: default_shards(b), ..TrainConfig::default() };
+        let cfg =
+            |n: usize| TrainConfig { batch_size: b, rollouts_per_epoch: Some(b * n), shards: default_shards(b), ..TrainConfig::default() };
         Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg(2))?.run_epoch(|_, _, _, _| {})?;
         let mut t = Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg(batches))?;
         let s = t.run_epoch(|_, _, _, _| {})?;
@@ -117,7 +121,8 @@ pub fn policy(args: BenchPolicyArgs) -> Result<()> {
     use mvae::env::Envs;
     use mvae::task::Target;
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.dataset)?;
-    let policy = PolicyConfig { hidden: args.hidden.clone(), ..PolicyConfig::paper(Envs::<Target>::observation_size(&model), model.latent_size()) };
+    let policy =
+        PolicyConfig { hidden: args.hidden.clone(), ..PolicyConfig::paper(Envs::<Target>::observation_size(&model), model.latent_size()) };
     let mut ppo = Ppo::new(policy, PpoConfig::default())?;
     for _ in 0..args.updates {
         let t = Instant::now();

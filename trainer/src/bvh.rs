@@ -78,7 +78,11 @@ impl<'a> Tokens<'a> {
     }
 
     fn next(&mut self, what: &str) -> Result<(usize, &'a str), BvhError> {
-        let t = self.items.get(self.pos).copied().ok_or_else(|| self.err(self.last_line, format!("unexpected end of file, expected {what}")))?;
+        let t = self
+            .items
+            .get(self.pos)
+            .copied()
+            .ok_or_else(|| self.err(self.last_line, format!("unexpected end of file, expected {what}")))?;
         self.pos += 1;
         Ok(t)
     }
@@ -141,35 +145,49 @@ impl Bvh {
             Err(BvhError { file: file.into(), line: lines.len(), msg: format!("file ends before {what}") })
         };
         let (fl, frames_line) = next_line("`Frames:`")?;
-        let frames: usize = frames_line
-            .strip_prefix("Frames:")
-            .and_then(|s| s.trim().parse().ok())
-            .ok_or_else(|| BvhError { file: file.into(), line: fl, msg: format!("expected `Frames: <count>`, found `{frames_line}`") })?;
+        let frames: usize = frames_line.strip_prefix("Frames:").and_then(|s| s.trim().parse().ok()).ok_or_else(|| BvhError {
+            file: file.into(),
+            line: fl,
+            msg: format!("expected `Frames: <count>`, found `{frames_line}`"),
+        })?;
         if frames == 0 {
             return Err(BvhError { file: file.into(), line: fl, msg: "the clip has zero frames".into() });
         }
         // Each frame is a line: a count beyond the file's lines is an error, not an allocation.
         if frames > lines.len() - fl {
-            return Err(BvhError { file: file.into(), line: fl, msg: format!("`Frames: {frames}` but only {} lines follow", lines.len() - fl) });
+            return Err(BvhError {
+                file: file.into(),
+                line: fl,
+                msg: format!("`Frames: {frames}` but only {} lines follow", lines.len() - fl),
+            });
         }
         let (tl, time_line) = next_line("`Frame Time:`")?;
-        let frame_time: f32 = time_line
-            .strip_prefix("Frame Time:")
-            .and_then(|s| finite(s.trim()))
-            .filter(|t: &f32| *t > 0.0)
-            .ok_or_else(|| BvhError { file: file.into(), line: tl, msg: format!("expected `Frame Time: <seconds>`, found `{time_line}`") })?;
+        let frame_time: f32 =
+            time_line.strip_prefix("Frame Time:").and_then(|s| finite(s.trim())).filter(|t: &f32| *t > 0.0).ok_or_else(|| BvhError {
+                file: file.into(),
+                line: tl,
+                msg: format!("expected `Frame Time: <seconds>`, found `{time_line}`"),
+            })?;
         let num_channels: usize = joints.iter().map(|j: &Joint| j.channels.len()).sum();
         let mut motion = Vec::with_capacity(frames * num_channels);
         for f in 0..frames {
             let (ln, s) = next_line(&format!("frame {} of {frames} (truncated MOTION block)", f + 1))?;
             let before = motion.len();
             for tok in s.split_whitespace() {
-                let v = finite(tok).ok_or_else(|| BvhError { file: file.into(), line: ln, msg: format!("non-numeric or non-finite value `{tok}` in frame {}", f + 1) })?;
+                let v = finite(tok).ok_or_else(|| BvhError {
+                    file: file.into(),
+                    line: ln,
+                    msg: format!("non-numeric or non-finite value `{tok}` in frame {}", f + 1),
+                })?;
                 motion.push(v);
             }
             let got = motion.len() - before;
             if got != num_channels {
-                return Err(BvhError { file: file.into(), line: ln, msg: format!("frame {} has {got} values, the hierarchy has {num_channels} channels", f + 1) });
+                return Err(BvhError {
+                    file: file.into(),
+                    line: ln,
+                    msg: format!("frame {} has {got} values, the hierarchy has {num_channels} channels", f + 1),
+                });
             }
         }
         Ok(Self { joints, frame_time, motion, num_channels })
@@ -196,7 +214,8 @@ impl Bvh {
             .map(|f| {
                 let vals = self.frame_values(f);
                 let mut k = 0;
-                let mut out = WorldFrame { positions: Vec::with_capacity(self.joints.len()), rotations: Vec::with_capacity(self.joints.len()) };
+                let mut out =
+                    WorldFrame { positions: Vec::with_capacity(self.joints.len()), rotations: Vec::with_capacity(self.joints.len()) };
                 for j in &self.joints {
                     let mut t = j.offset;
                     let mut r = Mat3::IDENTITY;

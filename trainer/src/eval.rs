@@ -4,6 +4,7 @@
 //! stay stable over long sequences, keep the data's speeds and gaits, turn both ways alike, move
 //! its body rather than glide, and reconstruct motion it was not trained on.
 
+use anyhow::Context as _;
 use anyhow::{bail, Result};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
@@ -13,15 +14,14 @@ use mvae::controller::Characters;
 use mvae::dataset::Dataset;
 use mvae::divergence::{bone_error, divergence, MAX_BONE_ERROR, MAX_JOINT_DISTANCE};
 use mvae::foot_skate::{calibrated_threshold, foot_joints, mean_skate_cm, stance_height, FootStep, SKATE_HEIGHT};
+use mvae::model::motion_model::{tensors_with_prefix, MotionModel};
 use mvae::model::Encoder;
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
 use mvae::tensor_file::TensorFile;
-use mvae::model::motion_model::{tensors_with_prefix, MotionModel};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use serde_json::{json, Value};
-use anyhow::Context as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -377,7 +377,12 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
 /// Teacher-forced next-frame reconstruction of a training checkpoint (encoder's mean latent, then
 /// the decoder), mean squared error per feature in normalised units, over the clips `held_out`
 /// accepts and over the others.
-pub fn reconstruction(checkpoint: &TensorFile, model: &MotionModel, d: &Dataset, held_out: impl Fn(&mvae::dataset::Clip) -> bool) -> Result<Value> {
+pub fn reconstruction(
+    checkpoint: &TensorFile,
+    model: &MotionModel,
+    d: &Dataset,
+    held_out: impl Fn(&mvae::dataset::Clip) -> bool,
+) -> Result<Value> {
     let device = Device::Cpu;
     let vb = VarBuilder::from_tensors(tensors_with_prefix(checkpoint, "encoder.", &device)?, DType::F32, &device);
     let encoder = Encoder::new(&model.info.config, vb)?;
@@ -505,13 +510,14 @@ pub fn run(args: EvalMvaeArgs) -> Result<()> {
 fn plot_speeds(path: &std::path::Path, report: &Value, model: &std::path::Path) -> Result<()> {
     let h = &report["speed_histogram"];
     let early = format!("model, first {} frames", report["model_first_frames"]["frames_per_walk"]);
-    let series: Vec<(&str, Vec<(f32, f32)>)> = [("mocap", "mocap"), ("model, whole walks", "model"), (early.as_str(), "model_first_frames")]
-        .into_iter()
-        .map(|(name, key)| {
-            let bins = h[key].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<f64>>()).unwrap_or_default();
-            (name, bins.iter().enumerate().map(|(i, f)| ((i as f32 + 0.5) * SPEED_BIN, 100.0 * *f as f32)).collect())
-        })
-        .collect();
+    let series: Vec<(&str, Vec<(f32, f32)>)> =
+        [("mocap", "mocap"), ("model, whole walks", "model"), (early.as_str(), "model_first_frames")]
+            .into_iter()
+            .map(|(name, key)| {
+                let bins = h[key].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<f64>>()).unwrap_or_default();
+                (name, bins.iter().enumerate().map(|(i, f)| ((i as f32 + 0.5) * SPEED_BIN, 100.0 * *f as f32)).collect())
+            })
+            .collect();
     let title = format!("root speed of random walks: {}", model.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
     crate::plot::learning_curves(path, &title, "root speed (m/s; last bin: faster)", &series)
 }

@@ -3,18 +3,18 @@
 //! same JSON), responsiveness to new directions (Joystick, Table 2), and for every task the foot
 //! skate (Table 1) with its ratio to the mocap's, the energy E and diverged characters.
 
-use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use crate::train_policy::AnyTask;
 use anyhow::{Context, Result};
 use glam::Vec2;
 use mvae::controller::mpc::{best, rollouts};
 use mvae::controller::policy::Policy;
+use mvae::controller::random_latents;
 use mvae::dataset::Dataset;
 use mvae::env::{Envs, Step, ACTION_SCALE};
+use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use mvae::model::{MotionModel, Precision};
-use mvae::controller::random_latents;
-use mvae::task::path::Path;
 use mvae::task::joystick::SPEED_FRAMES;
+use mvae::task::path::Path;
 use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
@@ -67,7 +67,16 @@ struct Common {
 
 /// Run `episodes` characters for one episode; `act` gives the actions for the observations and
 /// `watch` sees each step (after it) with the tasks as they were before it.
-fn run<T: Task>(model: &MotionModel, data: &Dataset, feet: &Feet, task: T, episodes: usize, seed: u64, mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>, mut watch: impl FnMut(&[T], &Envs<T>, &Step)) -> Common {
+fn run<T: Task>(
+    model: &MotionModel,
+    data: &Dataset,
+    feet: &Feet,
+    task: T,
+    episodes: usize,
+    seed: u64,
+    mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>,
+    mut watch: impl FnMut(&[T], &Envs<T>, &Step),
+) -> Common {
     let mut envs = Envs::new(model, data, task, episodes, seed);
     let layout = model.info.layout;
     let mut c = Common::default();
@@ -215,7 +224,8 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     match task {
         AnyTask::Target(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), Target::EPISODE_FRAMES)?;
-            report["policy_result"] = target_eval(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes));
+            report["policy_result"] =
+                target_eval(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes));
             let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
             report["mpc_result"] = target_eval(&model, &data, &feet, t, args.mpc_episodes, args.seed, mpc);
             let (p, m) = (&report["policy_result"]["targets_per_minute"], &report["mpc_result"]["targets_per_minute"]);
@@ -238,29 +248,41 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         AnyTask::Joystick(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), Joystick::EPISODE_FRAMES)?;
             let mut j = JoystickMeasures::default();
-            let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
+            let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
+                j.watch(before, e, s)
+            });
             report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
         }
         AnyTask::Path(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), PathFollower::EPISODE_FRAMES)?;
             // The trained figure 8, then two it never saw at the same pace: a circle and a figure 8 of half the size.
             let lap = t.path.len();
-            let paths = [("figure_8", (*t.path).clone()), ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed())), ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2))];
+            let paths = [
+                ("figure_8", (*t.path).clone()),
+                ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed())),
+                ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2)),
+            ];
             for (name, path) in paths {
                 let task = PathFollower { path: path.into(), ..t.clone() };
                 let mut m = PathMeasures::default();
-                let c = run(&model, &data, &feet, task, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
+                let c = run(&model, &data, &feet, task, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
+                    m.watch(before, e, s)
+                });
                 report["policy_result"][name] = merge(common_json(&c, mocap_skate), m.json());
             }
         }
         AnyTask::Maze(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), Maze::EPISODE_FRAMES)?;
             let mut m = MazeMeasures::default();
-            let c = run(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
+            let c = run(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
+                m.watch(before, e, s)
+            });
             report["policy_result"] = merge(common_json(&c, mocap_skate), m.json(&t));
             // The baseline: the paper's random walk (z ~ N(0, I)) in the same maze from the same starts.
             let mut rng = SmallRng::seed_from_u64(args.seed);
-            let random = |e: &Envs<Maze>, _: &[f32]| random_latents(&mut rng, e.len() * model.latent_size()).iter().map(|z| z / ACTION_SCALE).collect();
+            let random = |e: &Envs<Maze>, _: &[f32]| {
+                random_latents(&mut rng, e.len() * model.latent_size()).iter().map(|z| z / ACTION_SCALE).collect()
+            };
             let mut r = MazeMeasures::default();
             let flat = Maze { low_level: None, ..t.clone() };
             let c = run(&model, &data, &feet, flat, args.episodes, args.seed, random, |before, e, s| r.watch(before, e, s));
@@ -291,7 +313,15 @@ fn merge(mut a: Value, b: Value) -> Value {
     a
 }
 
-fn target_eval(model: &MotionModel, data: &Dataset, feet: &Feet, task: Target, episodes: usize, seed: u64, act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>) -> Value {
+fn target_eval(
+    model: &MotionModel,
+    data: &Dataset,
+    feet: &Feet,
+    task: Target,
+    episodes: usize,
+    seed: u64,
+    act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>,
+) -> Value {
     let mut targets = Targets::default();
     let c = run(model, data, feet, task, episodes, seed, act, |before, e, s| {
         let b: Vec<&Target> = before.iter().collect();
@@ -308,13 +338,16 @@ fn mpc_actions(model: &MotionModel, e: &Envs<Target>, seed: u64) -> Vec<f32> {
     let z = model.latent_size();
     let plan = |i: usize| -> Vec<f32> {
         let p = e.chars.roots[i].position;
-        let mut rng = SmallRng::seed_from_u64(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((p.x.to_bits() as u64) << 32 | p.y.to_bits() as u64));
+        let mut rng = SmallRng::seed_from_u64(
+            seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((p.x.to_bits() as u64) << 32 | p.y.to_bits() as u64),
+        );
         let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, Precision::F32, &mut rng);
         best([&r], z).map_or(vec![0.0; z], |(_, z)| z).into_iter().map(|z| z / ACTION_SCALE).collect()
     };
     let chunk = e.len().div_ceil(crate::train::cores()).max(1);
     let chunks: Vec<Vec<f32>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..e.len()).step_by(chunk).map(|lo| s.spawn(move || (lo..(lo + chunk).min(e.len())).flat_map(plan).collect())).collect();
+        let handles: Vec<_> =
+            (0..e.len()).step_by(chunk).map(|lo| s.spawn(move || (lo..(lo + chunk).min(e.len())).flat_map(plan).collect())).collect();
         handles.into_iter().map(|h| h.join().expect("an MPC planning thread panicked")).collect()
     });
     chunks.concat()

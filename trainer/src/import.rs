@@ -1,17 +1,17 @@
 //! `trainer import`: BVH files → one pose dataset file (docs/formats.md).
 
 use crate::bvh::{Bvh, BvhError};
+use crate::io::write_atomic;
+use crate::transition::{synthesize, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
-use crate::transition::{synthesize, SourceClip, TransitionOptions};
 use mvae::dataset::{Clip, Dataset};
 use mvae::foot_skate::{clips_skate_cm, foot_joints, Feet, SKATE_HEIGHT};
 use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
 use mvae::skeleton::{mates_of, mirrored_name, Skeleton};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use crate::io::write_atomic;
 use std::time::Instant;
 
 #[derive(Clone, Debug)]
@@ -117,7 +117,10 @@ fn check_same_hierarchy(reference: &Bvh, reference_file: &Path, b: &Bvh, file: &
             return Err(err(j.line, format!("joint `{}` is not in the hierarchy of {}", j.name, reference_file.display())));
         };
         if r.name != j.name || r.parent != j.parent || r.channels != j.channels {
-            return Err(err(j.line, format!("joint `{}` differs from joint `{}` of {} (name, parent or channels)", j.name, r.name, reference_file.display())));
+            return Err(err(
+                j.line,
+                format!("joint `{}` differs from joint `{}` of {} (name, parent or channels)", j.name, r.name, reference_file.display()),
+            ));
         }
     }
     if b.joints.len() != reference.joints.len() {
@@ -169,7 +172,8 @@ impl Mirror {
             let choice = inherited
                 .filter(|mlp| fits(mlp.diagonal()))
                 .or_else(|| {
-                    let order: Vec<Vec3> = if parents[j] < 0 { vec![candidates[1], candidates[0], candidates[2], candidates[3]] } else { candidates.to_vec() };
+                    let order: Vec<Vec3> =
+                        if parents[j] < 0 { vec![candidates[1], candidates[0], candidates[2], candidates[3]] } else { candidates.to_vec() };
                     order.into_iter().find(|s| fits(*s)).map(Mat3::from_diagonal)
                 })
                 .unwrap_or_else(|| Mat3::from_diagonal(if parents[j] < 0 { candidates[1] } else { candidates[0] }));
@@ -248,10 +252,8 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
     let drop_root = reference.joints.len() > 1 && parsed.iter().all(|(_, b)| b.joint_is_static(0));
     let first = usize::from(drop_root);
     let names: Vec<String> = reference.joints[first..].iter().map(|j| j.name.clone()).collect();
-    let parents: Vec<i32> = reference.joints[first..]
-        .iter()
-        .map(|j| j.parent.map(|p| p as i32 - first as i32).filter(|p| *p >= 0).unwrap_or(-1))
-        .collect();
+    let parents: Vec<i32> =
+        reference.joints[first..].iter().map(|j| j.parent.map(|p| p as i32 - first as i32).filter(|p| *p >= 0).unwrap_or(-1)).collect();
     let root_joint = match &opts.root_joint {
         Some(n) => names.iter().position(|x| x == n).with_context(|| format!("root joint `{n}` not in {names:?}"))?,
         None => 0,
@@ -271,7 +273,8 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         })
         .collect();
     let f0 = &sources[0].frames[0];
-    let bone_lengths = parents.iter().enumerate().map(|(j, &p)| if p < 0 { 0.0 } else { (f0.positions[j] - f0.positions[p as usize]).length() }).collect();
+    let bone_lengths =
+        parents.iter().enumerate().map(|(j, &p)| if p < 0 { 0.0 } else { (f0.positions[j] - f0.positions[p as usize]).length() }).collect();
     let skeleton = Skeleton { names: names.clone(), parents: parents.clone(), bone_lengths };
     let mirror = opts.mirror.then(|| Mirror::new(&names, &parents, &sources[0].frames));
 
@@ -289,7 +292,15 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         let name = s.path.file_stem().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
         // A mirrored left turn is a right turn: swap side words in the content label too.
         let content = |mirrored: bool| s.content.as_deref().map(|c| if mirrored { mirrored_name(c) } else { c.to_string() });
-        let clip = |name: String, mirrored| Clip { name, start: 0, end: 0, content: content(mirrored), style: s.style.clone(), mirrored, sources: vec![] };
+        let clip = |name: String, mirrored| Clip {
+            name,
+            start: 0,
+            end: 0,
+            content: content(mirrored),
+            style: s.style.clone(),
+            mirrored,
+            sources: vec![],
+        };
         clips.push((clip(name.clone(), false), s.frames.clone()));
         if let Some(m) = &mirror {
             clips.push((clip(format!("{name}_mirror"), true), s.frames.iter().map(|f| m.apply(f)).collect()));
@@ -305,18 +316,32 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
 
 /// Transition clips between the captured `clips` (`crate::transition`), labelled
 /// [`TRANSITION_CONTENT`] with the two clips they join as their sources.
-fn transitions(clips: &[(Clip, Vec<WorldFrame>)], skeleton: &Skeleton, axes: &RootAxes, opts: &TransitionOptions) -> Result<Vec<(Clip, Vec<WorldFrame>)>> {
+fn transitions(
+    clips: &[(Clip, Vec<WorldFrame>)],
+    skeleton: &Skeleton,
+    axes: &RootAxes,
+    opts: &TransitionOptions,
+) -> Result<Vec<(Clip, Vec<WorldFrame>)>> {
     let feet: [usize; 2] = foot_joints(skeleton).try_into().map_err(|f: Vec<usize>| {
         let names: Vec<&str> = f.iter().map(|&j| skeleton.names[j].as_str()).collect();
         anyhow::anyhow!("--transitions needs two foot joints (names with `toe`, else `foot`), found {names:?}")
     })?;
-    let sources: Vec<SourceClip> = clips.iter().map(|(c, frames)| SourceClip { name: &c.name, content: c.content.as_deref(), frames }).collect();
+    let sources: Vec<SourceClip> =
+        clips.iter().map(|(c, frames)| SourceClip { name: &c.name, content: c.content.as_deref(), frames }).collect();
     let style_of = |name: &str| clips.iter().find(|(c, _)| c.name == name).and_then(|(c, _)| c.style.clone());
     Ok(synthesize(&sources, feet, axes, opts)
         .into_iter()
         .map(|t| {
             let style = Some(style_of(&t.from)).filter(|s| *s == style_of(&t.to)).flatten();
-            let clip = Clip { name: t.name(), start: 0, end: 0, content: Some(TRANSITION_CONTENT.into()), style, mirrored: false, sources: vec![t.from.clone(), t.to.clone()] };
+            let clip = Clip {
+                name: t.name(),
+                start: 0,
+                end: 0,
+                content: Some(TRANSITION_CONTENT.into()),
+                style,
+                mirrored: false,
+                sources: vec![t.from.clone(), t.to.clone()],
+            };
             (clip, t.frames)
         })
         .collect())
@@ -350,7 +375,11 @@ pub fn summary(d: &Dataset) -> String {
     let synthetic: Vec<&Clip> = d.clips.iter().filter(|c| c.is_synthetic()).collect();
     if !synthetic.is_empty() {
         let frames: usize = synthetic.iter().map(|c| c.len()).sum();
-        s += &format!("synthesised transitions: {} clips, {frames} frames ({:.1} % of the dataset)\n", synthetic.len(), 100.0 * frames as f32 / n.max(1) as f32);
+        s += &format!(
+            "synthesised transitions: {} clips, {frames} frames ({:.1} % of the dataset)\n",
+            synthetic.len(),
+            100.0 * frames as f32 / n.max(1) as f32
+        );
         let mut by_kind: BTreeMap<&str, usize> = BTreeMap::new();
         for c in &synthetic {
             *by_kind.entry(c.name.split('_').nth(1).unwrap_or("?")).or_default() += 1;
@@ -414,10 +443,24 @@ pub struct ImportArgs {
 
 /// `trainer import`: read the files, write the dataset, print its summary.
 pub fn run(args: ImportArgs) -> Result<()> {
-    let ImportArgs { data, out, mirror, list, skip_bad, root_joint, forward_axis, up_axis, scale, transitions, transition_pairs, transition_window } = args;
+    let ImportArgs {
+        data,
+        out,
+        mirror,
+        list,
+        skip_bad,
+        root_joint,
+        forward_axis,
+        up_axis,
+        scale,
+        transitions,
+        transition_pairs,
+        transition_window,
+    } = args;
     let t = Instant::now();
     let files = collect_files(&data, list.as_deref())?;
-    let transitions = transitions.then_some(TransitionOptions { pairs_per_kind: transition_pairs, window: transition_window, ..Default::default() });
+    let transitions =
+        transitions.then_some(TransitionOptions { pairs_per_kind: transition_pairs, window: transition_window, ..Default::default() });
     let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale, transitions };
     let report = import(&files, &opts, true)?;
     write_atomic(&out, &report.dataset.to_bytes())?;

@@ -23,7 +23,13 @@ pub fn load_model_and_data(model: &Path, data: &Path) -> Result<(MotionModel, Da
 /// describe poses the same way.
 pub fn same_layout(m: &MotionModel, model: &Path, d: &Dataset, data: &Path) -> Result<()> {
     if d.layout != m.info.layout {
-        bail!("{} and {} have different pose layouts ({} and {} joints)", data.display(), model.display(), d.layout.joints, m.info.layout.joints);
+        bail!(
+            "{} and {} have different pose layouts ({} and {} joints)",
+            data.display(),
+            model.display(),
+            d.layout.joints,
+            m.info.layout.joints
+        );
     }
     Ok(())
 }

@@ -3,8 +3,8 @@
 //! `gemm` call, only parameter gradients (observations are data). Tests compare with candle.
 
 use crate::backprop::ParamEntry;
-use mvae::matmul::{column_sums, matmul};
 use anyhow::{bail, Context, Result};
+use mvae::matmul::{column_sums, matmul};
 
 #[derive(Clone, Copy, Debug)]
 struct Layer {
@@ -48,7 +48,14 @@ impl Mlp {
         let layers = sizes
             .iter()
             .enumerate()
-            .map(|(i, &(inp, out))| Ok(Layer { w: find(format!("{prefix}.{i}.weight"), &[inp, out])?, b: find(format!("{prefix}.{i}.bias"), &[out])?, inp, out }))
+            .map(|(i, &(inp, out))| {
+                Ok(Layer {
+                    w: find(format!("{prefix}.{i}.weight"), &[inp, out])?,
+                    b: find(format!("{prefix}.{i}.bias"), &[out])?,
+                    inp,
+                    out,
+                })
+            })
             .collect::<Result<_>>()?;
         Ok(Self { layers })
     }

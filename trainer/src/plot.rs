@@ -20,7 +20,10 @@ pub fn loss_curves(path: &Path, title: &str, series: &[(&str, Vec<f32>)]) -> Res
         .build_cartesian_2d(1f32..n as f32, (lo..hi).log_scale())
         .map_err(|e| anyhow!("{e}"))?;
     chart.configure_mesh().x_desc("epoch").y_desc("loss").draw().map_err(|e| anyhow!("{e}"))?;
-    draw_lines(&mut chart, series.iter().map(|(name, ys)| (*name, ys.iter().enumerate().map(|(x, y)| ((x + 1) as f32, y.max(lo))).collect())))?;
+    draw_lines(
+        &mut chart,
+        series.iter().map(|(name, ys)| (*name, ys.iter().enumerate().map(|(x, y)| ((x + 1) as f32, y.max(lo))).collect())),
+    )?;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
@@ -47,7 +50,10 @@ pub fn learning_curves(path: &Path, title: &str, x_desc: &str, series: &[(&str, 
     Ok(())
 }
 
-fn draw_lines<'a, DB: DrawingBackend + 'a, CT>(chart: &mut ChartContext<'a, DB, CT>, series: impl Iterator<Item = (&'a str, Vec<(f32, f32)>)>) -> Result<()>
+fn draw_lines<'a, DB: DrawingBackend + 'a, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    series: impl Iterator<Item = (&'a str, Vec<(f32, f32)>)>,
+) -> Result<()>
 where
     CT: CoordTranslate<From = (f32, f32)>,
     DB::ErrorType: 'static,

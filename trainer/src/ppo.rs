@@ -20,8 +20,8 @@ use candle_nn::{VarBuilder, VarMap};
 use mvae::controller::policy::{ActorCritic, PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::env::Envs;
-use mvae::task::EPISODE_FRAMES;
 use mvae::model::MotionModel;
+use mvae::task::EPISODE_FRAMES;
 use mvae::task::{Task, FPS};
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use rand::rngs::SmallRng;
@@ -190,7 +190,16 @@ pub struct Rollout {
 }
 
 /// One group of characters for one episode: its samples, advantages and returns.
-fn collect_group<T: Task>(net: &PolicyNet, p: &[f32], model: &MotionModel, data: &Dataset, task: &T, n: usize, cfg: &PpoConfig, seed: u64) -> Rollout {
+fn collect_group<T: Task>(
+    net: &PolicyNet,
+    p: &[f32],
+    model: &MotionModel,
+    data: &Dataset,
+    task: &T,
+    n: usize,
+    cfg: &PpoConfig,
+    seed: u64,
+) -> Rollout {
     let mut envs = Envs::new(model, data, task.clone(), n, seed);
     let mut rng = SmallRng::seed_from_u64(seed ^ 0x5eed);
     let (o, a_dim) = (Envs::<T>::observation_size(model), net.config.action);
@@ -369,7 +378,11 @@ impl Ppo {
         let sizes: Vec<usize> = (0..g).map(|k| self.cfg.envs / g + usize::from(k < self.cfg.envs % g)).collect();
         let seed = self.cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ self.update as u64;
         let parts: Vec<Rollout> = self.pool.install(|| {
-            sizes.par_iter().enumerate().map(|(k, &n)| collect_group(&self.net, &self.params, model, data, task, n, &self.cfg, seed ^ ((k as u64) << 32))).collect()
+            sizes
+                .par_iter()
+                .enumerate()
+                .map(|(k, &n)| collect_group(&self.net, &self.params, model, data, task, n, &self.cfg, seed ^ ((k as u64) << 32)))
+                .collect()
         });
         let mut r = Rollout::default();
         for p in parts {
@@ -421,11 +434,19 @@ impl Ppo {
                 self.pool.install(|| {
                     shards.par_iter_mut().enumerate().for_each(|(k, s)| {
                         let (lo, hi) = ((k * per).min(mb), ((k + 1) * per).min(mb));
-                        let b = Batch { obs: &obs[lo * o..hi * o], actions: &act[lo * a_dim..hi * a_dim], log_probs: &lp[lo..hi], advantages: &adv[lo..hi], returns: &ret[lo..hi] };
+                        let b = Batch {
+                            obs: &obs[lo * o..hi * o],
+                            actions: &act[lo * a_dim..hi * a_dim],
+                            log_probs: &lp[lo..hi],
+                            advantages: &adv[lo..hi],
+                            returns: &ret[lo..hi],
+                        };
                         ppo_gradient(net, params, s, &b, mb, clip);
                     })
                 });
-                let norm = (0..self.net.num_params).map(|j| shards.iter().map(|s| s.grad[j]).sum::<f32>().powi(2) as f64).sum::<f64>().sqrt() as f32;
+                let norm =
+                    (0..self.net.num_params).map(|j| shards.iter().map(|s| s.grad[j]).sum::<f32>().powi(2) as f64).sum::<f64>().sqrt()
+                        as f32;
                 if !norm.is_finite() {
                     // An overflowing ratio on some sample: drop this minibatch rather than the network.
                     total.skipped += 1;
@@ -444,7 +465,13 @@ impl Ppo {
             }
         }
         let n = ((r.rows / mb) * mb * self.cfg.epochs).max(1) as f64;
-        LossSums { policy: total.policy / n, value: total.value / n, clipped: total.clipped, approx_kl: total.approx_kl / n, skipped: total.skipped }
+        LossSums {
+            policy: total.policy / n,
+            value: total.value / n,
+            clipped: total.clipped,
+            approx_kl: total.approx_kl / n,
+            skipped: total.skipped,
+        }
     }
 
     /// One PPO update: collect, optimise, advance the schedule.
@@ -502,7 +529,11 @@ impl Ppo {
         w.meta("update", self.update.to_string()).meta("frames", self.frames.to_string()).meta("adam_step", self.opt.step.to_string());
         for e in &self.net.entries {
             let r = e.range();
-            w.f32(&e.name, &e.shape, &self.params[r.clone()]).f32(&format!("adam.m.{}", e.name), &e.shape, &self.opt.m[r.clone()]).f32(&format!("adam.v.{}", e.name), &e.shape, &self.opt.v[r]);
+            w.f32(&e.name, &e.shape, &self.params[r.clone()]).f32(&format!("adam.m.{}", e.name), &e.shape, &self.opt.m[r.clone()]).f32(
+                &format!("adam.v.{}", e.name),
+                &e.shape,
+                &self.opt.v[r],
+            );
         }
         w.to_bytes()
     }

@@ -12,11 +12,12 @@ use crate::io::{append_log_row, write_atomic};
 use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
+use indicatif::{ProgressBar, ProgressStyle};
 use mvae::dataset::Dataset;
-use mvae::tensor_file::fnv1a;
-use mvae::model::{Mvae, MvaeConfig};
-use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use mvae::model::motion_model::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
+use mvae::model::{Mvae, MvaeConfig};
+use mvae::tensor_file::fnv1a;
+use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use rand::rngs::SmallRng;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -24,7 +25,6 @@ use rand_distr::{Distribution, StandardNormal, Uniform};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -81,7 +81,17 @@ pub fn default_shards(batch_size: usize) -> usize {
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { epochs: [20, 20, 140], batch_size: 64, rollout: 8, lr: 1e-4, beta: 0.5, seed: 1, rollouts_per_epoch: Some(30_000), shards: default_shards(64), hold_out_every: 25 }
+        Self {
+            epochs: [20, 20, 140],
+            batch_size: 64,
+            rollout: 8,
+            lr: 1e-4,
+            beta: 0.5,
+            seed: 1,
+            rollouts_per_epoch: Some(30_000),
+            shards: default_shards(64),
+            hold_out_every: 25,
+        }
     }
 }
 
@@ -226,7 +236,21 @@ impl Trainer {
         }
         let info = ModelInfo { config: model_cfg, layout: dataset.layout, skeleton: dataset.skeleton.clone(), norm: dataset.norm.clone() };
         let opt = Adam::new(params.len());
-        Ok(Self { cfg, info, entries, params, opt, net, shards, pool, epoch: 0, frames, starts, dataset: DatasetId::of(dataset), last: None })
+        Ok(Self {
+            cfg,
+            info,
+            entries,
+            params,
+            opt,
+            net,
+            shards,
+            pool,
+            epoch: 0,
+            frames,
+            starts,
+            dataset: DatasetId::of(dataset),
+            last: None,
+        })
     }
 
     pub fn batches_per_epoch(&self) -> usize {
@@ -425,7 +449,8 @@ impl Trainer {
             if r.dataset != t.dataset {
                 bail!("checkpoint {} was trained on another dataset ({:?}), not this one ({:?})", path.display(), r.dataset, t.dataset);
             }
-            t.last = Some(EpochStats { epoch: r.epochs_done.saturating_sub(1), recon: r.final_recon, kl: r.final_kl, ..Default::default() });
+            t.last =
+                Some(EpochStats { epoch: r.epochs_done.saturating_sub(1), recon: r.final_recon, kl: r.final_kl, ..Default::default() });
         }
         for e in t.entries.clone() {
             let r = e.range();
@@ -445,7 +470,12 @@ impl Trainer {
 }
 
 /// A model file (`mvae-model/1`) from a model description and named parameters; keeps `decoder.*`.
-pub fn decoder_file<'a>(info: &ModelInfo, record: Option<String>, params: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>, half: bool) -> Vec<u8> {
+pub fn decoder_file<'a>(
+    info: &ModelInfo,
+    record: Option<String>,
+    params: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>,
+    half: bool,
+) -> Vec<u8> {
     let mut w = TensorFileWriter::default();
     info.write(&mut w, MODEL_FORMAT);
     if let Some(r) = record {
@@ -520,7 +550,19 @@ pub struct TrainMvaeArgs {
 
 /// `trainer train-mvae`: a new run or `--resume`, then the epoch loop.
 pub fn run(args: TrainMvaeArgs) -> Result<()> {
-    let TrainMvaeArgs { files: RunFiles { dataset, out, export }, epochs, batch_size, rollout, lr, beta, seed, rollouts_per_epoch, hold_out_every, f16, resume } = args;
+    let TrainMvaeArgs {
+        files: RunFiles { dataset, out, export },
+        epochs,
+        batch_size,
+        rollout,
+        lr,
+        beta,
+        seed,
+        rollouts_per_epoch,
+        hold_out_every,
+        f16,
+        resume,
+    } = args;
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let mut trainer = if resume {
         let t = Trainer::resume(&data, &out)?;
@@ -530,11 +572,17 @@ pub fn run(args: TrainMvaeArgs) -> Result<()> {
         let [sup, ramp, auto] = epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
         let shards = default_shards(batch_size);
         let rollouts_per_epoch = (rollouts_per_epoch > 0).then_some(rollouts_per_epoch);
-        let cfg = TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch, shards, hold_out_every };
+        let cfg =
+            TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch, shards, hold_out_every };
         Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
     };
     let held: Vec<&mvae::dataset::Clip> = data.clips.iter().filter(|c| held_out(c, trainer.cfg.hold_out_every)).collect();
-    println!("holding out {} of {} clips ({} frames) for evaluation", held.len(), data.clips.len(), held.iter().map(|c| c.len()).sum::<usize>());
+    println!(
+        "holding out {} of {} clips ({} frames) for evaluation",
+        held.len(),
+        data.clips.len(),
+        held.iter().map(|c| c.len()).sum::<usize>()
+    );
     train_loop(&mut trainer, &out, export.as_deref(), f16)?;
     Ok(())
 }
@@ -565,8 +613,12 @@ fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path:
             write_atomic(e, &t.export_decoder(f16))?;
         }
         let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
-        crate::plot::loss_curves(&svg, "MVAE training", &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())])
-            .context("writing loss plot")?;
+        crate::plot::loss_curves(
+            &svg,
+            "MVAE training",
+            &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())],
+        )
+        .context("writing loss plot")?;
         let line = format!(
             "epoch {:>3}/{total}: recon {:.5} kl {:.5} recon/kl {:.2} p {:.2} lr {:.2e} {:.0} frames/s",
             s.epoch + 1,

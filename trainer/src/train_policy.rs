@@ -6,12 +6,12 @@ use crate::ppo::{Ppo, PpoConfig, UpdateStats};
 use crate::train::{DatasetId, RunFiles};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use mvae::controller::hierarchy::LowLevel;
+use mvae::controller::policy::Policy;
 use mvae::controller::policy::{PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::env::Envs;
 use mvae::model::MotionModel;
-use mvae::controller::hierarchy::LowLevel;
-use mvae::controller::policy::Policy;
 use mvae::task::{Joystick, Maze, PathFollower, Target, Task, TimedTarget};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -106,7 +106,9 @@ impl AnyTask {
     pub fn parse(name: &str, energy_weight: f32, wall_penalty: f32, low_level: &Path, model: &MotionModel) -> Result<Self> {
         Ok(match name {
             "target" => Self::Target(Target { energy_weight, ..Target::default() }),
-            "timed-target" => Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() }),
+            "timed-target" => {
+                Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() })
+            }
             "joystick" => Self::Joystick(Joystick::default()),
             // The authors' code weights the Path's energy term 0.75 × the Target's.
             "path" => Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, ..PathFollower::default() }),
@@ -135,8 +137,26 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
     }
 }
 
-fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, energy_weight: Option<f32>, wall_penalty: Option<f32>) -> Result<()> {
-    let cfg = PpoConfig { envs: args.envs, epochs: args.epochs, minibatch: args.minibatch, lr: args.lr, lr_min: args.lr_min, gamma: args.gamma, hidden: args.hidden.clone(), seed: args.seed, episode_frames: T::EPISODE_FRAMES, ..PpoConfig::default() };
+fn train<T: Task + Send + Sync>(
+    args: &TrainPolicyArgs,
+    model: &MotionModel,
+    data: &Dataset,
+    task: T,
+    energy_weight: Option<f32>,
+    wall_penalty: Option<f32>,
+) -> Result<()> {
+    let cfg = PpoConfig {
+        envs: args.envs,
+        epochs: args.epochs,
+        minibatch: args.minibatch,
+        lr: args.lr,
+        lr_min: args.lr_min,
+        gamma: args.gamma,
+        hidden: args.hidden.clone(),
+        seed: args.seed,
+        episode_frames: T::EPISODE_FRAMES,
+        ..PpoConfig::default()
+    };
     let (mut ppo, info, init) = if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
@@ -151,7 +171,11 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         println!("starting from {} ({} frames of training)", path.display(), record["frames"]);
         (p, info, Some(record))
     } else {
-        let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action: Envs::action_size(&task, model), hidden: args.hidden.clone() };
+        let policy = PolicyConfig {
+            observation: Envs::<T>::observation_size(model),
+            action: Envs::action_size(&task, model),
+            hidden: args.hidden.clone(),
+        };
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         (Ppo::new(policy, cfg)?, info, None)
     };
@@ -208,7 +232,13 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
         }
     }
     bar.finish_and_clear();
-    println!("done: {} updates, {} frames, last return {:.2}; checkpoint {}", ppo.update, ppo.frames, last.episode_return, args.files.out.display());
+    println!(
+        "done: {} updates, {} frames, last return {:.2}; checkpoint {}",
+        ppo.update,
+        ppo.frames,
+        last.episode_return,
+        args.files.out.display()
+    );
     Ok(())
 }
 
@@ -243,7 +273,21 @@ fn log_rows(log: &str) -> Vec<Vec<f32>> {
 fn csv_line(s: &UpdateStats) -> String {
     format!(
         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-        s.update, s.frames, s.episode_return, s.successes_per_minute, s.policy_loss, s.value_loss, s.clip_fraction, s.approx_kl, s.mean_std, s.lr, s.diverged, s.skipped_steps, s.collect_s, s.update_s, s.frames_per_s
+        s.update,
+        s.frames,
+        s.episode_return,
+        s.successes_per_minute,
+        s.policy_loss,
+        s.value_loss,
+        s.clip_fraction,
+        s.approx_kl,
+        s.mean_std,
+        s.lr,
+        s.diverged,
+        s.skipped_steps,
+        s.collect_s,
+        s.update_s,
+        s.frames_per_s
     )
 }
 
@@ -251,7 +295,13 @@ fn csv_line(s: &UpdateStats) -> String {
 fn plot(svg: &Path, task: &str, log: &str) -> Result<()> {
     let rows = log_rows(log);
     let series = |k: usize| rows.iter().map(|r| (r[1] / 1e6, r[k])).collect::<Vec<_>>();
-    crate::plot::learning_curves(svg, &format!("PPO, {task}"), "million frames", &[("episode return", series(2)), ("successes per minute", series(3))]).context("writing the learning curve")
+    crate::plot::learning_curves(
+        svg,
+        &format!("PPO, {task}"),
+        "million frames",
+        &[("episode return", series(2)), ("successes per minute", series(3))],
+    )
+    .context("writing the learning curve")
 }
 
 #[cfg(test)]

@@ -58,7 +58,8 @@ pub enum Kind {
 }
 
 impl Kind {
-    pub const ALL: [Kind; 6] = [Kind::WalkToRun, Kind::RunToWalk, Kind::SlowToFastWalk, Kind::FastToSlowWalk, Kind::SlowToFastRun, Kind::FastToSlowRun];
+    pub const ALL: [Kind; 6] =
+        [Kind::WalkToRun, Kind::RunToWalk, Kind::SlowToFastWalk, Kind::FastToSlowWalk, Kind::SlowToFastRun, Kind::FastToSlowRun];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -128,9 +129,17 @@ impl Local {
         let roots: Vec<(Vec3, f32)> = frames.iter().map(|f| root_of(f, axes)).collect();
         let to_root = |t: usize| Mat3::from_rotation_y(-roots[t].1);
         let positions = (0..frames.len()).map(|t| frames[t].positions.iter().map(|p| to_root(t) * (*p - roots[t].0)).collect()).collect();
-        let rotations = (0..frames.len()).map(|t| frames[t].rotations.iter().map(|g| Quat::from_mat3(&(to_root(t) * *g)).normalize()).collect()).collect();
+        let rotations = (0..frames.len())
+            .map(|t| frames[t].rotations.iter().map(|g| Quat::from_mat3(&(to_root(t) * *g)).normalize()).collect())
+            .collect();
         let deltas: Vec<(Vec3, f32)> = (0..frames.len())
-            .map(|t| if t == 0 { (Vec3::ZERO, 0.0) } else { (to_root(t - 1) * (roots[t].0 - roots[t - 1].0), wrap_angle(roots[t].1 - roots[t - 1].1)) })
+            .map(|t| {
+                if t == 0 {
+                    (Vec3::ZERO, 0.0)
+                } else {
+                    (to_root(t - 1) * (roots[t].0 - roots[t - 1].0), wrap_angle(roots[t].1 - roots[t - 1].1))
+                }
+            })
             .collect();
         let n = (frames.len() - 1).max(1) as f32;
         let mean_speed = deltas.iter().skip(1).map(|d| d.0.length()).sum::<f32>() / n;
@@ -150,7 +159,10 @@ impl Local {
 /// The match cost of frame `a` of `x` against frame `b` of `y` (both `≥ 1`).
 fn cost(x: &Local, a: usize, y: &Local, b: usize) -> f32 {
     (0..x.positions[a].len())
-        .map(|j| (x.positions[a][j] - y.positions[b][j]).length_squared() + (VELOCITY_FRAMES * (x.velocity(a, j) - y.velocity(b, j))).length_squared())
+        .map(|j| {
+            (x.positions[a][j] - y.positions[b][j]).length_squared()
+                + (VELOCITY_FRAMES * (x.velocity(a, j) - y.velocity(b, j))).length_squared()
+        })
         .sum()
 }
 
@@ -226,7 +238,12 @@ fn terciles(mut speeds: Vec<f32>) -> (f32, f32) {
 pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts: &TransitionOptions) -> Vec<Transition> {
     let locals: Vec<Local> = clips.iter().map(|c| Local::new(c.frames, axes)).collect();
     let gait_speeds = |gait: &str| -> Vec<f32> {
-        clips.iter().zip(&locals).filter(|(c, _)| c.content.is_some_and(|x| if gait == "run" { x == "run" } else { x.contains("walk") })).map(|(_, l)| l.mean_speed).collect()
+        clips
+            .iter()
+            .zip(&locals)
+            .filter(|(c, _)| c.content.is_some_and(|x| if gait == "run" { x == "run" } else { x.contains("walk") }))
+            .map(|(_, l)| l.mean_speed)
+            .collect()
     };
     let (walk_t, run_t) = (terciles(gait_speeds("walk")), terciles(gait_speeds("run")));
     let classes: Vec<Vec<Class>> = clips.iter().zip(&locals).map(|(c, l)| classes_of(c.content, l.mean_speed, walk_t, run_t)).collect();
@@ -261,7 +278,16 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             for (f, m) in best.into_iter().enumerate() {
                 let Some((cost, a, b)) = m else { continue };
                 let frames = blend(x, clips[i].frames, a, y, b, window, margin);
-                out.push(Transition { kind, from: clips[i].name.to_string(), to: clips[k].name.to_string(), from_frame: a, to_frame: b, stance_foot: feet[f], cost, frames });
+                out.push(Transition {
+                    kind,
+                    from: clips[i].name.to_string(),
+                    to: clips[k].name.to_string(),
+                    from_frame: a,
+                    to_frame: b,
+                    stance_foot: feet[f],
+                    cost,
+                    frames,
+                });
             }
         }
     }
@@ -330,10 +356,8 @@ mod tests {
     fn the_match_is_in_phase_and_both_stance_feet_are_made() {
         // Same gait at two speeds: the best match of a frame is one in the same phase.
         let (walk, run) = (clip(120, 0.035, 30.0, 0.0), clip(120, 0.08, 30.0, 0.0));
-        let clips = [
-            SourceClip { name: "w", content: Some("walk"), frames: &walk },
-            SourceClip { name: "r", content: Some("run"), frames: &run },
-        ];
+        let clips =
+            [SourceClip { name: "w", content: Some("walk"), frames: &walk }, SourceClip { name: "r", content: Some("run"), frames: &run }];
         let opts = TransitionOptions { pairs_per_kind: 4, ..Default::default() };
         let ts = synthesize(&clips, [1, 0], &AXES, &opts);
         let walk_to_run: Vec<&Transition> = ts.iter().filter(|t| t.kind == Kind::WalkToRun).collect();

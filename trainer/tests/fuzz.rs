@@ -89,7 +89,14 @@ fn mutate_bytes(base: &[u8], rng: &mut SmallRng) -> Vec<u8> {
 }
 
 /// Run `f` on `cases` mutations of `base`; a panic fails the test with the case that caused it.
-fn fuzz<T: Clone>(name: &str, base: T, cases: usize, seed: u64, mutate: impl Fn(&T, &mut SmallRng) -> T, check: impl Fn(&T) -> Result<(), String>) -> usize {
+fn fuzz<T: Clone>(
+    name: &str,
+    base: T,
+    cases: usize,
+    seed: u64,
+    mutate: impl Fn(&T, &mut SmallRng) -> T,
+    check: impl Fn(&T) -> Result<(), String>,
+) -> usize {
     let mut rng = SmallRng::seed_from_u64(seed);
     let mut accepted = 0;
     for case in 0..cases {
@@ -111,13 +118,20 @@ fn all_finite<'a>(v: impl IntoIterator<Item = &'a f32>) -> bool {
 fn bvh_parser_never_panics_and_accepts_only_finite_motion() {
     let base = circle_walk(4, 100.0);
     seed_corpus("bvh", "walk.bvh", base.as_bytes());
-    let accepted = fuzz("bvh", base, 10_000, 1, |b, r| mutate_text(b, r), |text| {
-        let b = Bvh::parse(text, "fuzz.bvh").map_err(|e| e.to_string())?;
-        assert!(all_finite(&b.motion) && b.frame_time.is_finite() && b.frame_time > 0.0, "non-finite numbers in an accepted file");
-        assert!(b.joints.iter().all(|j| j.offset.is_finite()));
-        assert_eq!(b.motion.len(), b.num_frames() * b.num_channels);
-        Ok(())
-    });
+    let accepted = fuzz(
+        "bvh",
+        base,
+        10_000,
+        1,
+        |b, r| mutate_text(b, r),
+        |text| {
+            let b = Bvh::parse(text, "fuzz.bvh").map_err(|e| e.to_string())?;
+            assert!(all_finite(&b.motion) && b.frame_time.is_finite() && b.frame_time > 0.0, "non-finite numbers in an accepted file");
+            assert!(b.joints.iter().all(|j| j.offset.is_finite()));
+            assert_eq!(b.motion.len(), b.num_frames() * b.num_channels);
+            Ok(())
+        },
+    );
     // Some mutations leave a valid file (a value changed to another finite one): the check ran.
     assert!(accepted > 100, "only {accepted} accepted cases");
 }
@@ -149,19 +163,33 @@ fn seed_corpus(target: &str, name: &str, bytes: &[u8]) {
 #[test]
 fn dataset_and_model_readers_never_panic_and_accept_only_finite_files() {
     let (dataset, model) = small_files();
-    let d = fuzz("dataset", dataset, 4_000, 2, |b, r| mutate_bytes(b, r), |bytes| {
-        let d = Dataset::from_bytes(bytes).map_err(|e| e.to_string())?;
-        assert!(all_finite(&d.frames) && all_finite(&d.norm.mean) && all_finite(&d.norm.std));
-        assert!(d.clips.iter().all(|c| c.start < c.end && c.end <= d.num_frames()));
-        Ok(())
-    });
-    let m = fuzz("model", model, 4_000, 3, |b, r| mutate_bytes(b, r), |bytes| {
-        let m = MotionModel::from_bytes(bytes).map_err(|e| e.to_string())?;
-        // A valid model decodes one step from the mean pose to finite numbers.
-        let (next, _) = m.decode_slices(mvae::model::Condition::Rows(&vec![0.0; m.frame_size()]), &vec![0.5; m.latent_size()], 1);
-        assert!(all_finite(&next), "a loaded model decoded non-finite numbers");
-        Ok(())
-    });
+    let d = fuzz(
+        "dataset",
+        dataset,
+        4_000,
+        2,
+        |b, r| mutate_bytes(b, r),
+        |bytes| {
+            let d = Dataset::from_bytes(bytes).map_err(|e| e.to_string())?;
+            assert!(all_finite(&d.frames) && all_finite(&d.norm.mean) && all_finite(&d.norm.std));
+            assert!(d.clips.iter().all(|c| c.start < c.end && c.end <= d.num_frames()));
+            Ok(())
+        },
+    );
+    let m = fuzz(
+        "model",
+        model,
+        4_000,
+        3,
+        |b, r| mutate_bytes(b, r),
+        |bytes| {
+            let m = MotionModel::from_bytes(bytes).map_err(|e| e.to_string())?;
+            // A valid model decodes one step from the mean pose to finite numbers.
+            let (next, _) = m.decode_slices(mvae::model::Condition::Rows(&vec![0.0; m.frame_size()]), &vec![0.5; m.latent_size()], 1);
+            assert!(all_finite(&next), "a loaded model decoded non-finite numbers");
+            Ok(())
+        },
+    );
     assert!(d > 50 && m > 50, "accepted {d} datasets and {m} models");
 }
 
@@ -174,12 +202,19 @@ fn policy_reader_never_panics() {
     let info = PolicyInfo { config: cfg, task: "target".into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
     let bytes = ppo.policy_bytes(&info, &serde_json::json!({"note": "fuzz"}));
     seed_corpus("files", "policy.safetensors", &bytes);
-    let accepted = fuzz("policy", bytes, 2_000, 4, |b, r| mutate_bytes(b, r), |bytes| {
-        let p = Policy::from_bytes(bytes).map_err(|e| e.to_string())?;
-        p.info.check("target", model.latent_size(), &model).map_err(|e| e.to_string())?;
-        let obs = vec![0.1; p.info.config.observation];
-        assert!(all_finite(&p.act(&obs, 1).map_err(|e| e.to_string())?));
-        Ok(())
-    });
+    let accepted = fuzz(
+        "policy",
+        bytes,
+        2_000,
+        4,
+        |b, r| mutate_bytes(b, r),
+        |bytes| {
+            let p = Policy::from_bytes(bytes).map_err(|e| e.to_string())?;
+            p.info.check("target", model.latent_size(), &model).map_err(|e| e.to_string())?;
+            let obs = vec![0.1; p.info.config.observation];
+            assert!(all_finite(&p.act(&obs, 1).map_err(|e| e.to_string())?));
+            Ok(())
+        },
+    );
     assert!(accepted > 50, "only {accepted} accepted cases");
 }

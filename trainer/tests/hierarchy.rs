@@ -45,7 +45,11 @@ fn the_high_level_action_is_a_target_the_low_level_walks_to() {
     let ahead = envs.chars.roots[1].position;
     assert!(turned[0].to_degrees() > 90.0, "sent left, turned {}°", turned[0].to_degrees());
     // Heading 0 faces world +z.
-    assert!(turned[1].abs().to_degrees() < 30.0 && ahead.y > 4.0 && ahead.y > 3.0 * ahead.x.abs(), "sent ahead, turned {}°, went to {ahead}", turned[1].to_degrees());
+    assert!(
+        turned[1].abs().to_degrees() < 30.0 && ahead.y > 4.0 && ahead.y > 3.0 * ahead.x.abs(),
+        "sent ahead, turned {}°, went to {ahead}",
+        turned[1].to_degrees()
+    );
 }
 
 #[test]

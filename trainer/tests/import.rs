@@ -127,7 +127,7 @@ fn malformed_input_names_the_line() {
     let good = circle_walk(3, 100.0);
     let lines: Vec<&str> = good.lines().collect();
     let motion = lines.iter().position(|l| *l == "MOTION").unwrap() + 1; // 1-based line of MOTION
-    // Truncated MOTION block: the last frame line is gone.
+                                                                         // Truncated MOTION block: the last frame line is gone.
     expect_error(&lines[..lines.len() - 1].join("\n"), lines.len() - 1, "truncated");
     // A frame line with one value missing.
     let mut short = lines.clone();
@@ -196,8 +196,15 @@ fn mismatched_hierarchy_is_an_error_unless_skipped() {
 fn a_model_and_a_dataset_of_different_skeletons_are_an_error_naming_both() {
     let dir = tempfile::tempdir().unwrap();
     let data = import(&[write(&dir, "a.bvh", &circle_walk(30, 200.0))], &ImportOptions::default(), false).unwrap().dataset;
-    let cfg = mvae::model::MvaeConfig { latent_size: 4, hidden_size: 8, num_experts: 2, gate_hidden_size: 8, ..mvae::model::MvaeConfig::paper(data.layout.dim()) };
-    let t = trainer::train::Trainer::new(&data, cfg, trainer::train::TrainConfig { batch_size: 4, shards: 1, ..Default::default() }).unwrap();
+    let cfg = mvae::model::MvaeConfig {
+        latent_size: 4,
+        hidden_size: 8,
+        num_experts: 2,
+        gate_hidden_size: 8,
+        ..mvae::model::MvaeConfig::paper(data.layout.dim())
+    };
+    let t =
+        trainer::train::Trainer::new(&data, cfg, trainer::train::TrainConfig { batch_size: 4, shards: 1, ..Default::default() }).unwrap();
     let model = dir.path().join("m.safetensors");
     std::fs::write(&model, t.export_decoder(false)).unwrap();
     let same = dir.path().join("same.safetensors");

@@ -3,11 +3,11 @@
 use candle_core::{DType, Device, Tensor};
 use mvae::dataset::{Clip, Dataset};
 use mvae::model::mvae::MvaeOutput;
+use mvae::model::MotionModel;
 use mvae::model::{losses, MvaeConfig};
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
-use mvae::model::MotionModel;
 use trainer::train::{init_mvae, TrainConfig, Trainer};
 
 fn tiny_config(frame_size: usize) -> MvaeConfig {
@@ -19,9 +19,8 @@ fn synthetic() -> Dataset {
     let layout = PoseLayout::new(1);
     let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
     let clip = |name: &str, phase: f32| {
-        let rows = (0..120)
-            .map(|t| (0..layout.dim()).map(|k| ((t as f32 * 0.2 + phase) * (1.0 + k as f32 * 0.1)).sin()).collect())
-            .collect();
+        let rows =
+            (0..120).map(|t| (0..layout.dim()).map(|k| ((t as f32 * 0.2 + phase) * (1.0 + k as f32 * 0.1)).sin()).collect()).collect();
         (Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false, sources: vec![] }, rows)
     };
     Dataset::new(layout, skeleton, vec![clip("a", 0.0), clip("b", 1.3)], 30.0)
@@ -251,7 +250,10 @@ fn bad_weight_files_are_errors() {
     // The file says how it was trained.
     let summary = model.training_summary();
     assert!(summary.starts_with("trained 0 epochs (1/0/0) of 64 rollouts"), "{summary}");
-    assert!(summary.contains(&format!("data 2 clips 240 frames, trainer {}", model.training.as_ref().unwrap()["commit"].as_str().unwrap())), "{summary}");
+    assert!(
+        summary.contains(&format!("data 2 clips 240 frames, trainer {}", model.training.as_ref().unwrap()["commit"].as_str().unwrap())),
+        "{summary}"
+    );
     for cut in [0, 10, bytes.len() / 2, bytes.len() - 3] {
         assert!(MotionModel::from_bytes(&bytes[..cut]).is_err(), "truncated at {cut}");
     }

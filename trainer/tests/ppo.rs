@@ -81,7 +81,13 @@ fn ppo_gradient_matches_candle_autograd() {
     let vloss = (value - Tensor::from_slice(&returns, rows, &Device::Cpu).unwrap()).unwrap().sqr().unwrap().mean_all().unwrap();
     let loss = ((surr.mean_all().unwrap() * -1.0).unwrap() + vloss).unwrap();
     let grads = loss.backward().unwrap();
-    let clipped = ratio.to_vec1::<f32>().unwrap().iter().zip(&advantages).filter(|(r, a)| (**a > 0.0 && **r > 1.2) || (**a < 0.0 && **r < 0.8)).count();
+    let clipped = ratio
+        .to_vec1::<f32>()
+        .unwrap()
+        .iter()
+        .zip(&advantages)
+        .filter(|(r, a)| (**a > 0.0 && **r > 1.2) || (**a < 0.0 && **r < 0.8))
+        .count();
     assert!(clipped >= 1 && clipped < rows, "{clipped} of {rows} clipped: the case does not exercise both branches");
     for split in [vec![6], vec![4, 2]] {
         let mut at = 0;
@@ -139,7 +145,10 @@ fn policy_files_round_trip_and_mismatches_are_errors() {
     let (warm, warm_info) = Ppo::from_policy(&bytes, PpoConfig { envs: 2, seed: 99, hidden: vec![4], ..PpoConfig::default() }).unwrap();
     assert_eq!(warm_info, info);
     assert_eq!((warm.params.as_slice(), warm.cfg.hidden.as_slice(), warm.update), (ppo.params.as_slice(), [16, 16].as_slice(), 0));
-    assert!(Ppo::new(cfg, PpoConfig { envs: 2, seed: 99, ..PpoConfig::default() }).unwrap().params != ppo.params, "another seed, other init");
+    assert!(
+        Ppo::new(cfg, PpoConfig { envs: 2, seed: 99, ..PpoConfig::default() }).unwrap().params != ppo.params,
+        "another seed, other init"
+    );
 }
 
 /// PPO's update improves the return of a toy task: one-step episodes (a contextual bandit) whose

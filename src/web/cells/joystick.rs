@@ -2,13 +2,13 @@
 //! visitor gives with keys, a gamepad or a drag, relative to the camera as in games.
 
 use super::policy_run::PolicyRun;
-use crate::web::meter::Rolling;
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::pose::wrap_angle;
 use crate::task::{Joystick, FPS};
+use crate::web::meter::Rolling;
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use glam::Vec2;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;

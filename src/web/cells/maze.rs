@@ -3,13 +3,13 @@
 //! anywhere. Touching a wall ends the episode and the character starts again somewhere else.
 
 use super::policy_run::PolicyRun;
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, js_err, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::character::Root;
 use crate::controller::hierarchy::LowLevel;
 use crate::model::MotionModel;
 use crate::task::maze::{RAYS, SECTORS, START_CLEARANCE};
 use crate::task::{Maze, Task, FPS};
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, js_err, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use glam::{Vec2, Vec3};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
@@ -167,10 +167,16 @@ impl MazeCell {
         // The vision: each ray to its reading.
         let mut rays = [0.0; RAYS];
         maze.observe(&root, &mut rays);
-        let fan: Vec<[Vec2; 2]> = rays.iter().enumerate().map(|(k, d)| [root.position, root.position + root.local_to_world_2d(Maze::ray_direction(k)) * *d]).collect();
+        let fan: Vec<[Vec2; 2]> = rays
+            .iter()
+            .enumerate()
+            .map(|(k, d)| [root.position, root.position + root.local_to_world_2d(Maze::ray_direction(k)) * *d])
+            .collect();
         draw::ground_paths(ctx, &proj, fan.iter().map(|r| &r[..]), "rgba(255,127,14,0.7)", 1.0);
         // Walls as low translucent fences.
-        let faces = walls.segments.iter().map(|[a, b]| [Vec3::new(a.x, 0.0, a.y), Vec3::new(b.x, 0.0, b.y), Vec3::new(b.x, WALL_HEIGHT, b.y), Vec3::new(a.x, WALL_HEIGHT, a.y)]);
+        let faces = walls.segments.iter().map(|[a, b]| {
+            [Vec3::new(a.x, 0.0, a.y), Vec3::new(b.x, 0.0, b.y), Vec3::new(b.x, WALL_HEIGHT, b.y), Vec3::new(a.x, WALL_HEIGHT, a.y)]
+        });
         draw::polygons(ctx, &proj, faces, "rgba(90,90,90,0.35)");
         draw::ground_paths(ctx, &proj, walls.segments.iter().map(|s| &s[..]), "#555", 2.0);
         self.run.draw(ctx, &proj, &self.model, 0);

@@ -1,10 +1,10 @@
 //! Clip playback: the mocap clips exported with the page, replayed by integrating their root
 //! velocities exactly as a model's predictions are.
 
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, Clips};
 use crate::character::Root;
 use crate::dataset::Dataset;
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, Clips};
 use glam::Vec2;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
@@ -25,7 +25,15 @@ pub struct ClipPlayer {
 impl ClipPlayer {
     #[wasm_bindgen(constructor)]
     pub fn new(clips: &Clips) -> ClipPlayer {
-        let mut p = ClipPlayer { data: clips.data.clone(), clip: 0, frame: 0, root: Root::default(), trail: Vec::new(), view: View::default(), steps: 0 };
+        let mut p = ClipPlayer {
+            data: clips.data.clone(),
+            clip: 0,
+            frame: 0,
+            root: Root::default(),
+            trail: Vec::new(),
+            view: View::default(),
+            steps: 0,
+        };
         p.set_clip(0);
         p
     }

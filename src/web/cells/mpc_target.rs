@@ -6,17 +6,17 @@
 //! the state, the leader and its followers each run [`mpc_rollouts`] on a share of the samples,
 //! `apply_rollouts` merges them — and the page's cell takes each step with `sync`.
 
-use crate::web::meter::StepRate;
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, js_err, model_and_clips, now_ms, start_pose, Clips, Model};
 use crate::character::Root;
 use crate::controller::mpc::{best, pack_state, rollout_latents, rollouts, score, unpack_state, Rollouts};
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::divergence::{character_diverged, restart_root};
-use crate::task::Target;
 use crate::model::{MotionModel, Precision};
 use crate::pose::PoseLayout;
+use crate::task::Target;
+use crate::web::meter::StepRate;
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, js_err, model_and_clips, now_ms, start_pose, Clips, Model};
 use glam::Vec2;
 use js_sys::{Array, Float32Array};
 use rand::rngs::SmallRng;
@@ -107,7 +107,14 @@ pub fn mpc_decoder_inputs(model: &Model, request: &[f32], n: usize, horizon: usi
 /// `velocities` the normalised root velocities (the first 3 features) of every step's decoded
 /// poses, `horizon × n × 3`. Packed as [`mpc_rollouts`] packs its share.
 #[wasm_bindgen]
-pub fn mpc_score_rollouts(model: &Model, request: &[f32], inputs: &[f32], velocities: &[f32], n: usize, horizon: usize) -> Result<Vec<f32>, JsError> {
+pub fn mpc_score_rollouts(
+    model: &Model,
+    request: &[f32],
+    inputs: &[f32],
+    velocities: &[f32],
+    n: usize,
+    horizon: usize,
+) -> Result<Vec<f32>, JsError> {
     check_plan(n, horizon)?;
     let (m, rv) = (&model.0, PoseLayout::ROOT_VELOCITY.len());
     let (_, root, target) = unpack_state(request, m.frame_size()).map_err(js_err)?;
@@ -276,7 +283,16 @@ impl MpcTargetCell {
     pub fn step(&mut self) {
         let seed = self.rng.random();
         let mut rng = SmallRng::seed_from_u64(seed);
-        let r = rollouts(&self.model, self.chars.pose(0), self.chars.roots[0], &self.task, self.samples, self.horizon, self.precision, &mut rng);
+        let r = rollouts(
+            &self.model,
+            self.chars.pose(0),
+            self.chars.roots[0],
+            &self.task,
+            self.samples,
+            self.horizon,
+            self.precision,
+            &mut rng,
+        );
         self.apply(vec![r]);
     }
 

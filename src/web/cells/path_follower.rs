@@ -3,12 +3,12 @@
 //! the path, and the paper's variations (several characters, random actions with probability p).
 
 use super::policy_run::PolicyRun;
-use crate::web::meter::Rolling;
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::model::MotionModel;
 use crate::task::path::{Path, GAP, POINTS};
 use crate::task::{PathFollower, FPS};
+use crate::web::meter::Rolling;
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use glam::Vec2;
 use std::rc::Rc;
 use std::sync::Arc;

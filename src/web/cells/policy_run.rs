@@ -1,8 +1,6 @@
 //! Characters driven by a learned policy on a task (paper §5), as the policy cells show them:
 //! trails, and the energy E and foot skate of the last seconds (paper Table 1, Figure 7).
 
-use crate::web::meter::{Rolling, StepRate};
-use crate::web::{draw, js_err, now_ms, policy_for, Clips, PolicyFile};
 use crate::character::Root;
 use crate::controller::policy::Policy;
 use crate::env::{Envs, Step};
@@ -10,6 +8,8 @@ use crate::foot_skate::{Feet, SKATE_HEIGHT};
 use crate::model::MotionModel;
 use crate::render::Projector;
 use crate::task::{energy, Task};
+use crate::web::meter::{Rolling, StepRate};
+use crate::web::{draw, js_err, now_ms, policy_for, Clips, PolicyFile};
 use glam::{Vec2, Vec3};
 use std::collections::VecDeque;
 use std::rc::Rc;

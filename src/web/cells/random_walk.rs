@@ -1,12 +1,12 @@
 //! Random walk cell (paper §4.1): N characters from one start frame, a fresh z ~ N(0, I) per
 //! character per step; root trajectories against the mocap's own, and the expert gating.
 
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, Clips, Model};
 use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::model::MotionModel;
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, model_and_clips, Clips, Model};
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
@@ -177,7 +177,14 @@ impl RandomWalkCell {
         let e = self.model.info.config.num_experts;
         let hist = &self.gates[self.selected];
         let series: Vec<Vec<f32>> = (0..e).map(|k| hist.iter().map(|g| g[k]).collect()).collect();
-        draw::time_series(ctx, width, height, &series, &GATE_COLOURS, &format!("expert weights, character {}, last 5 s", self.selected + 1));
+        draw::time_series(
+            ctx,
+            width,
+            height,
+            &series,
+            &GATE_COLOURS,
+            &format!("expert weights, character {}, last 5 s", self.selected + 1),
+        );
     }
 }
 

@@ -3,9 +3,9 @@
 //! target distance × remaining time. Each map is one batched critic call on the decoder's kernel
 //! ([`ValueMap`]).
 
-use crate::web::{draw, policy_for, js_err, now_ms, Model, PolicyFile};
 use crate::controller::policy::ValueMap;
 use crate::task::{Target, TimedTarget};
+use crate::web::{draw, js_err, now_ms, policy_for, Model, PolicyFile};
 use glam::Vec2;
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
@@ -158,7 +158,13 @@ impl ValueFunctionCell {
             }
             Some((1, c, r)) if !self.timed_map.is_empty() => {
                 let (d, t) = timed_point(c, r, self.max_time);
-                format!("target {:.1} m ({:.0} ft) ahead, {:.1} s left: value {:.1}", d, d / crate::task::FOOT, t, self.timed_map[r * CELLS + c])
+                format!(
+                    "target {:.1} m ({:.0} ft) ahead, {:.1} s left: value {:.1}",
+                    d,
+                    d / crate::task::FOOT,
+                    t,
+                    self.timed_map[r * CELLS + c]
+                )
             }
             _ => String::new(),
         }
@@ -181,13 +187,23 @@ impl ValueFunctionCell {
                 ctx.set_line_width(2.0);
                 ctx.stroke_rect(tx - 4.0, ty - 4.0, 8.0, 8.0);
             }
-            draw::label(ctx, a.0, a.1 - 8.0, &format!("Target critic: target within ±{HALF:.0} m (±{:.0} ft), character facing up", HALF / crate::task::FOOT));
+            draw::label(
+                ctx,
+                a.0,
+                a.1 - 8.0,
+                &format!("Target critic: target within ±{HALF:.0} m (±{:.0} ft), character facing up", HALF / crate::task::FOOT),
+            );
         }
         if self.timed.is_none() {
             draw::label(ctx, b.0, b.1 + 20.0, "the timed Target policy is not loaded");
         } else if !self.timed_map.is_empty() {
             draw::heatmap(ctx, b, &self.timed_map, CELLS, hover(1));
-            draw::label(ctx, b.0, b.1 - 8.0, &format!("timed Target critic: distance 0–{MAX_DISTANCE:.0} m → , time left 0–{:.0} s ↑", self.max_time));
+            draw::label(
+                ctx,
+                b.0,
+                b.1 - 8.0,
+                &format!("timed Target critic: distance 0–{MAX_DISTANCE:.0} m → , time left 0–{:.0} s ↑", self.max_time),
+            );
         }
     }
 }

@@ -5,11 +5,11 @@
 
 use super::mpc_target::RESPAWN_RANGE;
 use super::policy_run::PolicyRun;
-use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::task::Target;
+use crate::web::view::{cell_view_methods, View};
+use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
