@@ -6,6 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-tools.sh wasm browser
 export PATH="$HOME/.cargo/bin:$PATH"
+echo "== cargo fmt --check"
+cargo fmt --all --check
 echo "== cargo test --workspace"
 cargo test --workspace
 echo "== wasm-pack test --node"

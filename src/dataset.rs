@@ -27,6 +27,14 @@ pub struct Clip {
     /// For a synthesised clip (`trainer import --transitions`): the clips it was made from.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sources: Vec<String>,
+    /// Frames cut off the end of the captured clip (`trainer import --transitions` cuts the
+    /// decelerating tails of runs).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub trimmed: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl Clip {
@@ -246,7 +254,16 @@ mod tests {
     fn tiny() -> Dataset {
         let layout = PoseLayout::new(1);
         let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
-        let clip = |name: &str| Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false, sources: vec![] };
+        let clip = |name: &str| Clip {
+            name: name.into(),
+            start: 0,
+            end: 0,
+            content: None,
+            style: None,
+            mirrored: false,
+            sources: vec![],
+            trimmed: 0,
+        };
         let rows = |n: usize, v: f32| (0..n).map(|i| vec![v + i as f32; layout.dim()]).collect();
         Dataset::new(layout, skeleton, vec![(clip("a"), rows(5, 0.0)), (clip("b"), rows(3, 10.0))], 30.0)
     }

@@ -6,11 +6,12 @@
 //! (its 5th to 95th percentile root speed, 0.8–3.0 m/s; the data has no standing still), where
 //! the paper's data went to 24 ft/s.
 //!
-//! The reward's speed error is in feet per frame, as in the authors' code. With this data's speeds
-//! that term is nearly flat (walking at 0.8 instead of 1.6 m/s costs e^−0.09) and the policy
-//! walks at about 1 m/s whatever it is asked; with it in feet per second (the unit the paper gives
-//! the speeds in) or in metres per second, both trained and measured, the policy follows the speed
-//! but meets about half of the new directions or fewer (docs/policies.md), so this stays.
+//! The reward's speed error is weighted by [`Joystick::speed_weight`] per m/s. The authors' code
+//! takes it in feet per frame ([`FT_PER_FRAME`], 0.109 per m/s): with this data's speeds that
+//! term is nearly flat (walking at 0.8 instead of 1.6 m/s costs e^−0.09) and the policy walks at
+//! about 1 m/s whatever it is asked; in feet per second (the unit the paper gives the speeds in,
+//! 3.28 per m/s) or in metres per second (1), both trained and measured, the policy follows the
+//! speed but met about half of the new directions or fewer (docs/policies.md).
 
 use super::{Task, FOOT};
 use crate::character::Root;
@@ -18,6 +19,9 @@ use crate::pose::{wrap_angle, PoseLayout};
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::Rng;
+
+/// The authors' speed error, in feet per frame, as a weight per m/s: 1 / (30 × 0.3048).
+pub const FT_PER_FRAME: f32 = 1.0 / (super::FPS * FOOT);
 
 /// Frames between new directions and between new speeds.
 pub const DIRECTION_FRAMES: usize = 120;
@@ -31,6 +35,8 @@ pub struct Joystick {
     pub speed: f32,
     /// Range speeds are drawn from, m/s.
     pub speed_range: (f32, f32),
+    /// The reward's cost of a speed error, per m/s (in the exponent, beside `cos Δθ − 1`).
+    pub speed_weight: f32,
     /// New commands at random on fixed frames (training); off, they stay as set (the page's
     /// keys and gamepad).
     pub random_commands: bool,
@@ -42,7 +48,15 @@ pub struct Joystick {
 
 impl Default for Joystick {
     fn default() -> Self {
-        Self { direction: 0.0, speed: 1.5, speed_range: (0.8, 3.0), random_commands: true, frame: 0, on_heading: 0 }
+        Self {
+            direction: 0.0,
+            speed: 1.5,
+            speed_range: (0.8, 3.0),
+            speed_weight: FT_PER_FRAME,
+            random_commands: true,
+            frame: 0,
+            on_heading: 0,
+        }
     }
 }
 
@@ -80,13 +94,12 @@ impl Task for Joystick {
         out.copy_from_slice(&[self.speed * s, self.speed * c]);
     }
 
-    /// exp(cos Δθ − 1 − |v* − v|), speeds in ft/frame as in the authors' code (v: the planar
-    /// root displacement of the frame, sideways included); then the commands move on.
+    /// exp(cos Δθ − 1 − w |v* − v|), speeds in m/s and `w` the [`Joystick::speed_weight`] (v: the
+    /// planar root displacement of the frame, sideways included); then the commands move on.
     fn step(&mut self, _before: &Root, after: &Root, pose: &[f32], _layout: &PoseLayout, rng: &mut SmallRng) -> f32 {
         let rel = self.relative_angle(after);
-        let v = Vec2::new(pose[0], pose[1]).length() / FOOT;
-        let want = self.speed / (super::FPS * FOOT);
-        let r = (rel.cos() - 1.0 - (want - v).abs()).exp();
+        let v = Vec2::new(pose[0], pose[1]).length() * super::FPS;
+        let r = (rel.cos() - 1.0 - self.speed_weight * (self.speed - v).abs()).exp();
         self.on_heading += usize::from(rel.abs() < 5f32.to_radians());
         self.frame += 1;
         if !self.random_commands {
@@ -130,6 +143,10 @@ mod tests {
         pose[1] = 0.2 * FOOT;
         assert!((j.step(&facing, &facing, &pose, &layout, &mut rng) - (-0.3f32).exp()).abs() < 1e-5);
         assert_eq!(j.successes(), 1);
+        // Weighted per m/s: 1 m/s too slow at weight 0.5 costs e^−0.5.
+        let mut ms = Joystick { direction: 0.0, speed: 2.0, speed_weight: 0.5, ..Joystick::default() };
+        pose[1] = 1.0 / 30.0;
+        assert!((ms.step(&root, &root, &pose, &layout, &mut rng) - (-0.5f32).exp()).abs() < 1e-5);
     }
 
     #[test]

@@ -518,7 +518,7 @@ fn plot_speeds(path: &std::path::Path, report: &Value, model: &std::path::Path) 
                 (name, bins.iter().enumerate().map(|(i, f)| ((i as f32 + 0.5) * SPEED_BIN, 100.0 * *f as f32)).collect())
             })
             .collect();
-    let title = format!("root speed of random walks: {}", model.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
+    let title = format!("root speed of random walks: {}", model.display());
     crate::plot::learning_curves(path, &title, "root speed (m/s; last bin: faster)", &series)
 }
 

@@ -3,7 +3,7 @@
 //! same JSON), responsiveness to new directions (Joystick, Table 2), and for every task the foot
 //! skate (Table 1) with its ratio to the mocap's, the energy E and diverged characters.
 
-use crate::train_policy::AnyTask;
+use crate::train_policy::{AnyTask, TaskWeights};
 use anyhow::{Context, Result};
 use glam::Vec2;
 use mvae::controller::mpc::{best, rollouts};
@@ -13,7 +13,7 @@ use mvae::dataset::Dataset;
 use mvae::env::{Envs, Step, ACTION_SCALE};
 use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use mvae::model::{MotionModel, Precision};
-use mvae::task::joystick::SPEED_FRAMES;
+use mvae::task::joystick::{FT_PER_FRAME, SPEED_FRAMES};
 use mvae::task::path::Path;
 use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
 use rand::rngs::SmallRng;
@@ -205,7 +205,11 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
     let task_name = args.task.as_str();
     let weight = |key: &str, default: f32| policy.training.as_ref().and_then(|t| t[key].as_f64()).map_or(default, |w| w as f32);
-    let (energy_weight, wall_penalty) = (weight("energy_weight", 0.8), weight("wall_penalty", Maze::WALL_PENALTY));
+    let weights = TaskWeights {
+        energy_weight: weight("energy_weight", 0.8),
+        wall_penalty: weight("wall_penalty", Maze::WALL_PENALTY),
+        speed_weight: weight("speed_weight", FT_PER_FRAME),
+    };
     let t0 = std::time::Instant::now();
     let feet = Feet::of(&data);
     let mocap_skate = feet.mocap_skate_cm;
@@ -216,7 +220,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         "mocap_foot_skate_cm_per_frame": mocap_skate,
         "training": policy.training,
     });
-    let task = AnyTask::parse(task_name, energy_weight, wall_penalty, &args.low_level, &model)?;
+    let task = AnyTask::parse(task_name, &weights, &args.low_level, &model)?;
     let check = |action: usize, frames: usize| -> Result<Value> {
         policy.info.check(task_name, action, &model).with_context(|| format!("{}", args.policy.display()))?;
         Ok(json!(frames))

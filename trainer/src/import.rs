@@ -2,7 +2,7 @@
 
 use crate::bvh::{Bvh, BvhError};
 use crate::io::write_atomic;
-use crate::transition::{synthesize, SourceClip, TransitionOptions};
+use crate::transition::{run_length_without_tail, synthesize, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -300,6 +300,7 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
             style: s.style.clone(),
             mirrored,
             sources: vec![],
+            trimmed: 0,
         };
         clips.push((clip(name.clone(), false), s.frames.clone()));
         if let Some(m) = &mirror {
@@ -307,6 +308,11 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         }
     }
     if let Some(t) = &opts.transitions {
+        for (c, frames) in clips.iter_mut().filter(|(c, _)| c.content.as_deref() == Some("run")) {
+            let keep = run_length_without_tail(frames, &axes);
+            c.trimmed = frames.len() - keep;
+            frames.truncate(keep);
+        }
         let synthesised = transitions(&clips, &skeleton, &axes, t)?;
         clips.extend(synthesised);
     }
@@ -329,7 +335,18 @@ fn transitions(
     let sources: Vec<SourceClip> =
         clips.iter().map(|(c, frames)| SourceClip { name: &c.name, content: c.content.as_deref(), frames }).collect();
     let style_of = |name: &str| clips.iter().find(|(c, _)| c.name == name).and_then(|(c, _)| c.style.clone());
-    Ok(synthesize(&sources, feet, axes, opts)
+    let made = synthesize(&sources, feet, axes, opts);
+    let mut costs: Vec<f32> = made.iter().map(|t| t.cost).collect();
+    costs.sort_by(f32::total_cmp);
+    if let (Some(first), Some(last)) = (costs.first(), costs.last()) {
+        let q = |p: f32| costs[((costs.len() - 1) as f32 * p) as usize];
+        println!(
+            "transition matches (squared metres over the joints): min {first:.3}, median {:.3}, p90 {:.3}, max {last:.3}",
+            q(0.5),
+            q(0.9)
+        );
+    }
+    Ok(made
         .into_iter()
         .map(|t| {
             let style = Some(style_of(&t.from)).filter(|s| *s == style_of(&t.to)).flatten();
@@ -341,6 +358,7 @@ fn transitions(
                 style,
                 mirrored: false,
                 sources: vec![t.from.clone(), t.to.clone()],
+                trimmed: 0,
             };
             (clip, t.frames)
         })
@@ -387,6 +405,8 @@ pub fn summary(d: &Dataset) -> String {
         for (k, v) in by_kind {
             s += &format!("  {k:<24} {v:>7} clips\n");
         }
+        let cut: Vec<&Clip> = d.clips.iter().filter(|c| c.trimmed > 0).collect();
+        s += &format!("decelerating run tails cut: {} frames of {} clips\n", cut.iter().map(|c| c.trimmed).sum::<usize>(), cut.len());
         let feet = Feet::of(d);
         let skate = clips_skate_cm(d, Clip::is_synthetic, &feet.joints, feet.stance, SKATE_HEIGHT);
         s += &format!(

@@ -13,7 +13,7 @@ use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use indicatif::{ProgressBar, ProgressStyle};
-use mvae::dataset::Dataset;
+use mvae::dataset::{Clip, Dataset};
 use mvae::model::motion_model::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
 use mvae::model::{Mvae, MvaeConfig};
 use mvae::tensor_file::fnv1a;
@@ -49,12 +49,16 @@ pub struct TrainConfig {
     /// reconstruction error on unseen motion. Which clips is decided by [`held_out`].
     #[serde(default)]
     pub hold_out_every: usize,
+    /// Content labels whose clips' rollout starts are drawn this many times as often (e.g. the
+    /// run clips, which random walks leave too soon otherwise; docs/mvae-training.md).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub oversample: Vec<(String, usize)>,
 }
 
 /// Whether `clip` is held out of training with `hold_out_every = every`: decided by a hash of its
 /// name, so a clip and its mirrored copy go together and the choice does not depend on file order.
 /// A synthesised clip is held out with any clip it was made from, so no held-out motion is trained on.
-pub fn held_out(clip: &mvae::dataset::Clip, every: usize) -> bool {
+pub fn held_out(clip: &Clip, every: usize) -> bool {
     if clip.is_synthetic() {
         return clip.sources.iter().any(|s| held_out_name(s, every));
     }
@@ -64,6 +68,25 @@ pub fn held_out(clip: &mvae::dataset::Clip, every: usize) -> bool {
 fn held_out_name(name: &str, every: usize) -> bool {
     let source = name.strip_suffix("_mirror").unwrap_or(name);
     every > 0 && fnv1a(source.bytes()) % every as u64 == 0
+}
+
+/// The rollout start frames of the clips not held out, each clip's repeated by the weight
+/// `cfg.oversample` gives its content (1 for the rest); without weights, the order of
+/// `Dataset::rollout_starts`.
+pub fn training_starts(dataset: &Dataset, cfg: &TrainConfig) -> Vec<usize> {
+    let weight = |c: &Clip| cfg.oversample.iter().find(|(k, _)| Some(k.as_str()) == c.content.as_deref()).map_or(1, |(_, w)| *w);
+    let most = cfg.oversample.iter().map(|(_, w)| *w).max().unwrap_or(1).max(1);
+    (1..=most).flat_map(|w| dataset.rollout_starts(cfg.rollout, |c| !held_out(c, cfg.hold_out_every) && weight(c) >= w)).collect()
+}
+
+/// `CONTENT=K` of `--oversample`.
+pub fn parse_oversample(s: &str) -> Result<(String, usize), String> {
+    let (k, w) = s.split_once('=').ok_or_else(|| format!("`{s}`: expected CONTENT=TIMES, e.g. run=3"))?;
+    let w: usize = w.parse().map_err(|_| format!("`{s}`: TIMES must be a whole number"))?;
+    if k.is_empty() || w == 0 {
+        return Err(format!("`{s}`: needs a content label and TIMES of at least 1"));
+    }
+    Ok((k.to_string(), w))
 }
 
 pub fn cores() -> usize {
@@ -91,6 +114,7 @@ impl Default for TrainConfig {
             rollouts_per_epoch: Some(30_000),
             shards: default_shards(64),
             hold_out_every: 25,
+            oversample: Vec::new(),
         }
     }
 }
@@ -230,7 +254,7 @@ impl Trainer {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let mut frames = dataset.frames.clone();
         dataset.norm.normalise(&mut frames);
-        let starts = dataset.rollout_starts(cfg.rollout, |c| !held_out(c, cfg.hold_out_every));
+        let starts = training_starts(dataset, &cfg);
         if starts.len() < cfg.batch_size {
             bail!("only {} rollout start frames, fewer than one batch of {}", starts.len(), cfg.batch_size);
         }
@@ -540,6 +564,10 @@ pub struct TrainMvaeArgs {
     /// Hold out one source clip in this many, with its mirror, for the evaluation (0: none).
     #[arg(long, default_value_t = 25)]
     pub hold_out_every: usize,
+    /// Draw the rollout starts of clips with this content label K times as often (CONTENT=K,
+    /// comma-separated, e.g. run=3,transition=2).
+    #[arg(long, value_delimiter = ',', value_parser = parse_oversample)]
+    pub oversample: Vec<(String, usize)>,
     /// Store the exported decoder in f16.
     #[arg(long)]
     pub f16: bool,
@@ -560,6 +588,7 @@ pub fn run(args: TrainMvaeArgs) -> Result<()> {
         seed,
         rollouts_per_epoch,
         hold_out_every,
+        oversample,
         f16,
         resume,
     } = args;
@@ -572,8 +601,18 @@ pub fn run(args: TrainMvaeArgs) -> Result<()> {
         let [sup, ramp, auto] = epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
         let shards = default_shards(batch_size);
         let rollouts_per_epoch = (rollouts_per_epoch > 0).then_some(rollouts_per_epoch);
-        let cfg =
-            TrainConfig { epochs: [sup, ramp, auto], batch_size, rollout, lr, beta, seed, rollouts_per_epoch, shards, hold_out_every };
+        let cfg = TrainConfig {
+            epochs: [sup, ramp, auto],
+            batch_size,
+            rollout,
+            lr,
+            beta,
+            seed,
+            rollouts_per_epoch,
+            shards,
+            hold_out_every,
+            oversample,
+        };
         Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
     };
     let held: Vec<&mvae::dataset::Clip> = data.clips.iter().filter(|c| held_out(c, trainer.cfg.hold_out_every)).collect();

@@ -12,6 +12,7 @@ use mvae::controller::policy::{PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::env::Envs;
 use mvae::model::MotionModel;
+use mvae::task::joystick::FT_PER_FRAME;
 use mvae::task::{Joystick, Maze, PathFollower, Target, Task, TimedTarget};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -44,6 +45,10 @@ pub struct TrainPolicyArgs {
     /// What touching a wall costs the Maze runner (its sectors earn 0.5 each).
     #[arg(long, default_value_t = Maze::WALL_PENALTY)]
     pub wall_penalty: f32,
+    /// The Joystick reward's cost of a speed error per m/s (default: the authors' ft/frame, 0.109;
+    /// 1.0 is m/s).
+    #[arg(long, default_value_t = FT_PER_FRAME)]
+    pub speed_weight: f32,
     #[arg(long, default_value_t = 100)]
     pub envs: usize,
     #[arg(long, default_value_t = 10)]
@@ -80,6 +85,9 @@ pub struct PolicyRecord {
     /// The Maze's wall penalty (older Maze files: [`Maze::WALL_PENALTY`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_penalty: Option<f32>,
+    /// The Joystick's speed weight per m/s (older Joystick files: [`FT_PER_FRAME`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_weight: Option<f32>,
     pub ppo: PpoConfig,
     pub updates: usize,
     pub frames: u64,
@@ -90,6 +98,22 @@ pub struct PolicyRecord {
     /// come before these.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<serde_json::Value>,
+}
+
+/// The reward weights of the tasks that have them.
+#[derive(Clone, Copy, Debug)]
+pub struct TaskWeights {
+    pub energy_weight: f32,
+    pub wall_penalty: f32,
+    pub speed_weight: f32,
+}
+
+/// The weights a policy's record keeps: those of its task.
+#[derive(Clone, Copy, Debug, Default)]
+struct Recorded {
+    energy_weight: Option<f32>,
+    wall_penalty: Option<f32>,
+    speed_weight: Option<f32>,
 }
 
 /// The task named on the command line, with its options.
@@ -103,13 +127,14 @@ pub enum AnyTask {
 
 impl AnyTask {
     /// `low_level` is read for the Maze only.
-    pub fn parse(name: &str, energy_weight: f32, wall_penalty: f32, low_level: &Path, model: &MotionModel) -> Result<Self> {
+    pub fn parse(name: &str, weights: &TaskWeights, low_level: &Path, model: &MotionModel) -> Result<Self> {
+        let TaskWeights { energy_weight, wall_penalty, speed_weight } = *weights;
         Ok(match name {
             "target" => Self::Target(Target { energy_weight, ..Target::default() }),
             "timed-target" => {
                 Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() })
             }
-            "joystick" => Self::Joystick(Joystick::default()),
+            "joystick" => Self::Joystick(Joystick { speed_weight, ..Joystick::default() }),
             // The authors' code weights the Path's energy term 0.75 × the Target's.
             "path" => Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, ..PathFollower::default() }),
             "maze" => {
@@ -127,24 +152,21 @@ impl AnyTask {
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.files.dataset)?;
-    let (energy, walls) = (Some(args.energy_weight), Some(args.wall_penalty));
-    match AnyTask::parse(&args.task, args.energy_weight, args.wall_penalty, &args.low_level, &model)? {
-        AnyTask::Target(t) => train(&args, &model, &data, t, energy, None),
-        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, energy, None),
-        AnyTask::Joystick(t) => train(&args, &model, &data, t, None, None),
-        AnyTask::Path(t) => train(&args, &model, &data, t, energy, None),
-        AnyTask::Maze(t) => train(&args, &model, &data, t, None, walls),
+    let weights = TaskWeights { energy_weight: args.energy_weight, wall_penalty: args.wall_penalty, speed_weight: args.speed_weight };
+    // Each task records the weights it uses.
+    let energy = Recorded { energy_weight: Some(args.energy_weight), ..Recorded::default() };
+    let walls = Recorded { wall_penalty: Some(args.wall_penalty), ..Recorded::default() };
+    let speed = Recorded { speed_weight: Some(args.speed_weight), ..Recorded::default() };
+    match AnyTask::parse(&args.task, &weights, &args.low_level, &model)? {
+        AnyTask::Target(t) => train(&args, &model, &data, t, energy),
+        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, energy),
+        AnyTask::Joystick(t) => train(&args, &model, &data, t, speed),
+        AnyTask::Path(t) => train(&args, &model, &data, t, energy),
+        AnyTask::Maze(t) => train(&args, &model, &data, t, walls),
     }
 }
 
-fn train<T: Task + Send + Sync>(
-    args: &TrainPolicyArgs,
-    model: &MotionModel,
-    data: &Dataset,
-    task: T,
-    energy_weight: Option<f32>,
-    wall_penalty: Option<f32>,
-) -> Result<()> {
+fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, recorded: Recorded) -> Result<()> {
     let cfg = PpoConfig {
         envs: args.envs,
         epochs: args.epochs,
@@ -199,8 +221,9 @@ fn train<T: Task + Send + Sync>(
         last = ppo.run_update(model, data, &task)?;
         let record = PolicyRecord {
             task: T::NAME.into(),
-            energy_weight,
-            wall_penalty,
+            energy_weight: recorded.energy_weight,
+            wall_penalty: recorded.wall_penalty,
+            speed_weight: recorded.speed_weight,
             ppo: ppo.cfg.clone(),
             updates: ppo.update,
             frames: ppo.frames,

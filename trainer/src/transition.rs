@@ -16,6 +16,12 @@ use rand::{Rng, SeedableRng};
 /// 30 Hz): large enough that a foot going down does not match one going up.
 const VELOCITY_FRAMES: f32 = 5.0;
 
+/// A continuation starts in this many last frames of its clip (before the blend), half a walk
+/// cycle, so that both feet can be matched.
+const CONTINUE_SPAN: usize = 15;
+/// Clips searched for the best continuation of each clip.
+const CONTINUE_CANDIDATES: usize = 40;
+
 /// How many transitions, how long, which random pairs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TransitionOptions {
@@ -31,7 +37,7 @@ pub struct TransitionOptions {
 
 impl Default for TransitionOptions {
     fn default() -> Self {
-        Self { pairs_per_kind: 20, window: 15, margin: 10, seed: 1 }
+        Self { pairs_per_kind: 30, window: 15, margin: 10, seed: 1 }
     }
 }
 
@@ -46,7 +52,10 @@ enum Class {
     FastRun,
 }
 
-/// The transitions made: from one class of clips to another.
+/// The transitions made: from one class of clips to another, or (`RunOn`, `WalkOn`) from the
+/// end of every clip of a gait into another clip of it. The clips are cut from longer takes and
+/// the runs accelerate through theirs, so without these the last frames of a run lead nowhere:
+/// a random walk that reaches them leaves running for good (motion graphs prune such dead ends).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
     WalkToRun,
@@ -55,11 +64,26 @@ pub enum Kind {
     FastToSlowWalk,
     SlowToFastRun,
     FastToSlowRun,
+    RunOn,
+    WalkOn,
 }
 
 impl Kind {
-    pub const ALL: [Kind; 6] =
-        [Kind::WalkToRun, Kind::RunToWalk, Kind::SlowToFastWalk, Kind::FastToSlowWalk, Kind::SlowToFastRun, Kind::FastToSlowRun];
+    pub const ALL: [Kind; 8] = [
+        Kind::WalkToRun,
+        Kind::RunToWalk,
+        Kind::SlowToFastWalk,
+        Kind::FastToSlowWalk,
+        Kind::SlowToFastRun,
+        Kind::FastToSlowRun,
+        Kind::RunOn,
+        Kind::WalkOn,
+    ];
+
+    /// A continuation of every clip's end rather than random pairs.
+    fn continues(self) -> bool {
+        matches!(self, Kind::RunOn | Kind::WalkOn)
+    }
 
     pub fn name(self) -> &'static str {
         match self {
@@ -69,6 +93,8 @@ impl Kind {
             Kind::FastToSlowWalk => "fast-to-slow-walk",
             Kind::SlowToFastRun => "slow-to-fast-run",
             Kind::FastToSlowRun => "fast-to-slow-run",
+            Kind::RunOn => "run-on",
+            Kind::WalkOn => "walk-on",
         }
     }
 
@@ -80,11 +106,14 @@ impl Kind {
             Kind::FastToSlowWalk => (Class::FastWalk, Class::SlowWalk),
             Kind::SlowToFastRun => (Class::SlowRun, Class::FastRun),
             Kind::FastToSlowRun => (Class::FastRun, Class::SlowRun),
+            Kind::RunOn => (Class::Run, Class::Run),
+            Kind::WalkOn => (Class::Walk, Class::Walk),
         }
     }
 }
 
 /// A clip transitions may start or end in: its world frames and content label.
+#[derive(Clone)]
 pub struct SourceClip<'a> {
     pub name: &'a str,
     pub content: Option<&'a str>,
@@ -164,6 +193,31 @@ fn cost(x: &Local, a: usize, y: &Local, b: usize) -> f32 {
                 + (VELOCITY_FRAMES * (x.velocity(a, j) - y.velocity(b, j))).length_squared()
         })
         .sum()
+}
+
+/// A run clip is cut after its last frame at this fraction of its peak speed (smoothed over
+/// [`SPEED_SMOOTHING`] frames).
+const TAIL_SPEED_FRACTION: f32 = 0.95;
+const SPEED_SMOOTHING: usize = 9;
+
+/// How many frames of a run clip to keep: its decelerating tail cut off. The runs cross the capture
+/// volume, speeding up from about 2.3 to 2.9 m/s and slowing to 2.7 in their last tenth; a model
+/// trained on those tails slows every run down to a walk when the clip would have ended (a random
+/// walk from a run's start kept running for about the clip's length, whatever the latent). With
+/// the tails cut, a run's last frames lead only into the `RunOn` continuations and the run-to-walk
+/// transitions.
+pub fn run_length_without_tail(frames: &[WorldFrame], axes: &RootAxes) -> usize {
+    let n = frames.len();
+    if n < SPEED_SMOOTHING + 2 {
+        return n;
+    }
+    let speed: Vec<f32> = frames.windows(2).map(|w| (root_of(&w[1], axes).0 - root_of(&w[0], axes).0).length()).collect();
+    let smooth: Vec<f32> = speed.windows(SPEED_SMOOTHING).map(|w| w.iter().sum::<f32>() / SPEED_SMOOTHING as f32).collect();
+    let peak = smooth.iter().copied().fold(0.0, f32::max);
+    // smooth[k] covers frames k..=k+SPEED_SMOOTHING: keep to its middle (so a clip that never
+    // slows down loses its last SPEED_SMOOTHING / 2 frames too).
+    let last = smooth.iter().rposition(|&v| v >= TAIL_SPEED_FRACTION * peak).unwrap_or(smooth.len() - 1);
+    (last + SPEED_SMOOTHING / 2 + 2).min(n)
 }
 
 fn smoothstep(x: f32) -> f32 {
@@ -257,27 +311,48 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             continue;
         }
         let mut rng = SmallRng::seed_from_u64(opts.seed ^ (ki as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        for _ in 0..opts.pairs_per_kind {
-            let (i, k) = (from[rng.random_range(0..from.len())], to[rng.random_range(0..to.len())]);
-            let (x, y) = (&locals[i], &locals[k]);
+        // Random pairs, each searched whole, one transition per stance foot; or each clip's end
+        // (its last CONTINUE_SPAN frames before the blend) against the first halves of some clips
+        // of its gait, the best one.
+        let pairs: Vec<(usize, Vec<usize>)> = if kind.continues() {
+            let pick = |rng: &mut SmallRng| to[rng.random_range(0..to.len())];
+            from.iter().map(|&i| (i, (0..CONTINUE_CANDIDATES.min(to.len())).map(|_| pick(&mut rng)).collect())).collect()
+        } else {
+            (0..opts.pairs_per_kind).map(|_| (from[rng.random_range(0..from.len())], vec![to[rng.random_range(0..to.len())]])).collect()
+        };
+        for (i, targets) in pairs {
+            let x = &locals[i];
             // a needs `margin` frames before it and `window` after; b needs `window + margin` after.
-            let (na, nb) = (x.positions.len(), y.positions.len());
-            if i == k || na < margin + window + 2 || nb < window + margin + 2 {
+            let na = x.positions.len();
+            if na < margin + window + 2 {
                 continue;
             }
-            let mut best: [Option<(f32, usize, usize)>; 2] = [None, None];
-            for a in margin.max(1)..na - window {
-                let lower = usize::from(x.positions[a][feet[1]].y < x.positions[a][feet[0]].y);
-                for b in 1..nb - window - margin {
-                    let c = cost(x, a, y, b);
-                    if best[lower].is_none_or(|(bc, _, _)| c < bc) {
-                        best[lower] = Some((c, a, b));
+            let first_a = if kind.continues() { (na - window - 1).saturating_sub(CONTINUE_SPAN) } else { 0 };
+            let a_range = first_a.max(margin).max(1)..na - window;
+            let mut best: [Option<(f32, usize, usize, usize)>; 2] = [None, None];
+            for &k in targets.iter().filter(|&&k| k != i && locals[k].positions.len() >= window + margin + 2) {
+                let y = &locals[k];
+                let nb = y.positions.len();
+                let b_end = if kind.continues() { (nb / 2).clamp(2, nb - window - margin) } else { nb - window - margin };
+                for a in a_range.clone() {
+                    let lower = usize::from(x.positions[a][feet[1]].y < x.positions[a][feet[0]].y);
+                    for b in 1..b_end {
+                        let c = cost(x, a, y, b);
+                        if best[lower].is_none_or(|(bc, ..)| c < bc) {
+                            best[lower] = Some((c, k, a, b));
+                        }
                     }
                 }
             }
+            if kind.continues() {
+                // One continuation per clip: the better-matched foot.
+                if let [Some(l), Some(r)] = best {
+                    best = if l.0 <= r.0 { [Some(l), None] } else { [None, Some(r)] };
+                }
+            }
             for (f, m) in best.into_iter().enumerate() {
-                let Some((cost, a, b)) = m else { continue };
-                let frames = blend(x, clips[i].frames, a, y, b, window, margin);
+                let Some((cost, k, a, b)) = m else { continue };
+                let frames = blend(x, clips[i].frames, a, &locals[k], b, window, margin);
                 out.push(Transition {
                     kind,
                     from: clips[i].name.to_string(),
@@ -320,6 +395,23 @@ mod tests {
     }
 
     #[test]
+    fn a_run_is_cut_where_it_slows_down() {
+        // 60 frames at 8 cm per frame, then 20 slowing to 4 cm: cut near frame 60.
+        let mut frames = clip(61, 0.08, 30.0, 0.0);
+        let mut p = frames.last().unwrap().positions[0] - Vec3::Y;
+        for k in 1..=20 {
+            p += Vec3::new(0.0, 0.0, 0.08 - 0.002 * k as f32);
+            let r = Mat3::IDENTITY;
+            frames.push(WorldFrame { positions: vec![p + Vec3::Y, p], rotations: vec![r, r] });
+        }
+        let axes = RootAxes { root_joint: 0, forward: Vec3::Z, up: Vec3::X };
+        let kept = run_length_without_tail(&frames, &axes);
+        assert!((60..=66).contains(&kept), "{kept}");
+        // A steady clip is cut at the middle of its last smoothing window: 4 frames.
+        assert_eq!(run_length_without_tail(&clip(80, 0.08, 30.0, 0.0), &axes), 76);
+    }
+
+    #[test]
     fn blending_a_clip_with_itself_reproduces_it() {
         let frames = clip(60, 0.04, 30.0, 0.01);
         let l = Local::new(&frames, &AXES);
@@ -354,8 +446,11 @@ mod tests {
 
     #[test]
     fn the_match_is_in_phase_and_both_stance_feet_are_made() {
-        // Same gait at two speeds: the best match of a frame is one in the same phase.
-        let (walk, run) = (clip(120, 0.035, 30.0, 0.0), clip(120, 0.08, 30.0, 0.0));
+        // The same motion labelled twice, the second 7 frames later in its cycle: the best match
+        // of a frame is the one in the same phase. (At different speeds the root's part of the
+        // velocities moves this toy's match off phase: its feet, unlike a capture's, do not plant.)
+        let walk = clip(120, 0.05, 30.0, 0.0);
+        let run = clip(127, 0.05, 30.0, 0.0)[7..].to_vec();
         let clips =
             [SourceClip { name: "w", content: Some("walk"), frames: &walk }, SourceClip { name: "r", content: Some("run"), frames: &run }];
         let opts = TransitionOptions { pairs_per_kind: 4, ..Default::default() };
@@ -367,10 +462,19 @@ mod tests {
         // as the two "feet", only the foot is ever the lower, so every transition names it.
         assert!(walk_to_run.iter().all(|t| t.stance_foot == 1 && t.from == "w" && t.to == "r"));
         for t in &walk_to_run {
-            assert_eq!(t.from_frame % 30, t.to_frame % 30, "in phase");
+            assert_eq!(t.from_frame % 30, (t.to_frame + 7) % 30, "in phase");
             assert_eq!(t.frames.len(), opts.margin + 1 + opts.window + opts.margin);
         }
-        // Speed classes need more than one clip per gait: none of the speed kinds here.
+        // Speed classes and continuations need more than one clip per gait: none of those here.
         assert!(ts.iter().all(|t| matches!(t.kind, Kind::WalkToRun | Kind::RunToWalk)));
+        // With a second run, each run's end continues into the other's first half.
+        let run2 = clip(120, 0.09, 30.0, 0.01);
+        let three = [clips[0].clone(), clips[1].clone(), SourceClip { name: "r2", content: Some("run"), frames: &run2 }];
+        let on: Vec<Transition> = synthesize(&three, [1, 0], &AXES, &opts).into_iter().filter(|t| t.kind == Kind::RunOn).collect();
+        assert_eq!(on.len(), 2, "one per run clip");
+        for t in &on {
+            assert_ne!(t.from, t.to);
+            assert!(t.from_frame >= 120 - 1 - opts.window - CONTINUE_SPAN && t.to_frame < 60, "{} {}", t.from_frame, t.to_frame);
+        }
     }
 }

@@ -221,3 +221,46 @@ fn a_model_and_a_dataset_of_different_skeletons_are_an_error_naming_both() {
     let e = trainer::io::load_model_and_data(&model, &other).err().expect("different layouts").to_string();
     assert!(e.contains("other.safetensors") && e.contains("m.safetensors") && e.contains("different pose layouts"), "{e}");
 }
+
+#[test]
+fn transitions_join_walks_to_runs_and_name_their_sources() {
+    use trainer::import::{summary, TRANSITION_CONTENT};
+    use trainer::transition::TransitionOptions;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("cfg")).unwrap();
+    write(&dir, "cfg/content_label.txt", "dataset-2_walk\ndataset-2_run\n");
+    // The fixture's lower legs renamed to feet: transitions need two foot joints for the stance foot.
+    let with_feet = |frames, radius| circle_walk(frames, radius).replace("LowerLeg", "Foot");
+    // 3 cm and 7.5 cm per frame around the circle: 0.9 and 2.25 m/s.
+    let files = vec![write(&dir, "walk.bvh", &with_feet(60, 100.0)), write(&dir, "run.bvh", &with_feet(60, 250.0))];
+    write(&dir, "walk.json", r#"{"content": 0}"#);
+    write(&dir, "run.json", r#"{"content": 1}"#);
+    let t = TransitionOptions { pairs_per_kind: 3, ..Default::default() };
+    let opts = ImportOptions { mirror: true, transitions: Some(t), ..ImportOptions::default() };
+    let d = import(&files, &opts, false).unwrap().dataset;
+    let captured: Vec<&str> = d.clips.iter().filter(|c| !c.is_synthetic()).map(|c| c.name.as_str()).collect();
+    assert_eq!(captured, ["walk", "walk_mirror", "run", "run_mirror"]);
+    let synthetic: Vec<_> = d.clips.iter().filter(|c| c.is_synthetic()).collect();
+    assert!(!synthetic.is_empty());
+    for c in &synthetic {
+        assert_eq!(c.content.as_deref(), Some(TRANSITION_CONTENT));
+        assert_eq!(c.sources.len(), 2);
+        assert!(c.sources.iter().all(|s| captured.contains(&s.as_str())), "{:?}", c.sources);
+        // margin + matched frame + window + margin world frames: one feature row fewer.
+        assert_eq!(c.len(), t.margin + t.window + t.margin);
+    }
+    // A walk to a run starts at the walk's speed and ends at the run's, in m per frame.
+    let speed = |i: usize| Vec2::new(d.frame(i)[0], d.frame(i)[1]).length();
+    let walk_to_run = synthetic.iter().find(|c| c.name.contains("walk-to-run")).expect("a walk-to-run transition");
+    assert!(walk_to_run.sources[0].starts_with("walk") && walk_to_run.sources[1].starts_with("run"));
+    assert!((speed(walk_to_run.start) - 0.03).abs() < 2e-3, "{}", speed(walk_to_run.start));
+    assert!((speed(walk_to_run.end - 1) - 0.075).abs() < 4e-3, "{}", speed(walk_to_run.end - 1));
+    let s = summary(&d);
+    assert!(s.contains(&format!("synthesised transitions: {} clips", synthetic.len())), "{s}");
+    assert!(s.contains("walk-to-run") && s.contains("foot skate"), "{s}");
+
+    // The plain fixture has no foot joints: the error says what the flag needs.
+    let plain = vec![write(&dir, "walk.bvh", &circle_walk(60, 100.0)), write(&dir, "run.bvh", &circle_walk(60, 250.0))];
+    let e = import(&plain, &opts, false).err().expect("no feet").to_string();
+    assert!(e.contains("--transitions needs two foot joints"), "{e}");
+}

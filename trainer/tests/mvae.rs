@@ -21,7 +21,7 @@ fn synthetic() -> Dataset {
     let clip = |name: &str, phase: f32| {
         let rows =
             (0..120).map(|t| (0..layout.dim()).map(|k| ((t as f32 * 0.2 + phase) * (1.0 + k as f32 * 0.1)).sin()).collect()).collect();
-        (Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false, sources: vec![] }, rows)
+        (Clip { name: name.into(), start: 0, end: 0, content: None, style: None, mirrored: false, sources: vec![], trimmed: 0 }, rows)
     };
     Dataset::new(layout, skeleton, vec![clip("a", 0.0), clip("b", 1.3)], 30.0)
 }
