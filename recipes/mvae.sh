@@ -1,14 +1,14 @@
 #!/bin/bash
 # The MVAE with the motion range (issue 31): the locomotion import with synthesised transitions, then the paper's
 # full schedule (20/20/140 epochs of 30,000 rollouts of 8 steps, beta 0.5, seed 1), then its evaluation. Outputs in
-# runs/mvae/ (not committed: the exported decoder goes to assets/ when the policies trained on it ship). Run again
-# after a kill: the import is kept and training resumes from its checkpoint.
+# runs/mvae-motion-range/ (the exported decoder goes to assets/ when the policies trained on it ship). Run again after
+# a kill: the import is kept and training resumes from its checkpoint.
 #   DATA   the Bandai-Namco folder (default ../shared/data/bandai-namco)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 T=${T:-target/release/trainer}
 DATA=${DATA:-../shared/data/bandai-namco}
-OUT=runs/mvae
+OUT=runs/mvae-motion-range
 mkdir -p "$OUT"
 [ -f runs/locomotion.safetensors ] || $T import --data "$DATA" --list "$DATA/subsets/locomotion.txt" --mirror --out runs/locomotion.safetensors
 [ -f "$OUT/locomotion-transitions.safetensors" ] || $T import --data "$DATA" --list "$DATA/subsets/locomotion.txt" --mirror \

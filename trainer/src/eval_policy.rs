@@ -535,3 +535,30 @@ impl MazeMeasures {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mvae::character::Root;
+
+    #[test]
+    fn stalls_are_slow_stretches_far_from_the_target() {
+        // Three characters for 7 s: one standing 3 m from its target, one walking 1 m/s from 3 m
+        // away, one standing 1 m from it. Only the first stalls, once, after 5 s.
+        let target = |x: f32| Target { target: Vec2::new(x, 0.0), ..Target::default() };
+        let tasks = [target(3.0), target(-50.0), target(1.0)];
+        let (mut t, frames) = (Targets::default(), (7.0 * FPS) as usize);
+        let step = Step { rewards: vec![0.0; 3], diverged: vec![false; 3], terminal: vec![false; 3] };
+        for f in 0..frames {
+            let roots = [Root::new(Vec2::ZERO, 0.0), Root::new(Vec2::new(-(f as f32 + 1.0) / FPS, 0.0), 0.0), Root::new(Vec2::ZERO, 0.0)];
+            let b: Vec<&Target> = tasks.iter().collect();
+            t.watch(&b, &b, &roots, &step);
+        }
+        let j = t.json(3);
+        assert_eq!((j["stalls"].as_u64(), j["characters_stalled"].as_u64()), (Some(1), Some(1)), "{j}");
+        // Nothing was reached: every target is still open at the end, for the whole 7 s.
+        assert_eq!(j["targets_open_at_end"].as_u64(), Some(3));
+        assert!((j["targets_open_at_end_mean_seconds"].as_f64().unwrap() - 7.0).abs() < 1e-3, "{j}");
+        assert_eq!(j["targets_reached"].as_u64(), Some(0));
+    }
+}
