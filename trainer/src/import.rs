@@ -2,7 +2,7 @@
 
 use crate::bvh::{Bvh, BvhError};
 use crate::io::write_atomic;
-use crate::transition::{run_length_without_tail, synthesize, SourceClip, TransitionOptions};
+use crate::transition::{gait_of, run_length_without_tail, synthesize, Class, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -308,7 +308,7 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         }
     }
     if let Some(t) = &opts.transitions {
-        for (c, frames) in clips.iter_mut().filter(|(c, _)| c.content.as_deref() == Some("run")) {
+        for (c, frames) in clips.iter_mut().filter(|(c, _)| gait_of(c.content.as_deref()) == Some(Class::Run)) {
             let keep = run_length_without_tail(frames, &axes);
             c.trimmed = frames.len() - keep;
             frames.truncate(keep);

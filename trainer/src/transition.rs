@@ -43,7 +43,7 @@ impl Default for TransitionOptions {
 
 /// A gait, and for transitions between speeds of one gait the slowest or fastest third of its clips.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Class {
+pub enum Class {
     Walk,
     Run,
     SlowWalk,
@@ -258,10 +258,9 @@ fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: us
 /// The class of a clip by its content label (`run`, or any label with `walk`) and, for speed
 /// classes, its mean speed against the terciles of its gait.
 fn classes_of(content: Option<&str>, speed: f32, walk_terciles: (f32, f32), run_terciles: (f32, f32)) -> Vec<Class> {
-    let gait = match content {
-        Some("run") => Class::Run,
-        Some(c) if c.contains("walk") => Class::Walk,
-        _ => return Vec::new(),
+    let gait = match gait_of(content) {
+        Some(g) => g,
+        None => return Vec::new(),
     };
     let ((lo, hi), slow, fast) = match gait {
         Class::Run => (run_terciles, Class::SlowRun, Class::FastRun),
@@ -275,6 +274,15 @@ fn classes_of(content: Option<&str>, speed: f32, walk_terciles: (f32, f32), run_
         c.push(fast);
     }
     c
+}
+
+/// The gait of a clip by its content label: `run`, or any label with `walk` (walk, the turns).
+pub fn gait_of(content: Option<&str>) -> Option<Class> {
+    match content {
+        Some("run") => Some(Class::Run),
+        Some(c) if c.contains("walk") => Some(Class::Walk),
+        _ => None,
+    }
 }
 
 /// The first and second tercile of `speeds` (0 and ∞ when there are none).
@@ -291,15 +299,10 @@ fn terciles(mut speeds: Vec<f32>) -> (f32, f32) {
 /// window and margins are skipped.
 pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts: &TransitionOptions) -> Vec<Transition> {
     let locals: Vec<Local> = clips.iter().map(|c| Local::new(c.frames, axes)).collect();
-    let gait_speeds = |gait: &str| -> Vec<f32> {
-        clips
-            .iter()
-            .zip(&locals)
-            .filter(|(c, _)| c.content.is_some_and(|x| if gait == "run" { x == "run" } else { x.contains("walk") }))
-            .map(|(_, l)| l.mean_speed)
-            .collect()
+    let gait_speeds = |gait: Class| -> Vec<f32> {
+        clips.iter().zip(&locals).filter(|(c, _)| gait_of(c.content) == Some(gait)).map(|(_, l)| l.mean_speed).collect()
     };
-    let (walk_t, run_t) = (terciles(gait_speeds("walk")), terciles(gait_speeds("run")));
+    let (walk_t, run_t) = (terciles(gait_speeds(Class::Walk)), terciles(gait_speeds(Class::Run)));
     let classes: Vec<Vec<Class>> = clips.iter().zip(&locals).map(|(c, l)| classes_of(c.content, l.mean_speed, walk_t, run_t)).collect();
     let (window, margin) = (opts.window, opts.margin);
     let mut out = Vec::new();
