@@ -116,8 +116,11 @@ pub struct PathFollower {
     pub path: Arc<Path>,
     /// The path's clock, frames (fractional under a rate other than 1).
     pub time: f32,
-    /// Path frames per simulated frame: the page's speed multiplier (training: 1).
+    /// Path frames per simulated frame: the page's speed multiplier (training: 1, or drawn from `rates`).
     pub rate: f32,
+    /// Training at several paces: each episode's `rate` drawn uniformly from this range at its
+    /// start (`None`: `rate` stays as set).
+    pub rates: Option<(f32, f32)>,
     pub reach_radius: f32,
     pub bonus: f32,
     pub energy_weight: f32,
@@ -134,7 +137,16 @@ impl Default for PathFollower {
 impl PathFollower {
     pub fn new(path: Path) -> Self {
         // The energy weight is the authors' 0.75 · 0.8; their action penalty (not in the paper) is left out.
-        Self { path: Arc::new(path), time: 0.0, rate: 1.0, reach_radius: 2.0 * FOOT, bonus: 2.0, energy_weight: 0.6, on_target: 0 }
+        Self {
+            path: Arc::new(path),
+            time: 0.0,
+            rate: 1.0,
+            rates: None,
+            reach_radius: 2.0 * FOOT,
+            bonus: 2.0,
+            energy_weight: 0.6,
+            on_target: 0,
+        }
     }
 
     /// The path's point `frames` ahead of the target, in the path's time.
@@ -168,6 +180,9 @@ impl Task for PathFollower {
     /// what lets it learn the whole path).
     fn start(&mut self, rng: &mut SmallRng) -> Root {
         let t = rng.random_range(0.0..self.path.len() as f32);
+        if let Some((lo, hi)) = self.rates {
+            self.rate = rng.random_range(lo..=hi);
+        }
         self.start_at(t)
     }
 
@@ -269,5 +284,27 @@ mod tests {
         let r = t.step(&far, &nearer, &pose, &layout, &mut rng);
         assert!((r - (before.distance(&far) - before.distance(&nearer)) / FOOT).abs() < 1e-4 && r > 0.9, "{r}");
         assert_eq!(t.on_target, 2);
+    }
+
+    #[test]
+    fn paces_are_drawn_per_episode_within_the_range() {
+        let mut rng = SmallRng::seed_from_u64(4);
+        let mut t = PathFollower { rate: 1.3, ..PathFollower::default() };
+        t.start(&mut rng);
+        assert_eq!(t.rate, 1.3, "no range: the rate as set");
+        t.rates = Some((1.0, 1.7));
+        let rates: Vec<f32> = (0..50)
+            .map(|_| {
+                t.start(&mut rng);
+                t.rate
+            })
+            .collect();
+        assert!(rates.iter().all(|r| (1.0..=1.7).contains(r)));
+        let (lo, hi) = rates.iter().fold((f32::MAX, 0f32), |(a, b), &r| (a.min(r), b.max(r)));
+        assert!(lo < 1.1 && hi > 1.6, "{lo} {hi}");
+        // The points observed are the rate's distance apart along the path: the policy sees the pace.
+        t.rate = 1.5;
+        let (a, b) = (t.ahead(0.0), t.ahead(GAP));
+        assert!((a.distance(b) - t.path.at(t.time + 1.5 * LEAD).distance(t.path.at(t.time + 1.5 * (LEAD + GAP)))).abs() < 1e-5);
     }
 }

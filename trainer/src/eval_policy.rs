@@ -3,7 +3,7 @@
 //! same JSON), responsiveness to new directions (Joystick, Table 2), and for every task the foot
 //! skate (Table 1) with its ratio to the mocap's, the energy E and diverged characters.
 
-use crate::train_policy::{AnyTask, TaskWeights};
+use crate::train_policy::{AnyTask, TaskOptions};
 use anyhow::{Context, Result};
 use glam::Vec2;
 use mvae::controller::mpc::{best, rollouts};
@@ -50,6 +50,9 @@ pub struct EvalPolicyArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+/// The Path follower's running pace (m/s, mean over the lap): the figure 8 at 1.61 × its pace.
+const RUNNING_PACE: f32 = 2.5;
 
 /// A target is timed from when it appears to when it is reached.
 const TARGET_TIME_LIMIT_S: f32 = 30.0;
@@ -205,10 +208,12 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
     let task_name = args.task.as_str();
     let weight = |key: &str, default: f32| policy.training.as_ref().and_then(|t| t[key].as_f64()).map_or(default, |w| w as f32);
-    let weights = TaskWeights {
+    // Evaluated at fixed paces (below), whatever range the Path trained at.
+    let options = TaskOptions {
         energy_weight: weight("energy_weight", 0.8),
         wall_penalty: weight("wall_penalty", Maze::WALL_PENALTY),
         speed_weight: weight("speed_weight", FT_PER_FRAME),
+        path_rates: None,
     };
     let t0 = std::time::Instant::now();
     let feet = Feet::of(&data);
@@ -220,7 +225,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         "mocap_foot_skate_cm_per_frame": mocap_skate,
         "training": policy.training,
     });
-    let task = AnyTask::parse(task_name, &weights, &args.low_level, &model)?;
+    let task = AnyTask::parse(task_name, &options, &args.low_level, &model)?;
     let check = |action: usize, frames: usize| -> Result<Value> {
         policy.info.check(task_name, action, &model).with_context(|| format!("{}", args.policy.display()))?;
         Ok(json!(frames))
@@ -259,15 +264,18 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         }
         AnyTask::Path(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), PathFollower::EPISODE_FRAMES)?;
-            // The trained figure 8, then two it never saw at the same pace: a circle and a figure 8 of half the size.
+            // The trained figure 8, then two it never saw at the same pace: a circle and a figure 8 of
+            // half the size; then the figure 8 at a running pace (rate × its 1.55 m/s).
             let lap = t.path.len();
+            let running = RUNNING_PACE / t.path.mean_speed();
             let paths = [
-                ("figure_8", (*t.path).clone()),
-                ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed())),
-                ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2)),
+                ("figure_8", (*t.path).clone(), 1.0),
+                ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed()), 1.0),
+                ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2), 1.0),
+                ("figure_8_at_2_5_m_per_s", (*t.path).clone(), running),
             ];
-            for (name, path) in paths {
-                let task = PathFollower { path: path.into(), ..t.clone() };
+            for (name, path, rate) in paths {
+                let task = PathFollower { path: path.into(), rate, ..t.clone() };
                 let mut m = PathMeasures::default();
                 let c = run(&model, &data, &feet, task, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
                     m.watch(before, e, s)

@@ -49,6 +49,10 @@ pub struct TrainPolicyArgs {
     /// 1.0 is m/s).
     #[arg(long, default_value_t = FT_PER_FRAME)]
     pub speed_weight: f32,
+    /// The Path follower's paces: each episode's rate along the path (1: the figure 8 at 1.55 m/s)
+    /// drawn from LO,HI (default: 1).
+    #[arg(long, value_delimiter = ',')]
+    pub path_rates: Option<Vec<f32>>,
     #[arg(long, default_value_t = 100)]
     pub envs: usize,
     #[arg(long, default_value_t = 10)]
@@ -88,6 +92,9 @@ pub struct PolicyRecord {
     /// The Joystick's speed weight per m/s (older Joystick files: [`FT_PER_FRAME`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_weight: Option<f32>,
+    /// The Path follower's range of paces, if it trained at several.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_rates: Option<(f32, f32)>,
     pub ppo: PpoConfig,
     pub updates: usize,
     pub frames: u64,
@@ -100,20 +107,22 @@ pub struct PolicyRecord {
     pub init: Option<serde_json::Value>,
 }
 
-/// The reward weights of the tasks that have them.
+/// The options of the tasks that have them: reward weights, the Path's paces.
 #[derive(Clone, Copy, Debug)]
-pub struct TaskWeights {
+pub struct TaskOptions {
     pub energy_weight: f32,
     pub wall_penalty: f32,
     pub speed_weight: f32,
+    pub path_rates: Option<(f32, f32)>,
 }
 
-/// The weights a policy's record keeps: those of its task.
+/// The options a policy's record keeps: those of its task.
 #[derive(Clone, Copy, Debug, Default)]
 struct Recorded {
     energy_weight: Option<f32>,
     wall_penalty: Option<f32>,
     speed_weight: Option<f32>,
+    path_rates: Option<(f32, f32)>,
 }
 
 /// The task named on the command line, with its options.
@@ -127,8 +136,8 @@ pub enum AnyTask {
 
 impl AnyTask {
     /// `low_level` is read for the Maze only.
-    pub fn parse(name: &str, weights: &TaskWeights, low_level: &Path, model: &MotionModel) -> Result<Self> {
-        let TaskWeights { energy_weight, wall_penalty, speed_weight } = *weights;
+    pub fn parse(name: &str, options: &TaskOptions, low_level: &Path, model: &MotionModel) -> Result<Self> {
+        let TaskOptions { energy_weight, wall_penalty, speed_weight, path_rates } = *options;
         Ok(match name {
             "target" => Self::Target(Target { energy_weight, ..Target::default() }),
             "timed-target" => {
@@ -136,7 +145,7 @@ impl AnyTask {
             }
             "joystick" => Self::Joystick(Joystick { speed_weight, ..Joystick::default() }),
             // The authors' code weights the Path's energy term 0.75 × the Target's.
-            "path" => Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, ..PathFollower::default() }),
+            "path" => Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, rates: path_rates, ..PathFollower::default() }),
             "maze" => {
                 let read = || -> Result<LowLevel> {
                     let bytes = std::fs::read(low_level)?;
@@ -152,16 +161,23 @@ impl AnyTask {
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.files.dataset)?;
-    let weights = TaskWeights { energy_weight: args.energy_weight, wall_penalty: args.wall_penalty, speed_weight: args.speed_weight };
-    // Each task records the weights it uses.
+    let path_rates = match args.path_rates.as_deref() {
+        None => None,
+        Some(&[lo, hi]) if lo.is_finite() && lo > 0.0 && hi >= lo && hi.is_finite() => Some((lo, hi)),
+        Some(r) => bail!("--path-rates takes LO,HI with 0 < LO ≤ HI, got {r:?}"),
+    };
+    let options =
+        TaskOptions { energy_weight: args.energy_weight, wall_penalty: args.wall_penalty, speed_weight: args.speed_weight, path_rates };
+    // Each task records the options it uses.
     let energy = Recorded { energy_weight: Some(args.energy_weight), ..Recorded::default() };
+    let path = Recorded { energy_weight: Some(args.energy_weight), path_rates, ..Recorded::default() };
     let walls = Recorded { wall_penalty: Some(args.wall_penalty), ..Recorded::default() };
     let speed = Recorded { speed_weight: Some(args.speed_weight), ..Recorded::default() };
-    match AnyTask::parse(&args.task, &weights, &args.low_level, &model)? {
+    match AnyTask::parse(&args.task, &options, &args.low_level, &model)? {
         AnyTask::Target(t) => train(&args, &model, &data, t, energy),
         AnyTask::TimedTarget(t) => train(&args, &model, &data, t, energy),
         AnyTask::Joystick(t) => train(&args, &model, &data, t, speed),
-        AnyTask::Path(t) => train(&args, &model, &data, t, energy),
+        AnyTask::Path(t) => train(&args, &model, &data, t, path),
         AnyTask::Maze(t) => train(&args, &model, &data, t, walls),
     }
 }
@@ -224,6 +240,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
             energy_weight: recorded.energy_weight,
             wall_penalty: recorded.wall_penalty,
             speed_weight: recorded.speed_weight,
+            path_rates: recorded.path_rates,
             ppo: ppo.cfg.clone(),
             updates: ppo.update,
             frames: ppo.frames,
