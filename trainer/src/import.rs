@@ -449,8 +449,9 @@ pub struct ImportArgs {
     /// Scale from BVH units to metres.
     #[arg(long, default_value_t = 0.01)]
     pub scale: f32,
-    /// Add synthesised transitions between walks and runs and between slow and fast clips of each
-    /// gait (content `transition`; docs/mvae-training.md).
+    /// Add synthesised transitions between walks and runs, between slow and fast clips of each gait
+    /// and from every clip's end into another clip of its gait (content `transition`), and cut the
+    /// decelerating tails off the run clips (docs/mvae-training.md, "Motion range").
     #[arg(long)]
     pub transitions: bool,
     /// Pairs of clips drawn per kind of transition; each gives one clip per stance foot.
