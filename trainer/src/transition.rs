@@ -150,6 +150,8 @@ struct Local {
     positions: Vec<Vec<Vec3>>,
     rotations: Vec<Vec<Quat>>,
     deltas: Vec<(Vec3, f32)>,
+    /// Joint displacements into each frame in its root space (frame 0: zero), for the match.
+    velocities: Vec<Vec<Vec3>>,
     mean_speed: f32,
 }
 
@@ -172,7 +174,11 @@ impl Local {
             .collect();
         let n = (frames.len() - 1).max(1) as f32;
         let mean_speed = deltas.iter().skip(1).map(|d| d.0.length()).sum::<f32>() / n;
-        Self { roots, positions, rotations, deltas, mean_speed }
+        let mut l = Self { roots, positions, rotations, deltas, velocities: Vec::new(), mean_speed };
+        l.velocities = (0..frames.len())
+            .map(|t| (0..l.positions[t].len()).map(|j| if t == 0 { Vec3::ZERO } else { l.velocity(t, j) }).collect())
+            .collect();
+        l
     }
 
     /// Joint `j`'s displacement into frame `t` (`t ≥ 1`) in frame `t`'s root space.
@@ -185,12 +191,13 @@ impl Local {
     }
 }
 
-/// The match cost of frame `a` of `x` against frame `b` of `y` (both `≥ 1`).
+/// The match cost of frame `a` of `x` against frame `b` of `y` (both `≥ 1`), from the velocities
+/// computed once per clip (this runs for every frame pair of every pair of clips).
 fn cost(x: &Local, a: usize, y: &Local, b: usize) -> f32 {
     (0..x.positions[a].len())
         .map(|j| {
             (x.positions[a][j] - y.positions[b][j]).length_squared()
-                + (VELOCITY_FRAMES * (x.velocity(a, j) - y.velocity(b, j))).length_squared()
+                + (VELOCITY_FRAMES * (x.velocities[a][j] - y.velocities[b][j])).length_squared()
         })
         .sum()
 }
