@@ -22,6 +22,14 @@ for a in "$@"; do
   esac
 done
 
+# The test command lints with clippy and checks the format (both in rustup's default profile, not in its minimal one).
+for c in clippy rustfmt; do
+  if ! cargo "$c" --version >/dev/null 2>&1; then
+    log "adding rust component $c"
+    rustup component add "$c"
+  fi
+done
+
 if [ "$want_wasm" = 1 ]; then
   if ! rustup target list --installed | grep -q '^wasm32-unknown-unknown$'; then
     log "adding rust target wasm32-unknown-unknown"

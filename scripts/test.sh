@@ -8,6 +8,9 @@ bash scripts/install-tools.sh wasm browser
 export PATH="$HOME/.cargo/bin:$PATH"
 echo "== cargo fmt --check"
 cargo fmt --all --check
+echo "== cargo clippy, native and wasm32 (warnings are errors)"
+cargo clippy --workspace --all-targets -- -D warnings
+cargo clippy --target wasm32-unknown-unknown --all-targets -- -D warnings
 echo "== cargo test --workspace"
 cargo test --workspace
 echo "== wasm-pack test --node"

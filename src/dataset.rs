@@ -286,11 +286,11 @@ mod tests {
         let mut empty = d.clone();
         empty.clips[1].end = empty.clips[1].start;
         empty.clips.truncate(2);
-        let e = Dataset::from_bytes(&empty.to_bytes()).err().expect("an empty clip");
+        let e = Dataset::from_bytes(&empty.to_bytes()).expect_err("an empty clip");
         assert!(e.to_string().contains("clip `b` has no frames"), "{e}");
         let mut none = d.clone();
         none.clips.clear();
-        assert!(Dataset::from_bytes(&none.to_bytes()).err().expect("no clips").to_string().contains("no clips"));
+        assert!(Dataset::from_bytes(&none.to_bytes()).expect_err("no clips").to_string().contains("no clips"));
         for fps in [0.0, -30.0, f32::INFINITY] {
             let bad = Dataset { fps, ..d.clone() };
             assert!(Dataset::from_bytes(&bad.to_bytes()).is_err(), "fps {fps}");

@@ -141,12 +141,12 @@ impl<T: Task> Envs<T> {
         let n = self.len();
         let mut s = Step { rewards: vec![0.0; n], diverged: vec![false; n], terminal: vec![false; n] };
         let (layout, sk) = (model.info.layout, &model.info.skeleton);
-        for i in 0..self.len() {
+        for (i, before) in before.iter().enumerate() {
             let pose = self.chars.pose(i);
             let reward = if character_diverged(sk, &layout, pose, &self.chars.roots[i]) {
                 f32::NAN
             } else {
-                self.tasks[i].step(&before[i], &self.chars.roots[i], pose, &layout, &mut self.rng)
+                self.tasks[i].step(before, &self.chars.roots[i], pose, &layout, &mut self.rng)
             };
             if reward.is_finite() {
                 s.rewards[i] = reward;

@@ -78,21 +78,6 @@ pub fn mates_of(names: &[String]) -> Vec<usize> {
         .collect()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn mates_swap_both_naming_styles() {
-        let names: Vec<String> =
-            ["Hips", "UpperLeg_L", "UpperLeg_R", "LeftHand", "RightHand", "Spine"].iter().map(|s| s.to_string()).collect();
-        assert_eq!(mates_of(&names), vec![0, 2, 1, 4, 3, 5]);
-        assert_eq!(side_of("Toes_R"), Side::Right);
-        assert_eq!(side_of("LeftFoot"), Side::Left);
-        assert_eq!(side_of("Head"), Side::Centre);
-    }
-}
-
 impl Skeleton {
     /// Its tensors and metadata in a model or dataset file.
     pub fn write(&self, w: &mut TensorFileWriter) {
@@ -115,5 +100,20 @@ impl Skeleton {
         }
         let bone_lengths = f.f32_shaped("bone_lengths", &[j])?.data.clone();
         Ok(Self { names, parents, bone_lengths })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mates_swap_both_naming_styles() {
+        let names: Vec<String> =
+            ["Hips", "UpperLeg_L", "UpperLeg_R", "LeftHand", "RightHand", "Spine"].iter().map(|s| s.to_string()).collect();
+        assert_eq!(mates_of(&names), vec![0, 2, 1, 4, 3, 5]);
+        assert_eq!(side_of("Toes_R"), Side::Right);
+        assert_eq!(side_of("LeftFoot"), Side::Left);
+        assert_eq!(side_of("Head"), Side::Centre);
     }
 }

@@ -148,6 +148,12 @@ impl TensorFileWriter {
     }
 }
 
+/// FNV-1a (64 bit): stable across Rust versions and machines, unlike `DefaultHasher`; names files
+/// and data in metadata (a policy's decoder, a checkpoint's dataset).
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -191,10 +197,4 @@ mod tests {
             assert!(TensorFile::from_bytes(&bytes[..cut]).is_err(), "cut at {cut}");
         }
     }
-}
-
-/// FNV-1a (64 bit): stable across Rust versions and machines, unlike `DefaultHasher`; names files
-/// and data in metadata (a policy's decoder, a checkpoint's dataset).
-pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
 }

@@ -7,11 +7,11 @@ use candle_core::{Device, Tensor};
 use common::*;
 use glam::{Vec2, Vec3};
 use mvae::character::Root;
-use mvae::controller::mpc::control_step;
+use mvae::controller::mpc::{control_step, Plan};
 use mvae::controller::Characters;
 use mvae::dataset::Dataset;
+use mvae::model::Condition;
 use mvae::model::MotionModel;
-use mvae::model::{Condition, Precision};
 use mvae::pose::PoseLayout;
 use mvae::task::Target;
 use mvae::tensor_file::TensorFile;
@@ -82,7 +82,7 @@ fn closest_approaches(model: &MotionModel, start: &[f32], task: &Target, n: usiz
     let mut closest = vec![f32::INFINITY; n];
     for _ in 0..240 {
         if mpc {
-            control_step(model, &mut chars, task, 200, 4, Precision::F32, &mut rng).unwrap();
+            control_step(model, &mut chars, task, Plan::default(), &mut rng).unwrap();
         } else {
             chars.random_walk_step(model, &mut rng);
         }

@@ -69,19 +69,27 @@ pub fn rollout_latents(rng: &mut SmallRng, n: usize, horizon: usize, zdim: usize
     random_latents(rng, horizon * n * zdim)
 }
 
-/// `n` rollouts of `horizon` steps with `z ~ N(0, I)` from one character state, decoded in
-/// `precision`. Only roots matter here, so the decoder is asked for whole poses only where a
-/// later step is conditioned on them; the first step's shared pose enters the decoder once.
-pub fn rollouts(
-    model: &MotionModel,
-    pose: &[f32],
-    root: Root,
-    task: &Target,
-    n: usize,
-    horizon: usize,
-    precision: Precision,
-    rng: &mut SmallRng,
-) -> Rollouts {
+/// How much planning one control step does: `samples` rollouts of `horizon` steps, decoded in
+/// `precision`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan {
+    pub samples: usize,
+    pub horizon: usize,
+    pub precision: Precision,
+}
+
+impl Default for Plan {
+    /// The paper's N = 200, H = 4, in f32.
+    fn default() -> Self {
+        Self { samples: 200, horizon: 4, precision: Precision::F32 }
+    }
+}
+
+/// `plan.samples` rollouts of `plan.horizon` steps with `z ~ N(0, I)` from one character state.
+/// Only roots matter here, so the decoder is asked for whole poses only where a later step is
+/// conditioned on them; the first step's shared pose enters the decoder once.
+pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, plan: Plan, rng: &mut SmallRng) -> Rollouts {
+    let Plan { samples: n, horizon, precision } = plan;
     let (zdim, f) = (model.latent_size(), model.frame_size());
     let rv = PoseLayout::ROOT_VELOCITY.len();
     let latents = rollout_latents(rng, n, horizon, zdim);
@@ -151,18 +159,15 @@ impl std::fmt::Display for AllDiverged {
 
 impl std::error::Error for AllDiverged {}
 
-/// One control step on one character: plan with `samples × horizon` rollouts in `precision`,
-/// apply the best first latent (in f32).
+/// One control step on one character: plan as `plan` says, apply the best first latent (in f32).
 pub fn control_step(
     model: &MotionModel,
     chars: &mut Characters,
     task: &Target,
-    samples: usize,
-    horizon: usize,
-    precision: Precision,
+    plan: Plan,
     rng: &mut SmallRng,
 ) -> Result<Rollouts, AllDiverged> {
-    let r = rollouts(model, chars.pose(0), chars.roots[0], task, samples, horizon, precision, rng);
+    let r = rollouts(model, chars.pose(0), chars.roots[0], task, plan, rng);
     let (_, z) = best([&r], model.latent_size()).ok_or(AllDiverged)?;
     chars.step(model, &z);
     Ok(r)

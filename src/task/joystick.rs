@@ -105,10 +105,10 @@ impl Task for Joystick {
         if !self.random_commands {
             return r;
         }
-        if self.frame % DIRECTION_FRAMES == 0 {
+        if self.frame.is_multiple_of(DIRECTION_FRAMES) {
             self.new_direction(rng);
         }
-        if self.frame % SPEED_FRAMES == 0 {
+        if self.frame.is_multiple_of(SPEED_FRAMES) {
             self.new_speed(rng);
         }
         r

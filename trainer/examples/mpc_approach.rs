@@ -37,7 +37,7 @@ fn main() -> anyhow::Result<()> {
             task.set_target(r.position + distance * Vec2::new((r.heading + bearing).sin(), (r.heading + bearing).cos()));
             let d0 = task.distance(&r);
             let approached = (1..=300).find(|_| {
-                mpc::control_step(&model, &mut chars, &task, 200, 4, precision, &mut rng)
+                mpc::control_step(&model, &mut chars, &task, mpc::Plan { precision, ..Default::default() }, &mut rng)
                     .is_ok_and(|_| task.distance(&chars.roots[0]) <= d0 - 1.0)
             });
             steps_taken.extend(approached);

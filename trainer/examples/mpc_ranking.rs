@@ -29,7 +29,17 @@ fn main() -> anyhow::Result<()> {
         let mut task = Target::default();
         task.set_target(d * Vec2::new(bearing.sin(), bearing.cos()));
         let rollout_seed = rng.random();
-        let run = |p| mpc::rollouts(&model, pose, root, &task, 200, 4, p, &mut rand::rngs::SmallRng::seed_from_u64(rollout_seed)).scores;
+        let run = |p| {
+            mpc::rollouts(
+                &model,
+                pose,
+                root,
+                &task,
+                mpc::Plan { precision: p, ..Default::default() },
+                &mut rand::rngs::SmallRng::seed_from_u64(rollout_seed),
+            )
+            .scores
+        };
         let (f, q) = (run(Precision::F32), run(Precision::Int16));
         let argmax = |s: &[f32]| (0..s.len()).filter(|&i| s[i].is_finite()).max_by(|&a, &b| s[a].total_cmp(&s[b]));
         let (Some(bf), Some(bq)) = (argmax(&f), argmax(&q)) else { continue };

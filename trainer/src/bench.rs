@@ -3,6 +3,7 @@
 
 use crate::train::{default_shards, TrainConfig, Trainer};
 use anyhow::Result;
+use mvae::controller::mpc::{control_step, Plan};
 use mvae::dataset::Dataset;
 use mvae::model::{MvaeConfig, Precision};
 use std::path::PathBuf;
@@ -55,7 +56,7 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
         let t = Instant::now();
         let mut steps = 0;
         while t.elapsed().as_secs_f32() < 3.0 {
-            mvae::controller::mpc::control_step(&m, &mut chars, &task, 200, 4, precision, &mut rng)?;
+            control_step(&m, &mut chars, &task, Plan { precision, ..Plan::default() }, &mut rng)?;
             steps += 1;
         }
         println!(

@@ -6,13 +6,13 @@
 use crate::train_policy::{AnyTask, TaskOptions};
 use anyhow::{Context, Result};
 use glam::Vec2;
-use mvae::controller::mpc::{best, rollouts};
+use mvae::controller::mpc::{best, rollouts, Plan};
 use mvae::controller::policy::Policy;
 use mvae::controller::random_latents;
 use mvae::dataset::Dataset;
 use mvae::env::{Envs, Step, ACTION_SCALE};
 use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
-use mvae::model::{MotionModel, Precision};
+use mvae::model::MotionModel;
 use mvae::task::joystick::{FT_PER_FRAME, SPEED_FRAMES};
 use mvae::task::path::Path;
 use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
@@ -68,18 +68,25 @@ struct Common {
     diverged: usize,
 }
 
+/// What every run of one evaluation shares: the decoder, the start poses, the foot measure and
+/// the seed of the characters' starts.
+struct Scene<'a> {
+    model: &'a MotionModel,
+    data: &'a Dataset,
+    feet: &'a Feet,
+    seed: u64,
+}
+
 /// Run `episodes` characters for one episode; `act` gives the actions for the observations and
 /// `watch` sees each step (after it) with the tasks as they were before it.
 fn run<T: Task>(
-    model: &MotionModel,
-    data: &Dataset,
-    feet: &Feet,
+    scene: &Scene,
     task: T,
     episodes: usize,
-    seed: u64,
     mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>,
     mut watch: impl FnMut(&[T], &Envs<T>, &Step),
 ) -> Common {
+    let Scene { model, data, feet, seed } = *scene;
     let mut envs = Envs::new(model, data, task, episodes, seed);
     let layout = model.info.layout;
     let mut c = Common::default();
@@ -217,6 +224,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     };
     let t0 = std::time::Instant::now();
     let feet = Feet::of(&data);
+    let scene = Scene { model: &model, data: &data, feet: &feet, seed: args.seed };
     let mocap_skate = feet.mocap_skate_cm;
     let mut report = json!({
         "task": args.task,
@@ -233,10 +241,9 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     match task {
         AnyTask::Target(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), Target::EPISODE_FRAMES)?;
-            report["policy_result"] =
-                target_eval(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes));
+            report["policy_result"] = target_eval(&scene, t.clone(), args.episodes, mean_actions(&policy, args.episodes));
             let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
-            report["mpc_result"] = target_eval(&model, &data, &feet, t, args.mpc_episodes, args.seed, mpc);
+            report["mpc_result"] = target_eval(&scene, t, args.mpc_episodes, mpc);
             let (p, m) = (&report["policy_result"]["targets_per_minute"], &report["mpc_result"]["targets_per_minute"]);
             // No ratio when the MPC reached nothing in its episodes.
             report["policy_over_mpc_targets_per_minute"] = match (p.as_f64(), m.as_f64()) {
@@ -247,7 +254,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         AnyTask::TimedTarget(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), TimedTarget::EPISODE_FRAMES)?;
             let mut targets = Targets::default();
-            let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
+            let c = run(&scene, t, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| {
                 let b: Vec<&Target> = before.iter().map(|t| &t.target).collect();
                 let a: Vec<&Target> = e.tasks.iter().map(|t| &t.target).collect();
                 targets.watch(&b, &a, &e.chars.roots, s);
@@ -257,9 +264,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         AnyTask::Joystick(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), Joystick::EPISODE_FRAMES)?;
             let mut j = JoystickMeasures::default();
-            let c = run(&model, &data, &feet, t, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
-                j.watch(before, e, s)
-            });
+            let c = run(&scene, t, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
             report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
         }
         AnyTask::Path(t) => {
@@ -277,18 +282,14 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             for (name, path, rate) in paths {
                 let task = PathFollower { path: path.into(), rate, ..t.clone() };
                 let mut m = PathMeasures::default();
-                let c = run(&model, &data, &feet, task, args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
-                    m.watch(before, e, s)
-                });
+                let c = run(&scene, task, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
                 report["policy_result"][name] = merge(common_json(&c, mocap_skate), m.json());
             }
         }
         AnyTask::Maze(t) => {
             report["frames_per_episode"] = check(Envs::action_size(&t, &model), Maze::EPISODE_FRAMES)?;
             let mut m = MazeMeasures::default();
-            let c = run(&model, &data, &feet, t.clone(), args.episodes, args.seed, mean_actions(&policy, args.episodes), |before, e, s| {
-                m.watch(before, e, s)
-            });
+            let c = run(&scene, t.clone(), args.episodes, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
             report["policy_result"] = merge(common_json(&c, mocap_skate), m.json(&t));
             // The baseline: the paper's random walk (z ~ N(0, I)) in the same maze from the same starts.
             let mut rng = SmallRng::seed_from_u64(args.seed);
@@ -297,7 +298,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             };
             let mut r = MazeMeasures::default();
             let flat = Maze { low_level: None, ..t.clone() };
-            let c = run(&model, &data, &feet, flat, args.episodes, args.seed, random, |before, e, s| r.watch(before, e, s));
+            let c = run(&scene, flat, args.episodes, random, |before, e, s| r.watch(before, e, s));
             report["random_walk_result"] = merge(common_json(&c, mocap_skate), r.json(&t));
             let sectors = |k: &str| report[k]["sectors_per_episode"].as_f64();
             report["policy_over_random_walk_sectors"] = match (sectors("policy_result"), sectors("random_walk_result")) {
@@ -325,22 +326,14 @@ fn merge(mut a: Value, b: Value) -> Value {
     a
 }
 
-fn target_eval(
-    model: &MotionModel,
-    data: &Dataset,
-    feet: &Feet,
-    task: Target,
-    episodes: usize,
-    seed: u64,
-    act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>,
-) -> Value {
+fn target_eval(scene: &Scene, task: Target, episodes: usize, act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>) -> Value {
     let mut targets = Targets::default();
-    let c = run(model, data, feet, task, episodes, seed, act, |before, e, s| {
+    let c = run(scene, task, episodes, act, |before, e, s| {
         let b: Vec<&Target> = before.iter().collect();
         let a: Vec<&Target> = e.tasks.iter().collect();
         targets.watch(&b, &a, &e.chars.roots, s);
     });
-    merge(common_json(&c, feet.mocap_skate_cm), targets.json(episodes))
+    merge(common_json(&c, scene.feet.mocap_skate_cm), targets.json(episodes))
 }
 
 /// The paper's MPC (N = 200, H = 4) as actions: the best rollout's first latent over 4. Each
@@ -353,7 +346,7 @@ fn mpc_actions(model: &MotionModel, e: &Envs<Target>, seed: u64) -> Vec<f32> {
         let mut rng = SmallRng::seed_from_u64(
             seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((p.x.to_bits() as u64) << 32 | p.y.to_bits() as u64),
         );
-        let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], 200, 4, Precision::F32, &mut rng);
+        let r = rollouts(model, e.chars.pose(i), e.chars.roots[i], &e.tasks[i], Plan::default(), &mut rng);
         best([&r], z).map_or(vec![0.0; z], |(_, z)| z).into_iter().map(|z| z / ACTION_SCALE).collect()
     };
     let chunk = e.len().div_ceil(crate::train::cores()).max(1);
@@ -410,7 +403,7 @@ fn bins_json(bins: &[(f64, usize)]) -> Value {
 impl JoystickMeasures {
     fn watch(&mut self, before: &[Joystick], e: &Envs<Joystick>, s: &Step) {
         self.pending.resize(e.len(), None);
-        for i in 0..e.len() {
+        for (i, before) in before.iter().enumerate() {
             let (t, root) = (&e.tasks[i], &e.chars.roots[i]);
             if s.diverged[i] {
                 self.pending[i] = None;
@@ -419,11 +412,11 @@ impl JoystickMeasures {
             let rel = t.relative_angle(root);
             self.angle_error += rel.abs().to_degrees() as f64;
             let v = Vec2::new(e.chars.pose(i)[0], e.chars.pose(i)[1]).length() * FPS;
-            self.speed_error += (v - before[i].speed).abs() as f64;
+            self.speed_error += (v - before.speed).abs() as f64;
             self.frames += 1;
-            add_to_bin(&mut self.speed_bins, before[i].speed, v);
-            if (before[i].frame % SPEED_FRAMES) as f32 >= STEADY_AFTER_S * FPS {
-                add_to_bin(&mut self.steady_bins, before[i].speed, v);
+            add_to_bin(&mut self.speed_bins, before.speed, v);
+            if (before.frame % SPEED_FRAMES) as f32 >= STEADY_AFTER_S * FPS {
+                add_to_bin(&mut self.steady_bins, before.speed, v);
             }
             if let Some((n, left)) = self.pending[i].as_mut() {
                 *n += 1;
@@ -432,7 +425,7 @@ impl JoystickMeasures {
                     self.pending[i] = None;
                 }
             }
-            if t.direction != before[i].direction {
+            if t.direction != before.direction {
                 // A direction still not met when the next one comes counts at its whole window.
                 if let Some((n, left)) = self.pending[i] {
                     self.unmet.push((n as f32 / FPS, left));
@@ -481,9 +474,9 @@ struct PathMeasures {
 
 impl PathMeasures {
     fn watch(&mut self, before: &[PathFollower], e: &Envs<PathFollower>, s: &Step) {
-        for i in 0..e.len() {
+        for (i, before) in before.iter().enumerate() {
             if !s.terminal[i] {
-                self.distances.push(before[i].distance(&e.chars.roots[i]));
+                self.distances.push(before.distance(&e.chars.roots[i]));
             }
         }
     }
@@ -514,12 +507,12 @@ impl MazeMeasures {
         if self.running.is_empty() {
             self.running = vec![Some(0); e.len()];
         }
-        for i in 0..e.len() {
+        for (i, before) in before.iter().enumerate() {
             let Some(frames) = self.running[i].as_mut() else { continue };
             *frames += 1;
             if s.terminal[i] {
                 // The task was reset; the step's own new sector (if any) is not counted.
-                self.episodes.push((before[i].visits, *frames, !s.diverged[i]));
+                self.episodes.push((before.visits, *frames, !s.diverged[i]));
                 self.running[i] = None;
             } else if *frames == Maze::EPISODE_FRAMES {
                 self.episodes.push((e.tasks[i].visits, *frames, false));

@@ -189,64 +189,6 @@ pub struct Rollout {
     pub rows: usize,
 }
 
-/// One group of characters for one episode: its samples, advantages and returns.
-fn collect_group<T: Task>(
-    net: &PolicyNet,
-    p: &[f32],
-    model: &MotionModel,
-    data: &Dataset,
-    task: &T,
-    n: usize,
-    cfg: &PpoConfig,
-    seed: u64,
-) -> Rollout {
-    let mut envs = Envs::new(model, data, task.clone(), n, seed);
-    let mut rng = SmallRng::seed_from_u64(seed ^ 0x5eed);
-    let (o, a_dim) = (Envs::<T>::observation_size(model), net.config.action);
-    let std = net.std(p);
-    let steps = cfg.episode_frames;
-    let mut r = Rollout { rows: n * steps, ..Default::default() };
-    r.obs.reserve(n * steps * o);
-    let (mut values, mut rewards, mut terminal) = (vec![0f32; (steps + 1) * n], vec![0f32; steps * n], vec![false; steps * n]);
-    let (mut acts, mut vacts, mut obs) = (Activations::default(), Activations::default(), Vec::new());
-    for t in 0..=steps {
-        envs.observe(&mut obs);
-        net.critic.forward(p, &obs, n, &mut vacts);
-        values[t * n..(t + 1) * n].copy_from_slice(vacts.output());
-        if t == steps {
-            break;
-        }
-        net.actor.forward(p, &obs, n, &mut acts);
-        let mut action = vec![0f32; n * a_dim];
-        for i in 0..n {
-            let mu: Vec<f32> = acts.output()[i * a_dim..(i + 1) * a_dim].iter().map(|x| x.tanh()).collect();
-            r.log_probs.push(sample_action(&mu, &std, &mut rng, &mut action[i * a_dim..(i + 1) * a_dim]));
-        }
-        r.obs.extend_from_slice(&obs);
-        r.actions.extend_from_slice(&action);
-        let s = envs.step(model, data, &action);
-        rewards[t * n..(t + 1) * n].copy_from_slice(&s.rewards);
-        terminal[t * n..(t + 1) * n].copy_from_slice(&s.terminal);
-    }
-    r.reward_sum = rewards.iter().map(|&x| x as f64).sum();
-    r.successes = envs.tasks.iter().map(|t| t.successes()).sum();
-    r.diverged = envs.diverged;
-    // Per character, in time order; rows stay (frame, character) ordered.
-    r.advantages = vec![0f32; n * steps];
-    r.returns = vec![0f32; n * steps];
-    for i in 0..n {
-        let col = |v: &[f32], len: usize| (0..len).map(|t| v[t * n + i]).collect::<Vec<f32>>();
-        let (rw, vs) = (col(&rewards, steps), col(&values, steps + 1));
-        let term: Vec<bool> = (0..steps).map(|t| terminal[t * n + i]).collect();
-        let adv = gae(&rw, &vs, &term, cfg.gamma, cfg.lambda);
-        for t in 0..steps {
-            r.advantages[t * n + i] = adv[t];
-            r.returns[t * n + i] = adv[t] + vs[t];
-        }
-    }
-    r
-}
-
 /// Loss sums over a minibatch shard, for the log.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LossSums {
@@ -372,17 +314,63 @@ impl Ppo {
         (self.cfg.lr * self.cfg.lr_decay.powi(self.update as i32)).max(self.cfg.lr_min)
     }
 
+    /// One group of characters for one episode: its samples, advantages and returns.
+    fn collect_group<T: Task>(&self, model: &MotionModel, data: &Dataset, task: &T, n: usize, seed: u64) -> Rollout {
+        let (net, p, cfg) = (&self.net, &self.params[..], &self.cfg);
+        let mut envs = Envs::new(model, data, task.clone(), n, seed);
+        let mut rng = SmallRng::seed_from_u64(seed ^ 0x5eed);
+        let (o, a_dim) = (Envs::<T>::observation_size(model), net.config.action);
+        let std = net.std(p);
+        let steps = cfg.episode_frames;
+        let mut r = Rollout { rows: n * steps, ..Default::default() };
+        r.obs.reserve(n * steps * o);
+        let (mut values, mut rewards, mut terminal) = (vec![0f32; (steps + 1) * n], vec![0f32; steps * n], vec![false; steps * n]);
+        let (mut acts, mut vacts, mut obs) = (Activations::default(), Activations::default(), Vec::new());
+        for t in 0..=steps {
+            envs.observe(&mut obs);
+            net.critic.forward(p, &obs, n, &mut vacts);
+            values[t * n..(t + 1) * n].copy_from_slice(vacts.output());
+            if t == steps {
+                break;
+            }
+            net.actor.forward(p, &obs, n, &mut acts);
+            let mut action = vec![0f32; n * a_dim];
+            for i in 0..n {
+                let mu: Vec<f32> = acts.output()[i * a_dim..(i + 1) * a_dim].iter().map(|x| x.tanh()).collect();
+                r.log_probs.push(sample_action(&mu, &std, &mut rng, &mut action[i * a_dim..(i + 1) * a_dim]));
+            }
+            r.obs.extend_from_slice(&obs);
+            r.actions.extend_from_slice(&action);
+            let s = envs.step(model, data, &action);
+            rewards[t * n..(t + 1) * n].copy_from_slice(&s.rewards);
+            terminal[t * n..(t + 1) * n].copy_from_slice(&s.terminal);
+        }
+        r.reward_sum = rewards.iter().map(|&x| x as f64).sum();
+        r.successes = envs.tasks.iter().map(|t| t.successes()).sum();
+        r.diverged = envs.diverged;
+        // Per character, in time order; rows stay (frame, character) ordered.
+        r.advantages = vec![0f32; n * steps];
+        r.returns = vec![0f32; n * steps];
+        for i in 0..n {
+            let col = |v: &[f32], len: usize| (0..len).map(|t| v[t * n + i]).collect::<Vec<f32>>();
+            let (rw, vs) = (col(&rewards, steps), col(&values, steps + 1));
+            let term: Vec<bool> = (0..steps).map(|t| terminal[t * n + i]).collect();
+            let adv = gae(&rw, &vs, &term, cfg.gamma, cfg.lambda);
+            for t in 0..steps {
+                r.advantages[t * n + i] = adv[t];
+                r.returns[t * n + i] = adv[t] + vs[t];
+            }
+        }
+        r
+    }
+
     /// Collect one episode of every character with the current policy.
     pub fn collect<T: Task + Send + Sync>(&self, model: &MotionModel, data: &Dataset, task: &T) -> Rollout {
         let g = self.cfg.groups;
         let sizes: Vec<usize> = (0..g).map(|k| self.cfg.envs / g + usize::from(k < self.cfg.envs % g)).collect();
         let seed = self.cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ self.update as u64;
         let parts: Vec<Rollout> = self.pool.install(|| {
-            sizes
-                .par_iter()
-                .enumerate()
-                .map(|(k, &n)| collect_group(&self.net, &self.params, model, data, task, n, &self.cfg, seed ^ ((k as u64) << 32)))
-                .collect()
+            sizes.par_iter().enumerate().map(|(k, &n)| self.collect_group(model, data, task, n, seed ^ ((k as u64) << 32))).collect()
         });
         let mut r = Rollout::default();
         for p in parts {

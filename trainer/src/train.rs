@@ -67,7 +67,7 @@ pub fn held_out(clip: &Clip, every: usize) -> bool {
 
 fn held_out_name(name: &str, every: usize) -> bool {
     let source = name.strip_suffix("_mirror").unwrap_or(name);
-    every > 0 && fnv1a(source.bytes()) % every as u64 == 0
+    every > 0 && fnv1a(source.bytes()).is_multiple_of(every as u64)
 }
 
 /// The rollout start frames of the clips not held out, each clip's repeated by the weight

@@ -7,7 +7,7 @@
 //! `apply_rollouts` merges them — and the page's cell takes each step with `sync`.
 
 use crate::character::Root;
-use crate::controller::mpc::{best, pack_state, rollout_latents, rollouts, score, unpack_state, Rollouts};
+use crate::controller::mpc::{best, pack_state, rollout_latents, rollouts, score, unpack_state, Plan, Rollouts};
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::divergence::{character_diverged, restart_root};
@@ -50,9 +50,7 @@ pub struct MpcTargetCell {
     chars: Characters,
     task: Target,
     rng: SmallRng,
-    samples: usize,
-    horizon: usize,
-    precision: Precision,
+    plan: Plan,
     last: Vec<Rollouts>,
     trail: VecDeque<Vec2>,
     rate: StepRate,
@@ -87,7 +85,7 @@ pub fn mpc_rollouts(model: &Model, request: &[f32], n: usize, horizon: usize, in
     let (pose, root, target) = unpack_state(request, model.0.frame_size()).map_err(js_err)?;
     let task = Target { target, ..Target::default() };
     let mut rng = SmallRng::seed_from_u64(seed as u64);
-    Ok(rollouts(&model.0, pose, root, &task, n, horizon, precision(int16), &mut rng).pack())
+    Ok(rollouts(&model.0, pose, root, &task, Plan { samples: n, horizon, precision: precision(int16) }, &mut rng).pack())
 }
 
 /// The decoder's inputs for `n` rollouts of `horizon` steps decoded elsewhere (WebGPU,
@@ -153,9 +151,7 @@ impl MpcTargetCell {
             chars,
             task: Target { target: FIRST_TARGET, respawn_range: RESPAWN_RANGE, ..Target::default() },
             rng: SmallRng::seed_from_u64(seed as u64),
-            samples: SAMPLES,
-            horizon: HORIZON,
-            precision: precision(INT16_ROLLOUTS),
+            plan: Plan { samples: SAMPLES, horizon: HORIZON, precision: precision(INT16_ROLLOUTS) },
             last: Vec::new(),
             trail: VecDeque::new(),
             rate: StepRate::default(),
@@ -183,20 +179,20 @@ impl MpcTargetCell {
     }
 
     pub fn set_samples(&mut self, n: usize) {
-        self.samples = n.clamp(1, MAX_SAMPLES);
+        self.plan.samples = n.clamp(1, MAX_SAMPLES);
     }
 
     pub fn set_horizon(&mut self, h: usize) {
-        self.horizon = h.clamp(1, MAX_HORIZON);
+        self.plan.horizon = h.clamp(1, MAX_HORIZON);
     }
 
     /// Plan with rollouts in 16-bit integers (else f32).
     pub fn set_int16(&mut self, on: bool) {
-        self.precision = precision(on);
+        self.plan.precision = precision(on);
     }
 
     pub fn int16(&self) -> bool {
-        self.precision == Precision::Int16
+        self.plan.precision == Precision::Int16
     }
 
     pub fn max_samples() -> usize {
@@ -208,11 +204,11 @@ impl MpcTargetCell {
     }
 
     pub fn samples(&self) -> usize {
-        self.samples
+        self.plan.samples
     }
 
     pub fn horizon(&self) -> usize {
-        self.horizon
+        self.plan.horizon
     }
 
     /// Move the target to the ground point under canvas pixel `(x, y)`.
@@ -283,16 +279,7 @@ impl MpcTargetCell {
     pub fn step(&mut self) {
         let seed = self.rng.random();
         let mut rng = SmallRng::seed_from_u64(seed);
-        let r = rollouts(
-            &self.model,
-            self.chars.pose(0),
-            self.chars.roots[0],
-            &self.task,
-            self.samples,
-            self.horizon,
-            self.precision,
-            &mut rng,
-        );
+        let r = rollouts(&self.model, self.chars.pose(0), self.chars.roots[0], &self.task, self.plan, &mut rng);
         self.apply(vec![r]);
     }
 

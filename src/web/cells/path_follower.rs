@@ -194,7 +194,7 @@ impl PathFollowerCell {
             "pathSeconds": self.path.len() as f32 / FPS,
             "pathSpeed": self.path.mean_speed() * self.rate,
             "rate": self.rate,
-            "characters": self.run.len(),
+            "characters": self.run.characters(),
             "energy": self.run.energy(0),
             "skateOverMocap": self.run.skate_over_mocap(0),
             "diverged": self.run.envs.diverged,
@@ -207,7 +207,7 @@ impl PathFollowerCell {
     }
 
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
-        let n = self.run.len() as f32;
+        let n = self.run.characters() as f32;
         let centre = self.run.envs.chars.roots.iter().map(|r| r.position).sum::<Vec2>() / n;
         let proj = self.view.begin(ctx, width, height, centre);
         let mut loop_: Vec<Vec2> = self.path.samples().to_vec();

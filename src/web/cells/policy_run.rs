@@ -54,7 +54,8 @@ impl<T: Task> PolicyRun<T> {
         Ok(r)
     }
 
-    pub fn len(&self) -> usize {
+    /// How many characters run.
+    pub fn characters(&self) -> usize {
         self.envs.len()
     }
 
@@ -67,7 +68,7 @@ impl<T: Task> PolicyRun<T> {
     }
 
     fn restart_meters(&mut self, model: &MotionModel) {
-        let n = self.len();
+        let n = self.characters();
         self.joints = (0..n).map(|i| self.world_joints(model, i)).collect();
         self.trails = (0..n).map(|i| VecDeque::from([self.envs.chars.roots[i].position])).collect();
         self.energy = vec![Rolling::new(METER_FRAMES); n];
@@ -82,7 +83,7 @@ impl<T: Task> PolicyRun<T> {
     /// training).
     pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<Step, JsError> {
         let s = self.envs.step_policy(model, &clips.data, &self.policy, self.p_random).map_err(js_err)?;
-        for i in 0..self.len() {
+        for i in 0..self.characters() {
             let joints = self.world_joints(model, i);
             let trail = &mut self.trails[i];
             if s.terminal[i] {

@@ -53,7 +53,7 @@ fn panels(w: f64, h: f64) -> [Rect; 2] {
 /// Row-major grid point under (x, y) in `r`, if any.
 fn cell_at(r: Rect, x: f64, y: f64) -> Option<(usize, usize)> {
     let (c, row) = ((x - r.0) / r.2 * CELLS as f64, (y - r.1) / r.3 * CELLS as f64);
-    (c >= 0.0 && row >= 0.0 && c < CELLS as f64 && row < CELLS as f64).then(|| (c as usize, row as usize))
+    (c >= 0.0 && row >= 0.0 && c < CELLS as f64 && row < CELLS as f64).then_some((c as usize, row as usize))
 }
 
 /// Grid coordinates: column `c`, row `r` (0 at the top) → a fraction 0..1 along the axis.

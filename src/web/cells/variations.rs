@@ -71,7 +71,7 @@ impl VariationsCell {
     }
 
     pub fn count(&self) -> usize {
-        self.run.len()
+        self.run.characters()
     }
 
     pub fn max_count() -> usize {
@@ -91,7 +91,7 @@ impl VariationsCell {
     /// All characters at the origin in the same pose, the first target ahead.
     pub fn reset(&mut self) {
         let pose = start_pose(&self.clips.data).to_vec();
-        self.run.place(&self.model, &pose, &vec![Root::default(); self.run.len()]);
+        self.run.place(&self.model, &pose, &vec![Root::default(); self.run.characters()]);
         self.run.p_random = self.p_random;
         self.set_target(FIRST_TARGET);
         self.steps = 0;
@@ -108,7 +108,7 @@ impl VariationsCell {
         self.run.step(&self.model, &self.clips)?;
         if self.run.envs.tasks.iter().map(|t| t.reached_count).sum::<usize>() > before {
             // A new target within range of the characters' centre, the same for all.
-            let centre = self.run.envs.chars.roots.iter().map(|r| r.position).sum::<Vec2>() / self.run.len() as f32;
+            let centre = self.run.envs.chars.roots.iter().map(|r| r.position).sum::<Vec2>() / self.run.characters() as f32;
             let mut t = Target { respawn_range: RESPAWN_RANGE, ..self.run.envs.tasks[0].clone() };
             t.respawn(&Root::new(centre, 0.0), &mut self.rng);
             self.set_target(t.target);
@@ -139,7 +139,7 @@ impl VariationsCell {
     }
 
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
-        let n = self.run.len() as f32;
+        let n = self.run.characters() as f32;
         let centre = self.run.envs.chars.roots.iter().map(|r| r.position).sum::<Vec2>() / n;
         let target = self.run.envs.tasks[0].target;
         let proj = self.view.begin(ctx, width, height, (centre + target) * 0.5);

@@ -1,0 +1,25 @@
+#!/bin/bash
+# One task policy on a decoder: PPO stopped by MINUTES (60) of logged training, then its evaluation. Run again
+# after a kill: training resumes from its checkpoint. Each shipped policy's recipe calls this with its settings.
+# Usage: recipes/policy.sh NAME TASK [train-policy flags...]
+#   Outputs in runs/NAME/: NAME.ckpt.safetensors (with its .csv log and curve), NAME.safetensors (the page's
+#   file, written after every update) and NAME-eval.json.
+#   MVAE       the decoder (default runs/mvae-motion-range/mvae.safetensors, recipes/mvae.sh)
+#   LOW_LEVEL  the Maze's low-level Target policy (default runs/target/target.safetensors)
+#   T          the trainer binary (default target/release/trainer)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+T=${T:-target/release/trainer}
+MVAE=${MVAE:-runs/mvae-motion-range/mvae.safetensors}
+LOW_LEVEL=${LOW_LEVEL:-runs/target/target.safetensors}
+DATASET=runs/locomotion.safetensors
+name=$1 task=$2
+shift 2
+out=runs/$name
+mkdir -p "$out"
+resume=""
+[ -f "$out/$name.ckpt.safetensors" ] && resume="--resume"
+$T train-policy --task "$task" --mvae "$MVAE" --low-level "$LOW_LEVEL" --dataset "$DATASET" \
+  --out "$out/$name.ckpt.safetensors" --export "$out/$name.safetensors" --frames 100000000 --minutes "${MINUTES:-60}" "$@" $resume
+$T eval-policy --task "$task" --mvae "$MVAE" --low-level "$LOW_LEVEL" --policy "$out/$name.safetensors" --dataset "$DATASET" \
+  --json > "$out/$name-eval.json"
