@@ -1,6 +1,10 @@
 //! Episodes of a task for a batch of characters (paper §5): the MVAE decoder is the world's
 //! dynamics and a controller's action `a ∈ [−1, 1]^Z` is the latent `z = 4a`. One decoder call
 //! steps every character. PPO training and the page's policy cells run the same code.
+//!
+//! The hierarchy (the Maze runner, paper §6.4) wraps the task here, as environment wrappers do:
+//! with a [`LowLevel`] controller the policy's actions are targets it walks to, and the task
+//! itself knows nothing of policies.
 
 use crate::character::Root;
 use crate::controller::hierarchy::LowLevel;
@@ -16,9 +20,17 @@ use rand::{Rng, SeedableRng};
 /// z = ACTION_SCALE · a (the authors' `action_scale`): actions within ±1 reach ±4 σ of the prior.
 pub const ACTION_SCALE: f32 = 4.0;
 
+/// Action width of a policy for `model`, through `low_level` if there is one: the latent, or the
+/// low level's targets.
+pub fn action_size(model: &MotionModel, low_level: Option<&LowLevel>) -> usize {
+    low_level.map_or(model.latent_size(), |_| LowLevel::ACTION)
+}
+
 pub struct Envs<T: Task> {
     pub chars: Characters,
     pub tasks: Vec<T>,
+    /// The hierarchy's low level; `None`: the policy acts on the latent directly.
+    pub low_level: Option<LowLevel>,
     /// Characters reset because their pose stopped being finite (each such step ends an episode).
     pub diverged: usize,
     rng: SmallRng,
@@ -36,11 +48,12 @@ pub struct Step {
 }
 
 impl<T: Task> Envs<T> {
-    /// `n` characters doing copies of `task`, each starting as [`Envs::reset`] says.
-    pub fn new(model: &MotionModel, data: &Dataset, task: T, n: usize, seed: u64) -> Self {
+    /// `n` characters doing copies of `task`, through `low_level` if there is one, each starting
+    /// as [`Envs::reset`] says.
+    pub fn new(model: &MotionModel, data: &Dataset, task: T, low_level: Option<LowLevel>, n: usize, seed: u64) -> Self {
         let pose = data.frame(0);
         let chars = Characters::new(model, &vec![pose; n], vec![Root::default(); n]);
-        let mut e = Self { chars, tasks: vec![task; n], diverged: 0, rng: SmallRng::seed_from_u64(seed) };
+        let mut e = Self { chars, tasks: vec![task; n], low_level, diverged: 0, rng: SmallRng::seed_from_u64(seed) };
         e.reset_all(model, data);
         e
     }
@@ -58,13 +71,9 @@ impl<T: Task> Envs<T> {
         model.frame_size() + T::FEATURES
     }
 
-    /// Action width of a policy for `task`: the latent, or a hierarchical task's targets.
-    pub fn action_size(task: &T, model: &MotionModel) -> usize {
-        if task.low_level().is_some() {
-            LowLevel::ACTION
-        } else {
-            model.latent_size()
-        }
+    /// Action width of a policy here: the latent, or the low level's targets.
+    pub fn action_size(&self, model: &MotionModel) -> usize {
+        action_size(model, self.low_level.as_ref())
     }
 
     /// A new episode for character `i`: a random mocap frame of any clip (mirrors included) where
@@ -119,9 +128,9 @@ impl<T: Task> Envs<T> {
         Ok(self.step_latent(model, data, &actions))
     }
 
-    /// A policy's actions as latent actions: themselves, or through the task's low level.
+    /// A policy's actions as latent actions: themselves, or through the low level.
     fn latent_actions(&self, actions: &[f32]) -> candle_core::Result<Vec<f32>> {
-        match self.tasks.first().and_then(|t| t.low_level()) {
+        match &self.low_level {
             Some(low) => low.actions(&self.chars, actions),
             None => Ok(actions.to_vec()),
         }

@@ -6,11 +6,11 @@
 //! diagonal strips); the reward per sector is the code's 0.5. A wall is touched when any joint's
 //! ground position, rotated with the facing (the code leaves the rotation out), comes within the
 //! wall's half thickness (0.5 ft, plus the code's 1 cm) of it, its ends included. The policy acts
-//! through the frozen Target policy ([`LowLevel`]), which the paper found the task needs.
+//! through the frozen Target policy, which the paper found the task needs: the hierarchy's low
+//! level, which the environment (`env.rs`) wraps around this task.
 
 use super::{segment_distance, Task, FOOT};
 use crate::character::Root;
-use crate::controller::hierarchy::LowLevel;
 use crate::pose::PoseLayout;
 use glam::Vec2;
 use rand::rngs::SmallRng;
@@ -108,16 +108,10 @@ pub struct Maze {
     pub visits: usize,
     /// The last step touched a wall.
     pub hit: bool,
-    /// The hierarchy's low level; `None` lets the policy act on the latent directly (what the
-    /// paper found fails), as the random-walk baseline does.
-    pub low_level: Option<LowLevel>,
 }
 
-impl Maze {
-    /// What touching a wall costs by default (neither the paper nor the authors' code has one; docs/policies.md).
-    pub const WALL_PENALTY: f32 = 10.0;
-
-    pub fn new(low_level: Option<LowLevel>) -> Self {
+impl Default for Maze {
+    fn default() -> Self {
         Self {
             walls: Arc::new(Walls::paper()),
             sector_bonus: 0.5,
@@ -125,9 +119,13 @@ impl Maze {
             visited: vec![false; SECTORS * SECTORS],
             visits: 0,
             hit: false,
-            low_level,
         }
     }
+}
+
+impl Maze {
+    /// What touching a wall costs by default (neither the paper nor the authors' code has one; docs/policies.md).
+    pub const WALL_PENALTY: f32 = 10.0;
 
     /// The direction of ray `k` in the character's root space (x left, y forward).
     pub fn ray_direction(k: usize) -> Vec2 {
@@ -200,10 +198,6 @@ impl Task for Maze {
     fn ended(&self) -> bool {
         self.hit
     }
-
-    fn low_level(&self) -> Option<&LowLevel> {
-        self.low_level.as_ref()
-    }
 }
 
 #[cfg(test)]
@@ -238,8 +232,7 @@ mod tests {
 
     #[test]
     fn vision_turns_with_the_character() {
-        let mut m = Maze::new(None);
-        m.walls = Arc::new(room());
+        let m = Maze { walls: Arc::new(room()), ..Maze::default() };
         // Facing +x (heading π/2) from (−2, 0): the middle rays see the inner wall 2 m ahead.
         let root = Root::new(Vec2::new(-2.0, 0.0), std::f32::consts::FRAC_PI_2);
         let mut obs = [0.0; RAYS];
@@ -258,8 +251,7 @@ mod tests {
 
     #[test]
     fn collision_and_sectors() {
-        let mut m = Maze::new(None);
-        m.walls = Arc::new(room());
+        let m = Maze { walls: Arc::new(room()), ..Maze::default() };
         assert!(m.touches([Vec2::new(0.1, 0.0)]), "0.1 m from the inner wall");
         assert!(m.touches([Vec2::new(3.0, 3.0), Vec2::new(0.0, 2.1)]), "past its end, within reach of it");
         assert!(!m.touches([Vec2::new(0.2, 0.0), Vec2::new(0.0, 2.2), Vec2::new(4.7, 0.0)]));
@@ -277,8 +269,7 @@ mod tests {
     fn reward_each_new_sector_once_and_end_on_contact() {
         let layout = PoseLayout::new(1);
         let mut rng = SmallRng::seed_from_u64(2);
-        let mut m = Maze::new(None);
-        m.walls = Arc::new(room());
+        let mut m = Maze { walls: Arc::new(room()), ..Maze::default() };
         let pose = vec![0.0; layout.dim()]; // the one joint at the root
         let a = Root::new(Vec2::new(-2.0, 0.0), 0.0);
         m.reset(&a, &mut rng);
@@ -296,7 +287,7 @@ mod tests {
 
     #[test]
     fn paper_maze_starts_clear_of_walls() {
-        let mut m = Maze::new(None);
+        let mut m = Maze::default();
         let w = Walls::paper();
         assert_eq!(w.segments.len(), 16);
         assert!((w.half_extent - 80.0 * FOOT).abs() < 1e-6 && (w.segments[0][0].x + 80.0 * FOOT).abs() < 1e-5);

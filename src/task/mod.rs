@@ -19,7 +19,6 @@ pub use target::Target;
 pub use timed_target::TimedTarget;
 
 use crate::character::Root;
-use crate::controller::hierarchy::LowLevel;
 use crate::pose::PoseLayout;
 use glam::Vec2;
 use rand::rngs::SmallRng;
@@ -57,11 +56,6 @@ pub trait Task: Clone {
     /// The last step ended the episode (the Maze's wall contact): a true terminal.
     fn ended(&self) -> bool {
         false
-    }
-    /// The hierarchical tasks' low-level controller: the policy then acts on its targets
-    /// ([`LowLevel::ACTION`] numbers) rather than on the latent.
-    fn low_level(&self) -> Option<&LowLevel> {
-        None
     }
 }
 

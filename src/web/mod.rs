@@ -17,9 +17,10 @@ pub use cells::target_policy::TargetPolicyCell;
 pub use cells::value_function::ValueFunctionCell;
 pub use cells::variations::VariationsCell;
 
+use crate::controller::hierarchy::LowLevel;
 use crate::controller::policy::Policy;
 use crate::dataset::Dataset;
-use crate::env::Envs;
+use crate::env::action_size;
 use crate::foot_skate::Feet;
 use crate::model::MotionModel;
 use crate::task::Task;
@@ -162,9 +163,9 @@ impl PolicyFile {
     }
 }
 
-/// The policy, checked to be one for task `T` on `model`.
-pub(crate) fn policy_for<T: Task>(policy: &PolicyFile, task: &T, model: &MotionModel) -> Result<Rc<Policy>, JsError> {
-    policy.0.info.check(T::NAME, Envs::action_size(task, model), model).map_err(|e| js_err(format!("policy file: {e}")))?;
+/// The policy, checked to be one for task `T` on `model` (through `low_level` if there is one).
+pub(crate) fn policy_for<T: Task>(policy: &PolicyFile, model: &MotionModel, low_level: Option<&LowLevel>) -> Result<Rc<Policy>, JsError> {
+    policy.0.info.check(T::NAME, action_size(model, low_level), model).map_err(|e| js_err(format!("policy file: {e}")))?;
     Ok(policy.0.clone())
 }
 

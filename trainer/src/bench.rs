@@ -127,7 +127,7 @@ pub fn policy(args: BenchPolicyArgs) -> Result<()> {
     let mut ppo = Ppo::new(policy, PpoConfig::default())?;
     for _ in 0..args.updates {
         let t = Instant::now();
-        let r = ppo.collect(&model, &data, &Target::default());
+        let r = ppo.collect(&model, &data, &Target::default(), None);
         let collect = t.elapsed().as_secs_f64();
         let t = Instant::now();
         ppo.optimise(&r);

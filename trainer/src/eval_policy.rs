@@ -6,11 +6,12 @@
 use crate::train_policy::{AnyTask, TaskOptions};
 use anyhow::{Context, Result};
 use glam::Vec2;
+use mvae::controller::hierarchy::LowLevel;
 use mvae::controller::mpc::{best, rollouts, Plan};
 use mvae::controller::policy::Policy;
 use mvae::controller::random_latents;
 use mvae::dataset::Dataset;
-use mvae::env::{Envs, Step, ACTION_SCALE};
+use mvae::env::{action_size, Envs, Step, ACTION_SCALE};
 use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use mvae::model::MotionModel;
 use mvae::task::joystick::{FT_PER_FRAME, SPEED_FRAMES};
@@ -77,17 +78,19 @@ struct Scene<'a> {
     seed: u64,
 }
 
-/// Run `episodes` characters for one episode; `act` gives the actions for the observations and
-/// `watch` sees each step (after it) with the tasks as they were before it.
+/// Run `episodes` characters for one episode (through `low_level` if there is one); `act` gives
+/// the actions for the observations and `watch` sees each step (after it) with the tasks as they
+/// were before it.
 fn run<T: Task>(
     scene: &Scene,
     task: T,
+    low_level: Option<LowLevel>,
     episodes: usize,
     mut act: impl FnMut(&Envs<T>, &[f32]) -> Vec<f32>,
     mut watch: impl FnMut(&[T], &Envs<T>, &Step),
 ) -> Common {
     let Scene { model, data, feet, seed } = *scene;
-    let mut envs = Envs::new(model, data, task, episodes, seed);
+    let mut envs = Envs::new(model, data, task, low_level, episodes, seed);
     let layout = model.info.layout;
     let mut c = Common::default();
     let mut obs = Vec::new();
@@ -240,7 +243,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     };
     match task {
         AnyTask::Target(t) => {
-            report["frames_per_episode"] = check(Envs::action_size(&t, &model), Target::EPISODE_FRAMES)?;
+            report["frames_per_episode"] = check(action_size(&model, None), Target::EPISODE_FRAMES)?;
             report["policy_result"] = target_eval(&scene, t.clone(), args.episodes, mean_actions(&policy, args.episodes));
             let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
             report["mpc_result"] = target_eval(&scene, t, args.mpc_episodes, mpc);
@@ -252,9 +255,9 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             };
         }
         AnyTask::TimedTarget(t) => {
-            report["frames_per_episode"] = check(Envs::action_size(&t, &model), TimedTarget::EPISODE_FRAMES)?;
+            report["frames_per_episode"] = check(action_size(&model, None), TimedTarget::EPISODE_FRAMES)?;
             let mut targets = Targets::default();
-            let c = run(&scene, t, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| {
+            let c = run(&scene, t, None, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| {
                 let b: Vec<&Target> = before.iter().map(|t| &t.target).collect();
                 let a: Vec<&Target> = e.tasks.iter().map(|t| &t.target).collect();
                 targets.watch(&b, &a, &e.chars.roots, s);
@@ -262,13 +265,13 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             report["policy_result"] = merge(common_json(&c, mocap_skate), targets.json(args.episodes));
         }
         AnyTask::Joystick(t) => {
-            report["frames_per_episode"] = check(Envs::action_size(&t, &model), Joystick::EPISODE_FRAMES)?;
+            report["frames_per_episode"] = check(action_size(&model, None), Joystick::EPISODE_FRAMES)?;
             let mut j = JoystickMeasures::default();
-            let c = run(&scene, t, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
+            let c = run(&scene, t, None, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
             report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
         }
         AnyTask::Path(t) => {
-            report["frames_per_episode"] = check(Envs::action_size(&t, &model), PathFollower::EPISODE_FRAMES)?;
+            report["frames_per_episode"] = check(action_size(&model, None), PathFollower::EPISODE_FRAMES)?;
             // The trained figure 8, then two it never saw at the same pace: a circle and a figure 8 of
             // half the size; then the figure 8 at a running pace (rate × its 1.55 m/s).
             let lap = t.path.len();
@@ -282,14 +285,16 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
             for (name, path, rate) in paths {
                 let task = PathFollower { path: path.into(), rate, ..t.clone() };
                 let mut m = PathMeasures::default();
-                let c = run(&scene, task, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
+                let c = run(&scene, task, None, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
                 report["policy_result"][name] = merge(common_json(&c, mocap_skate), m.json());
             }
         }
-        AnyTask::Maze(t) => {
-            report["frames_per_episode"] = check(Envs::action_size(&t, &model), Maze::EPISODE_FRAMES)?;
+        AnyTask::Maze(t, low) => {
+            report["frames_per_episode"] = check(action_size(&model, Some(&low)), Maze::EPISODE_FRAMES)?;
             let mut m = MazeMeasures::default();
-            let c = run(&scene, t.clone(), args.episodes, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
+            let c = run(&scene, t.clone(), Some(low), args.episodes, mean_actions(&policy, args.episodes), |before, e, s| {
+                m.watch(before, e, s)
+            });
             report["policy_result"] = merge(common_json(&c, mocap_skate), m.json(&t));
             // The baseline: the paper's random walk (z ~ N(0, I)) in the same maze from the same starts.
             let mut rng = SmallRng::seed_from_u64(args.seed);
@@ -297,8 +302,7 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
                 random_latents(&mut rng, e.len() * model.latent_size()).iter().map(|z| z / ACTION_SCALE).collect()
             };
             let mut r = MazeMeasures::default();
-            let flat = Maze { low_level: None, ..t.clone() };
-            let c = run(&scene, flat, args.episodes, random, |before, e, s| r.watch(before, e, s));
+            let c = run(&scene, t.clone(), None, args.episodes, random, |before, e, s| r.watch(before, e, s));
             report["random_walk_result"] = merge(common_json(&c, mocap_skate), r.json(&t));
             let sectors = |k: &str| report[k]["sectors_per_episode"].as_f64();
             report["policy_over_random_walk_sectors"] = match (sectors("policy_result"), sectors("random_walk_result")) {
@@ -328,7 +332,7 @@ fn merge(mut a: Value, b: Value) -> Value {
 
 fn target_eval(scene: &Scene, task: Target, episodes: usize, act: impl FnMut(&Envs<Target>, &[f32]) -> Vec<f32>) -> Value {
     let mut targets = Targets::default();
-    let c = run(scene, task, episodes, act, |before, e, s| {
+    let c = run(scene, task, None, episodes, act, |before, e, s| {
         let b: Vec<&Target> = before.iter().collect();
         let a: Vec<&Target> = e.tasks.iter().collect();
         targets.watch(&b, &a, &e.chars.roots, s);

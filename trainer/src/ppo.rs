@@ -17,6 +17,7 @@ use crate::mlp::{Activations, Mlp};
 use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
+use mvae::controller::hierarchy::LowLevel;
 use mvae::controller::policy::{ActorCritic, PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::env::Envs;
@@ -315,9 +316,17 @@ impl Ppo {
     }
 
     /// One group of characters for one episode: its samples, advantages and returns.
-    fn collect_group<T: Task>(&self, model: &MotionModel, data: &Dataset, task: &T, n: usize, seed: u64) -> Rollout {
+    fn collect_group<T: Task>(
+        &self,
+        model: &MotionModel,
+        data: &Dataset,
+        task: &T,
+        low_level: Option<&LowLevel>,
+        n: usize,
+        seed: u64,
+    ) -> Rollout {
         let (net, p, cfg) = (&self.net, &self.params[..], &self.cfg);
-        let mut envs = Envs::new(model, data, task.clone(), n, seed);
+        let mut envs = Envs::new(model, data, task.clone(), low_level.cloned(), n, seed);
         let mut rng = SmallRng::seed_from_u64(seed ^ 0x5eed);
         let (o, a_dim) = (Envs::<T>::observation_size(model), net.config.action);
         let std = net.std(p);
@@ -365,12 +374,16 @@ impl Ppo {
     }
 
     /// Collect one episode of every character with the current policy.
-    pub fn collect<T: Task + Send + Sync>(&self, model: &MotionModel, data: &Dataset, task: &T) -> Rollout {
+    pub fn collect<T: Task + Send + Sync>(&self, model: &MotionModel, data: &Dataset, task: &T, low_level: Option<&LowLevel>) -> Rollout {
         let g = self.cfg.groups;
         let sizes: Vec<usize> = (0..g).map(|k| self.cfg.envs / g + usize::from(k < self.cfg.envs % g)).collect();
         let seed = self.cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ self.update as u64;
         let parts: Vec<Rollout> = self.pool.install(|| {
-            sizes.par_iter().enumerate().map(|(k, &n)| self.collect_group(model, data, task, n, seed ^ ((k as u64) << 32))).collect()
+            sizes
+                .par_iter()
+                .enumerate()
+                .map(|(k, &n)| self.collect_group(model, data, task, low_level, n, seed ^ ((k as u64) << 32)))
+                .collect()
         });
         let mut r = Rollout::default();
         for p in parts {
@@ -463,10 +476,16 @@ impl Ppo {
     }
 
     /// One PPO update: collect, optimise, advance the schedule.
-    pub fn run_update<T: Task + Send + Sync>(&mut self, model: &MotionModel, data: &Dataset, task: &T) -> Result<UpdateStats> {
+    pub fn run_update<T: Task + Send + Sync>(
+        &mut self,
+        model: &MotionModel,
+        data: &Dataset,
+        task: &T,
+        low_level: Option<&LowLevel>,
+    ) -> Result<UpdateStats> {
         let t0 = std::time::Instant::now();
         let lr = self.learning_rate();
-        let r = self.collect(model, data, task);
+        let r = self.collect(model, data, task, low_level);
         if !r.advantages.iter().chain(&r.returns).all(|v| v.is_finite()) {
             // Rewards are finite (the envs reset diverged characters), so the networks are not.
             return Err(anyhow::anyhow!("update {}: non-finite values or advantages; the parameters diverged", self.update + 1));

@@ -10,7 +10,7 @@ use mvae::controller::hierarchy::LowLevel;
 use mvae::controller::policy::Policy;
 use mvae::controller::policy::{PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
-use mvae::env::Envs;
+use mvae::env::{action_size, Envs};
 use mvae::model::MotionModel;
 use mvae::task::joystick::FT_PER_FRAME;
 use mvae::task::{Joystick, Maze, PathFollower, Target, Task, TimedTarget};
@@ -131,7 +131,8 @@ pub enum AnyTask {
     TimedTarget(TimedTarget),
     Joystick(Joystick),
     Path(PathFollower),
-    Maze(Maze),
+    /// The Maze through its low level (the hierarchy).
+    Maze(Maze, LowLevel),
 }
 
 impl AnyTask {
@@ -152,7 +153,7 @@ impl AnyTask {
                     Ok(LowLevel::new(Policy::from_bytes(&bytes)?, model)?)
                 };
                 let low_level = read().with_context(|| format!("the Maze's low-level controller {}", low_level.display()))?;
-                Self::Maze(Maze { wall_penalty, ..Maze::new(Some(low_level)) })
+                Self::Maze(Maze { wall_penalty, ..Maze::default() }, low_level)
             }
             _ => bail!("unknown task `{name}`: target, timed-target, joystick, path or maze"),
         })
@@ -174,15 +175,23 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let walls = Recorded { wall_penalty: Some(args.wall_penalty), ..Recorded::default() };
     let speed = Recorded { speed_weight: Some(args.speed_weight), ..Recorded::default() };
     match AnyTask::parse(&args.task, &options, &args.low_level, &model)? {
-        AnyTask::Target(t) => train(&args, &model, &data, t, energy),
-        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, energy),
-        AnyTask::Joystick(t) => train(&args, &model, &data, t, speed),
-        AnyTask::Path(t) => train(&args, &model, &data, t, path),
-        AnyTask::Maze(t) => train(&args, &model, &data, t, walls),
+        AnyTask::Target(t) => train(&args, &model, &data, t, None, energy),
+        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, None, energy),
+        AnyTask::Joystick(t) => train(&args, &model, &data, t, None, speed),
+        AnyTask::Path(t) => train(&args, &model, &data, t, None, path),
+        AnyTask::Maze(t, low) => train(&args, &model, &data, t, Some(low), walls),
     }
 }
 
-fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, data: &Dataset, task: T, recorded: Recorded) -> Result<()> {
+fn train<T: Task + Send + Sync>(
+    args: &TrainPolicyArgs,
+    model: &MotionModel,
+    data: &Dataset,
+    task: T,
+    low_level: Option<LowLevel>,
+    recorded: Recorded,
+) -> Result<()> {
+    let action = action_size(model, low_level.as_ref());
     let cfg = PpoConfig {
         envs: args.envs,
         epochs: args.epochs,
@@ -198,22 +207,18 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
     let (mut ppo, info, init) = if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
-        info.check(T::NAME, Envs::action_size(&task, model), model).context("resuming")?;
+        info.check(T::NAME, action, model).context("resuming")?;
         println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
         (p, info, training_record(&bytes)?.get("init").cloned())
     } else if let Some(path) = &args.init {
         let bytes = std::fs::read(path).with_context(|| format!("reading policy {}", path.display()))?;
         let (p, info) = Ppo::from_policy(&bytes, cfg).with_context(|| format!("policy {}", path.display()))?;
-        info.check(T::NAME, Envs::action_size(&task, model), model).with_context(|| format!("starting from {}", path.display()))?;
+        info.check(T::NAME, action, model).with_context(|| format!("starting from {}", path.display()))?;
         let record = training_record(&bytes)?;
         println!("starting from {} ({} frames of training)", path.display(), record["frames"]);
         (p, info, Some(record))
     } else {
-        let policy = PolicyConfig {
-            observation: Envs::<T>::observation_size(model),
-            action: Envs::action_size(&task, model),
-            hidden: args.hidden.clone(),
-        };
+        let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action, hidden: args.hidden.clone() };
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         (Ppo::new(policy, cfg)?, info, None)
     };
@@ -234,7 +239,7 @@ fn train<T: Task + Send + Sync>(args: &TrainPolicyArgs, model: &MotionModel, dat
     }
     let mut last = UpdateStats::default();
     while ppo.update < total {
-        last = ppo.run_update(model, data, &task)?;
+        last = ppo.run_update(model, data, &task, low_level.as_ref())?;
         let record = PolicyRecord {
             task: T::NAME.into(),
             energy_weight: recorded.energy_weight,

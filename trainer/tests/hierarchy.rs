@@ -25,10 +25,9 @@ fn the_high_level_action_is_a_target_the_low_level_walks_to() {
     let (model, data, low) = setup();
     // An open 200 m square: no wall within reach.
     let open = Walls { segments: vec![[Vec2::new(-100.0, -100.0), Vec2::new(100.0, -100.0)]], half_extent: 100.0 };
-    let mut maze = Maze::new(Some(low));
-    maze.walls = Arc::new(open);
-    let mut envs = Envs::new(&model, &data, maze, 2, 1);
-    assert_eq!(Envs::action_size(&envs.tasks[0], &model), LowLevel::ACTION);
+    let maze = Maze { walls: Arc::new(open), ..Maze::default() };
+    let mut envs = Envs::new(&model, &data, maze, Some(low), 2, 1);
+    assert_eq!(envs.action_size(&model), LowLevel::ACTION);
     let pose = data.frame(data.clips[0].mid_motion()).to_vec();
     for i in 0..2 {
         envs.place(&model, i, &pose, Root::new(Vec2::ZERO, 0.0));
@@ -55,7 +54,7 @@ fn the_high_level_action_is_a_target_the_low_level_walks_to() {
 #[test]
 fn a_wall_ends_the_episode_and_restarts_clear_of_the_walls() {
     let (model, data, low) = setup();
-    let mut envs = Envs::new(&model, &data, Maze::new(Some(low)), 1, 2);
+    let mut envs = Envs::new(&model, &data, Maze::default(), Some(low), 1, 2);
     let walls = envs.tasks[0].walls.clone();
     // Just inside the outer wall at x = −80 ft, facing it (heading −π/2 faces world −x), sent ahead.
     let pose = data.frame(data.clips[0].mid_motion()).to_vec();

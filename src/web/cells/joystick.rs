@@ -37,7 +37,7 @@ impl JoystickCell {
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, seed: u32) -> Result<JoystickCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
         let task = Joystick { random_commands: false, ..Joystick::default() };
-        let run = PolicyRun::new(&model, clips, policy, task, 1, seed as u64)?;
+        let run = PolicyRun::new(&model, clips, policy, task, None, 1, seed as u64)?;
         let mut c = JoystickCell { model, clips: clips.clone(), run, speed: Rolling::new(SPEED_FRAMES), view: View::default(), steps: 0 };
         c.reset();
         Ok(c)

@@ -45,7 +45,7 @@ impl MazeCell {
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, low_level: &PolicyFile, seed: u32) -> Result<MazeCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
         let low = LowLevel::new((*low_level.0).clone(), &model).map_err(|e| js_err(format!("the Maze's low-level policy: {e}")))?;
-        let run = PolicyRun::new(&model, clips, policy, Maze::new(Some(low)), 1, seed as u64)?;
+        let run = PolicyRun::new(&model, clips, policy, Maze::default(), Some(low), 1, seed as u64)?;
         let mut c = MazeCell {
             model,
             clips: clips.clone(),

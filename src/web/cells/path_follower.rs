@@ -55,7 +55,7 @@ impl PathFollowerCell {
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, seed: u32) -> Result<PathFollowerCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
         let task = PathFollower::default();
-        let run = PolicyRun::new(&model, clips, policy, task.clone(), 1, seed as u64)?;
+        let run = PolicyRun::new(&model, clips, policy, task.clone(), None, 1, seed as u64)?;
         let mut c = PathFollowerCell {
             model,
             clips: clips.clone(),
@@ -92,7 +92,7 @@ impl PathFollowerCell {
     fn restart(&mut self) -> Result<(), JsError> {
         let task = PathFollower { path: self.path.clone(), rate: self.rate, ..PathFollower::default() };
         let n = if self.variations { VARIATIONS } else { 1 };
-        self.run = PolicyRun::new(&self.model, &self.clips, &self.policy, task, n, self.seed)?;
+        self.run = PolicyRun::new(&self.model, &self.clips, &self.policy, task, None, n, self.seed)?;
         self.reset();
         Ok(())
     }

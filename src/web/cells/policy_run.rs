@@ -2,6 +2,7 @@
 //! trails, and the energy E and foot skate of the last seconds (paper Table 1, Figure 7).
 
 use crate::character::Root;
+use crate::controller::hierarchy::LowLevel;
 use crate::controller::policy::Policy;
 use crate::env::{Envs, Step};
 use crate::foot_skate::{Feet, SKATE_HEIGHT};
@@ -35,10 +36,19 @@ pub struct PolicyRun<T: Task> {
 }
 
 impl<T: Task> PolicyRun<T> {
-    /// `n` characters doing copies of `task` with `policy`, which must be one for `T` on `model`.
-    pub fn new(model: &MotionModel, clips: &Clips, policy: &PolicyFile, task: T, n: usize, seed: u64) -> Result<Self, JsError> {
-        let policy = policy_for(policy, &task, model)?;
-        let envs = Envs::new(model, &clips.data, task, n, seed);
+    /// `n` characters doing copies of `task` with `policy` (through `low_level` if there is one),
+    /// which must be one for `T` on `model`.
+    pub fn new(
+        model: &MotionModel,
+        clips: &Clips,
+        policy: &PolicyFile,
+        task: T,
+        low_level: Option<LowLevel>,
+        n: usize,
+        seed: u64,
+    ) -> Result<Self, JsError> {
+        let policy = policy_for::<T>(policy, model, low_level.as_ref())?;
+        let envs = Envs::new(model, &clips.data, task, low_level, n, seed);
         let mut r = Self {
             envs,
             policy,

@@ -76,7 +76,7 @@ impl TargetPolicyCell {
     /// Another policy for the same task (the one without the energy penalty), shown by `set_mode`.
     pub fn add_policy(&mut self, policy: &PolicyFile, label: &str, seed: u32) -> Result<(), JsError> {
         let task = Target { respawn_range: RESPAWN_RANGE, respawn_on_reach: self.respawn, ..Target::default() };
-        let run = PolicyRun::new(&self.model, &self.clips, policy, task, 1, seed as u64 + self.runners.len() as u64)?;
+        let run = PolicyRun::new(&self.model, &self.clips, policy, task, None, 1, seed as u64 + self.runners.len() as u64)?;
         self.runners.push(Runner { label: label.into(), run, times: Vec::new(), since: 0 });
         self.reset();
         Ok(())

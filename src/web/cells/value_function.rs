@@ -76,7 +76,7 @@ impl ValueFunctionCell {
     #[wasm_bindgen(constructor)]
     pub fn new(model: &Model, target: &PolicyFile) -> Result<ValueFunctionCell, JsError> {
         Ok(ValueFunctionCell {
-            target: ValueMap::new(&*policy_for(target, &Target::default(), &model.0)?).map_err(js_err)?,
+            target: ValueMap::new(&*policy_for::<Target>(target, &model.0, None)?).map_err(js_err)?,
             timed: None,
             max_time: TimedTarget::default().max_budget,
             map: Vec::new(),
@@ -91,7 +91,7 @@ impl ValueFunctionCell {
 
     /// The timed Target policy, whose critic the right panel shows.
     pub fn set_timed(&mut self, model: &Model, timed: &PolicyFile) -> Result<(), JsError> {
-        self.timed = Some(ValueMap::new(&*policy_for(timed, &TimedTarget::default(), &model.0)?).map_err(js_err)?);
+        self.timed = Some(ValueMap::new(&*policy_for::<TimedTarget>(timed, &model.0, None)?).map_err(js_err)?);
         Ok(())
     }
 

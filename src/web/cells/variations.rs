@@ -61,7 +61,7 @@ impl VariationsCell {
 
     fn run(model: &MotionModel, clips: &Clips, policy: &PolicyFile, n: usize, seed: u64) -> Result<PolicyRun<Target>, JsError> {
         let task = Target { respawn_on_reach: false, ..Target::default() };
-        PolicyRun::new(model, clips, policy, task, n, seed)
+        PolicyRun::new(model, clips, policy, task, None, n, seed)
     }
 
     pub fn set_count(&mut self, n: usize) -> Result<(), JsError> {
