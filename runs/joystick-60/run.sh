@@ -1,8 +1,0 @@
-#!/bin/bash
-# Joystick from scratch within the issue's 60 minutes: paper settings but a learning rate 3.3x the paper's
-# (1e-4 decaying by 0.99 per update to 2e-5), as runs/maze-60 and runs/path-60; stops at 60 min of training (--minutes).
-cd "$(dirname "$0")/../.."
-T=${T:-target/release/trainer}
-extra=""; [ -f runs/joystick-60/joystick.ckpt.safetensors ] && extra="--resume"
-exec $T train-policy --task joystick --lr 1e-4 --lr-min 2e-5 --seed 20 --dataset runs/locomotion.safetensors \
-  --out runs/joystick-60/joystick.ckpt.safetensors --export runs/joystick-60/joystick.safetensors --frames 30000000 --minutes 60 $extra
