@@ -71,7 +71,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) t: u3
 }`;
 
 const BLEND = /* wgsl */ `
-struct Params { rows: u32, experts: u32, outputs: u32, elu: u32, vel_offset: u32, vel: u32, pad0: u32, pad1: u32 }
+struct Params { rows: u32, experts: u32, outputs: u32, elu: u32, vel_offset: u32, vel: u32, vel_width: u32, pad: u32 }
 @group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> logits: array<f32>;
 @group(0) @binding(2) var<storage, read> ys: array<f32>;
@@ -79,7 +79,7 @@ struct Params { rows: u32, experts: u32, outputs: u32, elu: u32, vel_offset: u32
 @group(0) @binding(4) var<storage, read_write> vel: array<f32>;
 
 // out[r, o] = Σ_e softmax(logits[r])_e · ys[r, e-th expert's column o], then ELU where asked;
-// the last layer also keeps the root velocities (columns 0–2) of every step.
+// the last layer also keeps the root velocities (its first vel_width columns) of every step.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3u) {
   let o = id.x;
@@ -98,7 +98,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
   v = v / s;
   if (p.elu == 1u && v < 0.0) { v = exp(v) - 1.0; }
   out[r * p.outputs + o] = v;
-  if (p.vel == 1u && o < 3u) { vel[p.vel_offset + r * 3u + o] = v; }
+  if (p.vel == 1u && o < p.vel_width) { vel[p.vel_offset + r * p.vel_width + o] = v; }
 }`;
 
 /** The browser's WebGPU adapter, or null (no WebGPU, or none offered). */
@@ -113,6 +113,18 @@ export async function gpuAdapter() {
 
 /** A software adapter (SwiftShader, WARP): slower than the wasm planner, never the default. */
 export const isSoftware = (adapter) => Boolean(adapter.info?.isFallbackAdapter ?? adapter.isFallbackAdapter);
+
+/**
+ * What the dense kernel reads for a layer with these input parts (`Model.decoder_layers()`): its
+ * rows are [a, b], a the step's latents or nothing, b the condition, the previous layer's output
+ * or nothing. Other layers cannot run here (the page then plans in wasm).
+ */
+export function inputSources(parts) {
+  const latent = parts[0] === 'Latent';
+  const rest = parts.slice(latent ? 1 : 0);
+  if (rest.length > 1 || rest.some((p) => p === 'Latent')) throw new Error(`WebGPU: a decoder layer reading ${parts.join(', ')} is not supported`);
+  return { latent, b: rest[0] ?? null };
+}
 
 /** The decoder (`Model.decoder_layers()`) on a WebGPU device, decoding MPC rollouts. */
 export class GpuDecoder {
@@ -129,15 +141,18 @@ export class GpuDecoder {
     this.error = null;
     device.addEventListener('uncapturederror', (e) => (this.error ??= e.error.message));
     device.lost.then((info) => (this.error ??= `WebGPU device lost: ${info.message}`));
-    const { latent, frame, hidden, experts, gateHidden } = decoder;
-    this.sizes = { latent, frame, hidden, experts, gateHidden }; // the weights' arrays are not kept
+    const { latent, frame, experts, rootVelocity } = decoder;
+    this.sizes = { latent, frame, experts, rootVelocity }; // the weights' arrays are not kept
     const upload = (array) => {
       const buf = device.createBuffer({ size: array.byteLength, usage: GPUBufferUsage.STORAGE, mappedAtCreation: true });
       new Float32Array(buf.getMappedRange()).set(array);
       buf.unmap();
       return buf;
     };
-    this.layers = decoder.layers.map((l) => ({ weight: upload(l.weight), bias: upload(l.bias), inputs: l.inputs, outputs: l.bias.length }));
+    this.layers = decoder.layers.map((l) => {
+      const columns = l.bias.length; // an expert layer's: its experts' outputs side by side
+      return { ...inputSources(l.parts), stack: l.stack, activation: l.activation, weight: upload(l.weight), bias: upload(l.bias), inputs: l.inputs, columns, outputs: l.stack === 'experts' ? columns / experts : columns };
+    });
     const pipeline = (code) => device.createComputePipeline({ layout: 'auto', compute: { module: device.createShaderModule({ code }), entryPoint: 'main' } });
     this.dense = pipeline(DENSE);
     this.blend = pipeline(BLEND);
@@ -150,21 +165,22 @@ export class GpuDecoder {
     if (this.current?.key === key) return this.current;
     this.current?.buffers.forEach((buf) => buf.destroy()); // N or H changed: only one plan is kept
     const { device } = this;
-    const { latent, frame, hidden, experts, gateHidden } = this.sizes;
+    const { latent, frame, experts, rootVelocity: rv } = this.sizes;
     const f32s = (count, usage = 0) => device.createBuffer({ size: 4 * Math.max(1, count), usage: GPUBufferUsage.STORAGE | usage });
-    const widest = Math.max(...this.layers.map((l) => l.outputs));
+    const widest = Math.max(...this.layers.map((l) => l.columns));
     const b = {
       inputs: f32s(frame + h * n * latent, GPUBufferUsage.COPY_DST), // the shared pose, then the latents
       cond: f32s(n * frame),
-      g0: f32s(n * gateHidden),
-      g1: f32s(n * gateHidden),
       logits: f32s(n * experts),
       ys: f32s(n * widest),
-      h0: f32s(n * hidden),
-      h1: f32s(n * hidden),
-      vel: f32s(h * n * 3, GPUBufferUsage.COPY_SRC),
+      vel: f32s(h * n * rv, GPUBufferUsage.COPY_SRC),
     };
-    const read = device.createBuffer({ size: 4 * h * n * 3, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST });
+    // Each hidden layer's output (the last gate layer's is `logits`, the last expert layer's `cond`).
+    const gate = this.layers.filter((l) => l.stack === 'gate');
+    const expertLayers = this.layers.filter((l) => l.stack === 'experts');
+    const hidden = [...gate.slice(0, -1), ...expertLayers.slice(0, -1)].map((l) => f32s(n * l.outputs));
+    const outs = [...hidden.slice(0, gate.length - 1), b.logits, ...hidden.slice(gate.length - 1), b.cond];
+    const read = device.createBuffer({ size: 4 * h * n * rv, usage: GPUBufferUsage.MAP_READ | GPUBufferUsage.COPY_DST });
     const uniforms = [];
     const uniform = (values) => {
       const buf = device.createBuffer({ size: 32, usage: GPUBufferUsage.UNIFORM, mappedAtCreation: true });
@@ -179,41 +195,40 @@ export class GpuDecoder {
       groups,
       bind: device.createBindGroup({ layout: pipeline.getBindGroupLayout(0), entries: buffers.map((buffer, i) => ({ binding: i, resource: { buffer } })) }),
     });
-    // The first step's pose is row 0 of `inputs`; its latents start at `frame`.
-    const dense = (layer, aOffset, bBuf, bShared, inB, y, elu) => {
-      const l = this.layers[layer];
-      const inA = l.inputs - inB;
-      const params = uniform([n, inA, inB, l.outputs, aOffset, bShared ? 1 : 0, elu ? 1 : 0, 0]);
-      return dispatch(this.dense, [Math.ceil(l.outputs / COLS), Math.ceil(n / ROWS)], [params, b.inputs, bBuf, l.weight, l.bias, y]);
+    // Layer k's product (`inputSources`: the latents, from `inputs`, then the condition or the
+    // previous layer's output), into its output or, for an expert layer, every expert's into `ys`.
+    const dense = (k, step, cond, shared) => {
+      const l = this.layers[k];
+      const [bBuf, bShared] = l.b === 'Condition' ? [cond, shared] : [outs[k - 1] ?? b.inputs, false];
+      const inB = l.inputs - (l.latent ? latent : 0);
+      const params = uniform([n, l.inputs - inB, inB, l.columns, frame + step * n * latent, bShared ? 1 : 0, l.activation === 'Elu' && l.stack === 'gate' ? 1 : 0, 0]);
+      const y = l.stack === 'experts' ? b.ys : outs[k];
+      return dispatch(this.dense, [Math.ceil(l.columns / COLS), Math.ceil(n / ROWS)], [params, b.inputs, bBuf, l.weight, l.bias, y]);
     };
-    const blend = (outputs, out, elu, step) => {
-      const params = uniform([n, experts, outputs, elu ? 1 : 0, step * n * 3, step >= 0 ? 1 : 0, 0, 0]);
-      return dispatch(this.blend, [Math.ceil(outputs / 64), n], [params, b.logits, b.ys, out, b.vel]);
+    // Expert layer k's blend by the gate's softmax into its output; the last one also keeps the
+    // step's root velocities.
+    const blend = (k, step) => {
+      const l = this.layers[k];
+      const last = k + 1 === this.layers.length;
+      const params = uniform([n, experts, l.outputs, l.activation === 'Elu' ? 1 : 0, step * n * rv, last ? 1 : 0, rv, 0]);
+      return dispatch(this.blend, [Math.ceil(l.outputs / 64), n], [params, b.logits, b.ys, outs[k], b.vel]);
     };
     const passes = [];
     for (let s = 0; s < h; s++) {
-      const z = frame + s * n * latent;
       // The condition: the shared pose (at offset 0 of `inputs`, read through binding b) at the
       // first step, each rollout's decoded pose after.
       const [cond, shared] = s === 0 ? [b.inputs, true] : [b.cond, false];
-      passes.push(
-        dense(0, z, cond, shared, frame, b.g0, true),
-        dense(1, 0, b.g0, false, gateHidden, b.g1, true),
-        dense(2, 0, b.g1, false, gateHidden, b.logits, false),
-        dense(3, z, cond, shared, frame, b.ys, false),
-        blend(hidden, b.h0, true, -1),
-        dense(4, z, b.h0, false, hidden, b.ys, false),
-        blend(hidden, b.h1, true, -1),
-        dense(5, z, b.h1, false, hidden, b.ys, false),
-        blend(frame, b.cond, false, s),
-      );
+      this.layers.forEach((l, k) => {
+        passes.push(dense(k, s, cond, shared));
+        if (l.stack === 'experts') passes.push(blend(k, s));
+      });
     }
-    this.current = { key, b, read, passes, buffers: [...Object.values(b), read, ...uniforms] };
+    this.current = { key, b, read, passes, buffers: [...Object.values(b), ...hidden, read, ...uniforms] };
     return this.current;
   }
 
   /**
-   * The normalised root velocities (`h × n × 3`) of n rollouts of h steps: `inputs` is what
+   * The normalised root velocities (`h × n × rootVelocity`) of n rollouts of h steps: `inputs` is what
    * `mpc_decoder_inputs` returns (the normalised pose, then the latents `h × n × Z`).
    */
   async rollouts(inputs, n, h) {
@@ -229,7 +244,7 @@ export class GpuDecoder {
       pass.dispatchWorkgroups(...d.groups);
     }
     pass.end();
-    enc.copyBufferToBuffer(plan.b.vel, 0, plan.read, 0, 4 * h * n * 3);
+    enc.copyBufferToBuffer(plan.b.vel, 0, plan.read, 0, 4 * h * n * this.sizes.rootVelocity);
     device.queue.submit([enc.finish()]);
     await plan.read.mapAsync(GPUMapMode.READ);
     const out = new Float32Array(plan.read.getMappedRange().slice(0));

@@ -13,6 +13,7 @@
 //! simd128 instruction) for the MPC's rollouts, where only the ranking of candidates matters.
 
 use super::mvae::{Decoder, MvaeConfig, RawLayer};
+use super::shape::{Activation, DecoderShape, LayerShape, Part};
 use crate::pose::PoseLayout;
 
 #[cfg(target_arch = "wasm32")]
@@ -546,16 +547,6 @@ fn exp_neg(x: f32) -> f32 {
     p * f32::from_bits(((n as i32 + 127) << 23) as u32)
 }
 
-/// Row-wise `[a, b]` concatenation.
-fn concat(a: &[f32], an: usize, b: &[f32], bn: usize, rows: usize) -> Vec<f32> {
-    let mut out = Vec::with_capacity(rows * (an + bn));
-    for r in 0..rows {
-        out.extend_from_slice(&a[r * an..(r + 1) * an]);
-        out.extend_from_slice(&b[r * bn..(r + 1) * bn]);
-    }
-    out
-}
-
 /// The previous poses (normalised) a decoder step is conditioned on.
 #[derive(Clone, Copy, Debug)]
 pub enum Condition<'a> {
@@ -565,8 +556,38 @@ pub enum Condition<'a> {
     Shared(&'a [f32]),
 }
 
+/// What one layer's input is made of, for one decoder call: the parts' sources and the previous
+/// layer's output, `rows` of it, `stride` apart.
+struct Sources<'a> {
+    cond: Condition<'a>,
+    z: &'a [f32],
+    previous: &'a [f32],
+    stride: usize,
+    batch: usize,
+}
+
+impl Sources<'_> {
+    /// Rows of the given parts side by side.
+    fn gather(&self, parts: &[(Part, usize, usize)]) -> Vec<f32> {
+        let n: usize = parts.iter().map(|p| p.2).sum();
+        let mut out = Vec::with_capacity(self.batch * n);
+        for r in 0..self.batch {
+            for &(p, _, w) in parts {
+                out.extend_from_slice(match (p, self.cond) {
+                    (Part::Latent, _) => &self.z[r * w..(r + 1) * w],
+                    (Part::Condition, Condition::Rows(c)) => &c[r * w..(r + 1) * w],
+                    (Part::Condition, Condition::Shared(c)) => c,
+                    (Part::Previous, _) => &self.previous[r * self.stride..r * self.stride + w],
+                });
+            }
+        }
+        out
+    }
+}
+
 pub struct FastDecoder<L = PackedLayer> {
     pub config: MvaeConfig,
+    shape: DecoderShape,
     gate: Vec<L>,
     experts: Vec<L>,
     /// The last expert layer's root-velocity columns only.
@@ -576,8 +597,8 @@ pub struct FastDecoder<L = PackedLayer> {
 impl<L: Layer> FastDecoder<L> {
     pub fn new(d: &Decoder) -> candle_core::Result<Self> {
         let (gate, experts) = d.raw_layers()?;
-        let (e, f) = (d.config.num_experts, d.config.frame_size);
-        let last = &experts[2];
+        let (e, f) = (d.shape.experts, d.shape.frame_size());
+        let last = experts.last().ok_or_else(|| candle_core::Error::msg("a decoder without expert layers"))?;
         let keep: Vec<usize> = (0..e).flat_map(|ex| PoseLayout::ROOT_VELOCITY.map(move |j| ex * f + j)).collect();
         let root = RawLayer {
             weight: (0..last.in_dim).flat_map(|i| keep.iter().map(move |&c| last.weight[i * e * f + c])).collect(),
@@ -585,68 +606,74 @@ impl<L: Layer> FastDecoder<L> {
             in_dim: last.in_dim,
         };
         let pack = |ls: &[RawLayer]| ls.iter().map(L::new).collect();
-        Ok(Self { config: d.config.clone(), gate: pack(&gate), experts: pack(&experts), root: L::new(&root) })
+        Ok(Self { config: d.config.clone(), shape: d.shape.clone(), gate: pack(&gate), experts: pack(&experts), root: L::new(&root) })
     }
 
     /// Next poses `B × F` and blending coefficients `B × E` (all row major, normalised space).
     pub fn forward(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
-        let (x, gates) = self.hidden(cond, z, batch);
-        (self.blend(&self.experts[2], &x, &gates, batch), gates)
+        self.run(cond, z, batch, self.experts.last().expect("checked in new"))
     }
 
     /// The root-velocity features of the next poses, `B × 3` (normalised space): the same
     /// numbers as [`FastDecoder::forward`]'s first columns at a small part of the last layer's cost.
     pub fn root_velocities(&self, cond: Condition, z: &[f32], batch: usize) -> Vec<f32> {
-        let (x, gates) = self.hidden(cond, z, batch);
-        self.blend(&self.root, &x, &gates, batch)
+        self.run(cond, z, batch, &self.root).0
     }
 
-    /// Blending coefficients and the last expert layer's input `[z, h]`.
-    fn hidden(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
-        let (zd, e) = (self.config.latent_size, self.config.num_experts);
-        let g = &self.gate;
+    /// The gate's coefficients, then the expert stack with `last` as its last layer.
+    fn run(&self, cond: Condition, z: &[f32], batch: usize, last: &L) -> (Vec<f32>, Vec<f32>) {
+        let (s, e) = (&self.shape, self.shape.experts);
         let (mut h, mut y) = (Vec::new(), Vec::new());
-        self.first_layer(&g[0], cond, z, batch, &mut h);
-        elu(&mut h);
-        g[1].forward(&h, g[0].width(), batch, &mut y);
-        elu(&mut y);
-        g[2].forward(&y, g[1].width(), batch, &mut h);
+        let mut stride = 0;
+        for (k, l) in self.gate.iter().enumerate() {
+            self.layer(l, &s.gate, k, &Sources { cond, z, previous: &h, stride, batch }, &mut y);
+            if s.gate[k].activation == Activation::Elu {
+                elu(&mut y);
+            }
+            (h, stride) = (std::mem::take(&mut y), l.width());
+        }
         let mut gates = Vec::with_capacity(batch * e);
-        for row in h.chunks_exact(g[2].width()) {
+        for row in h.chunks_exact(stride) {
             let g = &row[..e];
             let m = g.iter().copied().fold(f32::MIN, f32::max);
             let s: f32 = g.iter().map(|v| (v - m).exp()).sum();
             gates.extend(g.iter().map(|v| (v - m).exp() / s));
         }
-        // Experts, blended per layer; z joins every layer's input.
-        let (l, hd) = (&self.experts[0], self.config.hidden_size);
-        self.first_layer(l, cond, z, batch, &mut y);
-        let mut h = blend_rows(&y, l, &gates, e);
-        elu(&mut h);
-        let mut h = self.blend(&self.experts[1], &concat(z, zd, &h, hd, batch), &gates, batch);
-        elu(&mut h);
-        (concat(z, zd, &h, hd, batch), gates)
-    }
-
-    /// A first layer (gate or experts) on `[z, prev]`; a shared `prev` enters once, as the base
-    /// row that the latents' part is added to.
-    fn first_layer(&self, l: &L, cond: Condition, z: &[f32], batch: usize, y: &mut Vec<f32>) {
-        let (zd, f) = (self.config.latent_size, self.config.frame_size);
-        match cond {
-            Condition::Rows(prev) => l.forward(&concat(z, zd, prev, f, batch), zd + f, batch, y),
-            Condition::Shared(prev) => {
-                let mut base = Vec::new();
-                l.forward(&[&vec![0.0; zd][..], prev].concat(), zd + f, 1, &mut base);
-                l.forward_partial(z, zd, batch, zd, &base, y);
+        // Experts, blended per layer.
+        let n = self.experts.len();
+        let mut h = Vec::new();
+        for (k, l) in self.experts.iter().enumerate() {
+            let l = if k + 1 == n { last } else { l };
+            let src = Sources { cond, z, previous: &h, stride: s.expert_layers[k.max(1) - 1].outputs, batch };
+            self.layer(l, &s.expert_layers, k, &src, &mut y);
+            h = blend_rows(&y, l, &gates, e);
+            if s.expert_layers[k].activation == Activation::Elu {
+                elu(&mut h);
             }
         }
+        (h, gates)
     }
 
-    /// An expert layer on `x`, its experts' outputs blended by `gates`.
-    fn blend(&self, l: &L, x: &[f32], gates: &[f32], batch: usize) -> Vec<f32> {
-        let mut y = Vec::new();
-        l.forward(x, l.inn(), batch, &mut y);
-        blend_rows(&y, l, gates, self.config.num_experts)
+    /// Layer `k` of `stack` on its parts. A part alone is read in place; a shared condition that
+    /// ends the input enters once, as the base row that the other parts' product is added to.
+    fn layer(&self, l: &L, stack: &[LayerShape], k: usize, src: &Sources, y: &mut Vec<f32>) {
+        let parts = self.shape.columns(stack, k);
+        let batch = src.batch;
+        match (parts.as_slice(), src.cond) {
+            ([(Part::Latent, _, w)], _) => l.forward(src.z, *w, batch, y),
+            ([(Part::Previous, _, _)], _) => l.forward(src.previous, src.stride, batch, y),
+            ([(Part::Condition, _, w)], Condition::Rows(c)) => l.forward(c, *w, batch, y),
+            ([rest @ .., (Part::Condition, at, _)], Condition::Shared(c)) => {
+                let mut base = Vec::new();
+                l.forward(&[&vec![0.0; *at][..], c].concat(), at + c.len(), 1, &mut base);
+                if rest.is_empty() {
+                    *y = base.repeat(batch);
+                } else {
+                    l.forward_partial(&src.gather(rest), *at, batch, *at, &base, y);
+                }
+            }
+            _ => l.forward(&src.gather(&parts), l.inn(), batch, y),
+        }
     }
 }
 

@@ -1,5 +1,6 @@
 //! The network and its two inference forms.
 //!
+//! - [`shape`]: the decoder's layers, defined once, from which every form below is built;
 //! - [`mvae`]: the Motion VAE in candle (encoder, mixture-of-experts decoder, losses), used for
 //!   training and as the reference definition of names, shapes and maths;
 //! - [`fast_decoder`]: the same decoder on plain `f32` slices with a SIMD kernel, what the page
@@ -9,7 +10,9 @@
 pub mod fast_decoder;
 pub mod motion_model;
 pub mod mvae;
+pub mod shape;
 
 pub use fast_decoder::{Condition, FastDecoder, Precision};
 pub use motion_model::{ModelInfo, MotionModel};
 pub use mvae::{losses, Decoder, Encoder, Mvae, MvaeConfig};
+pub use shape::{Activation, DecoderShape, LayerShape, Part};

@@ -6,6 +6,7 @@
 //! one stacked matmul over all experts followed by a gate-weighted sum: batched, no per-sample
 //! weight matrices.
 
+use super::shape::{Activation, DecoderShape, Part};
 use candle_core::{Module, Result, Tensor, D};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
@@ -121,29 +122,34 @@ fn raw(weight: &Tensor, bias: &Tensor) -> Result<RawLayer> {
     Ok(RawLayer { weight: weight.flatten_all()?.to_vec1()?, bias: bias.flatten_all()?.to_vec1()?, in_dim: weight.dim(0)? })
 }
 
-/// Mixture-of-experts decoder. The gate sees `[z, p_{t-1}]`; each expert layer sees `z`
-/// concatenated to its input, which the paper uses against posterior collapse.
+/// Mixture-of-experts decoder, built from its [`DecoderShape`].
 #[derive(Clone, Debug)]
 pub struct Decoder {
-    gate: [Dense; 3],
-    experts: [ExpertLayer; 3],
+    gate: Vec<Dense>,
+    experts: Vec<ExpertLayer>,
+    pub shape: DecoderShape,
     pub config: MvaeConfig,
 }
 
 impl Decoder {
     pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
-        let (f, z, h, g, e) = (cfg.frame_size, cfg.latent_size, cfg.hidden_size, cfg.gate_hidden_size, cfg.num_experts);
-        let gvb = vb.pp("gate");
-        let evb = vb.pp("experts");
-        Ok(Self {
-            gate: [Dense::new(z + f, g, gvb.pp("0"))?, Dense::new(g, g, gvb.pp("1"))?, Dense::new(g, e, gvb.pp("2"))?],
-            experts: [
-                ExpertLayer::new(z + f, h, e, evb.pp("0"))?,
-                ExpertLayer::new(z + h, h, e, evb.pp("1"))?,
-                ExpertLayer::new(z + h, f, e, evb.pp("2"))?,
-            ],
-            config: cfg.clone(),
-        })
+        Self::with_shape(cfg, DecoderShape::of(cfg), vb)
+    }
+
+    /// The decoder of `shape` (the paper's is [`DecoderShape::of`] the config).
+    pub fn with_shape(cfg: &MvaeConfig, shape: DecoderShape, vb: VarBuilder) -> Result<Self> {
+        shape.check().map_err(candle_core::Error::msg)?;
+        let (gvb, evb) = (vb.pp("gate"), vb.pp("experts"));
+        let gate = (0..shape.gate.len())
+            .map(|k| Dense::new(shape.input_size(&shape.gate, k), shape.gate[k].outputs, gvb.pp(k)))
+            .collect::<Result<_>>()?;
+        let experts = (0..shape.expert_layers.len())
+            .map(|k| {
+                let l = &shape.expert_layers[k];
+                ExpertLayer::new(shape.input_size(&shape.expert_layers, k), l.outputs, shape.experts, evb.pp(k))
+            })
+            .collect::<Result<_>>()?;
+        Ok(Self { gate, experts, shape, config: cfg.clone() })
     }
 
     /// Gate layers then expert layers, as plain vectors.
@@ -154,21 +160,44 @@ impl Decoder {
     }
 
     /// Blending coefficients `[B, E]` for previous pose `[B, F]` and latent `z` `[B, Z]`.
-    /// (Arguments are condition first everywhere; the network's inputs are `[z, prev]`.)
+    /// (Arguments are condition first everywhere; the network's inputs are as the shape lists.)
     pub fn gate(&self, prev: &Tensor, z: &Tensor) -> Result<Tensor> {
-        let x = Tensor::cat(&[z, prev], 1)?;
-        let h = self.gate[0].forward(&x)?.elu(1.0)?;
-        let h = self.gate[1].forward(&h)?.elu(1.0)?;
-        candle_nn::ops::softmax(&self.gate[2].forward(&h)?, D::Minus1)
+        let mut h = prev.clone();
+        for (l, shape) in self.gate.iter().zip(&self.shape.gate) {
+            h = activate(&l.forward(&inputs(&shape.inputs, z, prev, &h)?)?, shape.activation)?;
+        }
+        Ok(h)
     }
 
     /// Next pose `[B, F]` (normalised) and the blending coefficients `[B, E]`.
     pub fn forward(&self, prev: &Tensor, z: &Tensor) -> Result<(Tensor, Tensor)> {
         let g = self.gate(prev, z)?;
-        let h = self.experts[0].forward(&Tensor::cat(&[z, prev], 1)?, &g)?.elu(1.0)?;
-        let h = self.experts[1].forward(&Tensor::cat(&[z, &h], 1)?, &g)?.elu(1.0)?;
-        let out = self.experts[2].forward(&Tensor::cat(&[z, &h], 1)?, &g)?;
-        Ok((out, g))
+        let mut h = prev.clone();
+        for (l, shape) in self.experts.iter().zip(&self.shape.expert_layers) {
+            h = activate(&l.forward(&inputs(&shape.inputs, z, prev, &h)?, &g)?, shape.activation)?;
+        }
+        Ok((h, g))
+    }
+}
+
+/// A layer's input: its parts side by side.
+fn inputs(parts: &[Part], z: &Tensor, prev: &Tensor, previous: &Tensor) -> Result<Tensor> {
+    let parts: Vec<&Tensor> = parts
+        .iter()
+        .map(|p| match p {
+            Part::Latent => z,
+            Part::Condition => prev,
+            Part::Previous => previous,
+        })
+        .collect();
+    Tensor::cat(&parts, 1)
+}
+
+fn activate(x: &Tensor, a: Activation) -> Result<Tensor> {
+    match a {
+        Activation::Elu => x.elu(1.0),
+        Activation::Softmax => candle_nn::ops::softmax(x, D::Minus1),
+        Activation::Linear => Ok(x.clone()),
     }
 }
 
@@ -188,7 +217,12 @@ pub struct MvaeOutput {
 
 impl Mvae {
     pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
-        Ok(Self { encoder: Encoder::new(cfg, vb.pp("encoder"))?, decoder: Decoder::new(cfg, vb.pp("decoder"))? })
+        Self::with_shape(cfg, DecoderShape::of(cfg), vb)
+    }
+
+    /// The MVAE with the decoder of `shape`.
+    pub fn with_shape(cfg: &MvaeConfig, shape: DecoderShape, vb: VarBuilder) -> Result<Self> {
+        Ok(Self { encoder: Encoder::new(cfg, vb.pp("encoder"))?, decoder: Decoder::with_shape(cfg, shape, vb.pp("decoder"))? })
     }
 
     /// Reconstruct `cur` from `prev` with the reparameterisation `z = μ + σ ε` (`eps` given so runs are reproducible).

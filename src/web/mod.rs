@@ -78,33 +78,46 @@ impl Model {
         }
     }
 
-    /// The decoder for WebGPU (web/gpu.js): its sizes `{latent, frame, hidden, experts,
-    /// gateHidden}` and its layers in order (the gate's three, then the experts' three), each
-    /// `{weight, bias, inputs}`, `weight` row major `[inputs, outputs]` (an expert layer's
-    /// outputs are its experts' side by side).
+    /// The decoder for WebGPU (web/gpu.js): its sizes `{latent, frame, experts, rootVelocity}`
+    /// (the root-velocity features lead the pose) and its layers
+    /// in order (the gate's, then the experts'), each `{stack, parts, activation, weight, bias,
+    /// inputs}` as its [`crate::model::DecoderShape`] says: `stack` "gate" or "experts", `parts`
+    /// the names of what its input row holds in order ("Latent", "Condition", "Previous"),
+    /// `weight` row major `[inputs, outputs]` (an expert layer's outputs are its experts' side by
+    /// side).
     pub fn decoder_layers(&self) -> Result<js_sys::Object, JsError> {
         use js_sys::{Float32Array, Object, Reflect};
         let set = |o: &Object, k: &str, v: JsValue| {
             Reflect::set(o, &k.into(), &v).map(|_| ()).map_err(|_| JsError::new("decoder_layers: cannot build the object"))
         };
-        let (gate, experts) = self.0.decoder.raw_layers().map_err(js_err)?;
+        let d = &self.0.decoder;
+        let (gate, experts) = d.raw_layers().map_err(js_err)?;
         let layers = js_sys::Array::new();
-        for l in gate.iter().chain(&experts) {
-            let o = Object::new();
-            set(&o, "weight", Float32Array::from(&l.weight[..]).into())?;
-            set(&o, "bias", Float32Array::from(&l.bias[..]).into())?;
-            set(&o, "inputs", l.in_dim.into())?;
-            layers.push(&o);
+        let stacks = [("gate", &d.shape.gate, &gate), ("experts", &d.shape.expert_layers, &experts)];
+        for (stack, shapes, raw) in stacks {
+            for (shape, l) in shapes.iter().zip(raw.iter()) {
+                let o = Object::new();
+                set(&o, "stack", stack.into())?;
+                let parts = js_sys::Array::new();
+                for p in &shape.inputs {
+                    parts.push(&format!("{p:?}").into());
+                }
+                set(&o, "parts", parts.into())?;
+                set(&o, "activation", format!("{:?}", shape.activation).into())?;
+                set(&o, "weight", Float32Array::from(&l.weight[..]).into())?;
+                set(&o, "bias", Float32Array::from(&l.bias[..]).into())?;
+                set(&o, "inputs", l.in_dim.into())?;
+                layers.push(&o);
+            }
         }
-        let c = &self.0.info.config;
         let out = Object::new();
-        for (k, v) in [
-            ("latent", c.latent_size),
-            ("frame", c.frame_size),
-            ("hidden", c.hidden_size),
-            ("experts", c.num_experts),
-            ("gateHidden", c.gate_hidden_size),
-        ] {
+        let sizes = [
+            ("latent", d.shape.latent),
+            ("frame", d.shape.frame_size()),
+            ("experts", d.shape.experts),
+            ("rootVelocity", crate::pose::PoseLayout::ROOT_VELOCITY.len()),
+        ];
+        for (k, v) in sizes {
             set(&out, k, v.into())?;
         }
         set(&out, "layers", layers.into())?;

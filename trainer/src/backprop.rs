@@ -11,7 +11,7 @@
 
 use anyhow::{bail, Context, Result};
 use mvae::matmul::{column_sums, matmul};
-use mvae::model::MvaeConfig;
+use mvae::model::{Activation, DecoderShape, LayerShape, MvaeConfig, Part};
 
 /// A parameter in the flat buffer.
 #[derive(Clone, Debug, PartialEq)]
@@ -69,22 +69,23 @@ struct Experts {
     out: usize,
 }
 
-/// Parameter offsets of the whole MVAE.
+/// Parameter offsets of the whole MVAE; the decoder's layers as its [`DecoderShape`] lists them.
 #[derive(Clone, Debug)]
 pub struct Net {
     pub config: MvaeConfig,
+    pub shape: DecoderShape,
     fc1: Dense,
     fc2: Dense,
     mu: Dense,
     logvar: Dense,
-    gate: [Dense; 3],
-    experts: [Experts; 3],
+    gate: Vec<Dense>,
+    experts: Vec<Experts>,
 }
 
 impl Net {
-    /// Locate every layer in `entries` (as `Mvae::new` names them) and check its shape.
-    pub fn new(config: &MvaeConfig, entries: &[ParamEntry]) -> Result<Self> {
-        let (f, z, h, g, e) = (config.frame_size, config.latent_size, config.hidden_size, config.gate_hidden_size, config.num_experts);
+    /// Locate every layer in `entries` (as `Mvae::with_shape` names them) and check its shape.
+    pub fn new(config: &MvaeConfig, shape: DecoderShape, entries: &[ParamEntry]) -> Result<Self> {
+        let (f, z, h, e) = (config.frame_size, config.latent_size, config.hidden_size, config.num_experts);
         let find = |name: &str, shape: &[usize]| -> Result<usize> {
             let p = entries.iter().find(|p| p.name == name).with_context(|| format!("no parameter {name}"))?;
             if p.shape != shape {
@@ -98,18 +99,21 @@ impl Net {
         let experts = |name: &str, inp: usize, out: usize| -> Result<Experts> {
             Ok(Experts { w: find(&format!("{name}.weight"), &[inp, e, out])?, b: find(&format!("{name}.bias"), &[e, out])?, inp, out })
         };
+        let gate = (0..shape.gate.len())
+            .map(|k| dense(&format!("decoder.gate.{k}"), shape.input_size(&shape.gate, k), shape.gate[k].outputs))
+            .collect::<Result<_>>()?;
+        let experts = (0..shape.expert_layers.len())
+            .map(|k| experts(&format!("decoder.experts.{k}"), shape.input_size(&shape.expert_layers, k), shape.expert_layers[k].outputs))
+            .collect::<Result<_>>()?;
         Ok(Self {
             config: config.clone(),
+            shape,
             fc1: dense("encoder.fc1", 2 * f, h)?,
             fc2: dense("encoder.fc2", f + h, h)?,
             mu: dense("encoder.mu", f + h, z)?,
             logvar: dense("encoder.logvar", f + h, z)?,
-            gate: [dense("decoder.gate.0", z + f, g)?, dense("decoder.gate.1", g, g)?, dense("decoder.gate.2", g, e)?],
-            experts: [
-                experts("decoder.experts.0", z + f, h)?,
-                experts("decoder.experts.1", z + h, h)?,
-                experts("decoder.experts.2", z + h, f)?,
-            ],
+            gate,
+            experts,
         })
     }
 }
@@ -121,22 +125,24 @@ pub struct Shard {
     enc: [Vec<f32>; 3],
     mu: Vec<f32>,
     logvar: Vec<f32>,
-    /// `[z | prev]`, `[z | h0]`, `[z | h1]`: the expert layers' inputs (the first is also the gate's).
-    x: [Vec<f32>; 3],
-    g1: Vec<f32>,
-    g2: Vec<f32>,
-    coef: Vec<f32>,
-    /// Every expert's output of each layer, bias included, before blending: `[rows, E·out]`.
-    y: [Vec<f32>; 3],
-    /// The predicted next pose `[rows, F]` (normalised).
-    pub prediction: Vec<f32>,
+    /// The latent `z` of each row.
+    z: Vec<f32>,
+    /// Each gate layer's input (its parts side by side) and output; the last output holds the
+    /// blending coefficients.
+    gate_in: Vec<Vec<f32>>,
+    gate_out: Vec<Vec<f32>>,
+    /// Each expert layer's input, every expert's output (bias included, before blending:
+    /// `[rows, E·out]`) and the blended output (after its activation).
+    expert_in: Vec<Vec<f32>>,
+    y: Vec<Vec<f32>>,
+    expert_out: Vec<Vec<f32>>,
     // Backward scratch.
     dy: Vec<f32>,
     dx: Vec<f32>,
     da: Vec<f32>,
+    dprev: Vec<f32>,
     dz: Vec<f32>,
     dcoef: Vec<f32>,
-    dg: Vec<f32>,
     dlogvar: Vec<f32>,
     /// Gradient of the loss (over the whole batch) with respect to every parameter, from this shard's rows.
     pub grad: Vec<f32>,
@@ -147,27 +153,33 @@ pub struct Shard {
 
 impl Shard {
     pub fn new(net: &Net, rows: usize, num_params: usize) -> Self {
-        let c = &net.config;
-        let (f, z, h, g, e) = (c.frame_size, c.latent_size, c.hidden_size, c.gate_hidden_size, c.num_experts);
+        let (c, s) = (&net.config, &net.shape);
+        let (f, z, h, e) = (c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
         let v = |n: usize| vec![0f32; rows * n];
-        let widest = (z + f).max(z + h);
+        let inputs = |stack: &[LayerShape]| (0..stack.len()).map(|k| v(s.input_size(stack, k))).collect::<Vec<_>>();
+        let outputs = |stack: &[LayerShape], times: usize| stack.iter().map(|l| v(times * l.outputs)).collect::<Vec<_>>();
+        let layers = s.gate.iter().chain(&s.expert_layers);
+        let widest_in = (0..s.gate.len())
+            .map(|k| s.input_size(&s.gate, k))
+            .chain((0..s.expert_layers.len()).map(|k| s.input_size(&s.expert_layers, k)));
+        let widest_out = layers.map(|l| l.outputs).max().unwrap_or(0).max(h);
         Self {
             rows,
             enc: [v(2 * f), v(f + h), v(f + h)],
             mu: v(z),
             logvar: v(z),
-            x: [v(z + f), v(z + h), v(z + h)],
-            g1: v(g),
-            g2: v(g),
-            coef: v(e),
-            y: [v(e * h), v(e * h), v(e * f)],
-            prediction: v(f),
-            dy: v(e * f.max(h)),
-            dx: v(widest),
-            da: v(f.max(h).max(g)),
+            z: v(z),
+            gate_in: inputs(&s.gate),
+            gate_out: outputs(&s.gate, 1),
+            expert_in: inputs(&s.expert_layers),
+            y: outputs(&s.expert_layers, e),
+            expert_out: outputs(&s.expert_layers, 1),
+            dy: v(e * widest_out),
+            dx: v(widest_in.max().unwrap_or(0)),
+            da: v(widest_out),
+            dprev: v(widest_out),
             dz: v(z),
             dcoef: v(e),
-            dg: v(g),
             dlogvar: v(z),
             grad: vec![0f32; num_params],
             recon_sum: 0.0,
@@ -177,6 +189,13 @@ impl Shard {
 
     pub fn rows(&self) -> usize {
         self.rows
+    }
+}
+
+impl Shard {
+    /// The predicted next pose `[rows, F]` (normalised).
+    pub fn prediction(&self) -> &[f32] {
+        self.expert_out.last().expect("a decoder has expert layers")
     }
 }
 
@@ -214,23 +233,19 @@ fn forward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch) {
         let (mu, lv) = (s.mu[i], s.logvar[i]);
         kl += -0.5 * (1.0 + lv - mu * mu - lv.exp()) as f64;
     }
-    // Reparameterisation into the first Z columns of every expert input.
-    for i in 0..r {
-        for j in 0..z {
-            let k = i * z + j;
-            let zk = s.mu[k] + (0.5 * s.logvar[k]).exp() * batch.eps[k];
-            s.x[0][i * (z + f) + j] = zk;
-            s.x[1][i * (z + h) + j] = zk;
-            s.x[2][i * (z + h) + j] = zk;
-        }
+    // Reparameterisation.
+    for k in 0..r * z {
+        s.z[k] = s.mu[k] + (0.5 * s.logvar[k]).exp() * batch.eps[k];
     }
-    put_columns(&mut s.x[0], z + f, z, batch.prev, f);
-    // Gate.
-    let [gd0, gd1, gd2] = &net.gate;
-    dense_forward(p, gd0, r, &s.x[0], z + f, &mut s.g1, gd0.out, 0, true);
-    dense_forward(p, gd1, r, &s.g1, gd1.inp, &mut s.g2, gd1.out, 0, true);
-    dense_forward(p, gd2, r, &s.g2, gd2.inp, &mut s.coef, e, 0, false);
-    for row in s.coef.chunks_exact_mut(e) {
+    // Gate, then the softmax of its last layer into the blending coefficients.
+    let sh = &net.shape;
+    for (k, d) in net.gate.iter().enumerate() {
+        let (before, rest) = s.gate_out.split_at_mut(k);
+        gather(&mut s.gate_in[k], &sh.columns(&sh.gate, k), &s.z, batch.prev, before.last());
+        dense_forward(p, d, r, &s.gate_in[k], d.inp, &mut rest[0], d.out, 0, sh.gate[k].activation == Activation::Elu);
+    }
+    let coef = s.gate_out.last_mut().expect("a gate has layers");
+    for row in coef.chunks_exact_mut(e) {
         let m = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
         let mut sum = 0.0;
         for v in row.iter_mut() {
@@ -239,92 +254,100 @@ fn forward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch) {
         }
         row.iter_mut().for_each(|v| *v /= sum);
     }
-    // Experts: every expert's output, then the blend into the next layer's input.
-    for l in 0..3 {
-        let ex = &net.experts[l];
+    let coef = s.gate_out.last().expect("a gate has layers");
+    // Experts: every expert's output, then the blend (and activation) into the layer's output.
+    for (l, ex) in net.experts.iter().enumerate() {
         let n = e * ex.out;
-        let (xs, next) = s.x.split_at_mut(l + 1);
-        let x = &xs[l];
+        let (before, rest) = s.expert_out.split_at_mut(l);
+        let x = &mut s.expert_in[l];
+        gather(x, &sh.columns(&sh.expert_layers, l), &s.z, batch.prev, before.last());
         matmul(r, n, ex.inp, &mut s.y[l], n, false, x, ex.inp, false, &p[ex.w..ex.w + ex.inp * n], n, false);
         add_bias(&mut s.y[l], n, &p[ex.b..ex.b + n]);
-        let (out, stride, col) = if l < 2 { (&mut next[0], z + h, z) } else { (&mut s.prediction, f, 0) };
+        let elu_after = sh.expert_layers[l].activation == Activation::Elu;
         for i in 0..r {
             let y = &s.y[l][i * n..(i + 1) * n];
-            let o = &mut out[i * stride + col..i * stride + col + ex.out];
+            let o = &mut rest[0][i * ex.out..(i + 1) * ex.out];
             o.fill(0.0);
             for (k, yk) in y.chunks_exact(ex.out).enumerate() {
-                let g = s.coef[i * e + k];
+                let g = coef[i * e + k];
                 o.iter_mut().zip(yk).for_each(|(o, y)| *o += g * y);
             }
-            if l < 2 {
+            if elu_after {
                 o.iter_mut().for_each(|v| *v = elu(*v));
             }
         }
     }
-    s.recon_sum = s.prediction.iter().zip(batch.cur).map(|(a, b)| ((a - b) * (a - b)) as f64).sum();
+    s.recon_sum = s.prediction().iter().zip(batch.cur).map(|(a, b)| ((a - b) * (a - b)) as f64).sum();
     s.kl_sum = kl;
 }
 
 fn backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta: f32) {
-    let c = &net.config;
-    let (r, f, z, h, g, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.gate_hidden_size, c.num_experts);
+    let (c, sh) = (&net.config, &net.shape);
+    let (r, f, z, h, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
     let grad = &mut s.grad;
     // d loss / d prediction.
-    for ((d, a), b) in s.da[..r * f].iter_mut().zip(&s.prediction).zip(batch.cur) {
+    let prediction = s.expert_out.last().expect("a decoder has expert layers");
+    for ((d, a), b) in s.da[..r * f].iter_mut().zip(prediction).zip(batch.cur) {
         *d = 2.0 * scale * (a - b);
     }
     s.dz.fill(0.0);
-    s.dcoef.fill(0.0);
-    // Experts, last layer first. `s.da` holds the gradient of the layer's blended output.
-    for l in (0..3).rev() {
+    let coef = s.gate_out.last().expect("a gate has layers");
+    // d loss / d coefficients, summed over the expert layers.
+    let dcoef = &mut s.dcoef;
+    dcoef.fill(0.0);
+    // Experts, last layer first. `s.da` holds the gradient of the layer's output (after its activation's
+    // derivative is applied below: of the blend).
+    for l in (0..net.experts.len()).rev() {
         let ex = &net.experts[l];
         let n = e * ex.out;
-        let (w, x) = (&p[ex.w..ex.w + ex.inp * n], &s.x[l]);
+        let (w, x) = (&p[ex.w..ex.w + ex.inp * n], &s.expert_in[l]);
+        if sh.expert_layers[l].activation == Activation::Elu {
+            elu_backward(&mut s.da[..r * ex.out], &s.expert_out[l]);
+        }
         for i in 0..r {
             let da = &s.da[i * ex.out..(i + 1) * ex.out];
             let y = &s.y[l][i * n..(i + 1) * n];
             let dy = &mut s.dy[i * n..(i + 1) * n];
             for k in 0..e {
-                let gk = s.coef[i * e + k];
+                let gk = coef[i * e + k];
                 let (yk, dyk) = (&y[k * ex.out..(k + 1) * ex.out], &mut dy[k * ex.out..(k + 1) * ex.out]);
                 let mut dot = 0.0;
                 for ((dyk, yk), da) in dyk.iter_mut().zip(yk).zip(da) {
                     *dyk = gk * da;
                     dot += yk * da;
                 }
-                s.dcoef[i * e + k] += dot;
+                dcoef[i * e + k] += dot;
             }
         }
         let dy = &s.dy[..r * n];
         matmul(ex.inp, n, r, &mut grad[ex.w..ex.w + ex.inp * n], n, false, x, ex.inp, true, dy, n, false);
         column_sums(&mut grad[ex.b..ex.b + n], dy, n);
-        // Input gradient: all columns above the first layer, only z's in the first (its pose is data).
-        let cols = if l == 0 { z } else { ex.inp };
-        matmul(r, cols, n, &mut s.dx, cols, false, dy, n, false, w, n, true);
-        for i in 0..r {
-            let dx = &s.dx[i * cols..(i + 1) * cols];
-            s.dz[i * z..(i + 1) * z].iter_mut().zip(&dx[..z]).for_each(|(a, b)| *a += b);
-            if l > 0 {
-                // Into the gradient of the previous layer's pre-activation (through its ELU).
-                let hs = &s.x[l][i * ex.inp + z..(i + 1) * ex.inp];
-                let da = &mut s.da[i * h..(i + 1) * h];
-                da.iter_mut().zip(&dx[z..]).zip(hs).for_each(|((d, dx), y)| *d = dx * elu_grad(*y));
-            }
-        }
+        let cols = sh.columns(&sh.expert_layers, l);
+        let (from, width) = gradient_span(&cols);
+        matmul(r, width, n, &mut s.dx, width, false, dy, n, false, &w[from * n..(from + width) * n], n, true);
+        let prev_out = if l > 0 { sh.expert_layers[l - 1].outputs } else { 0 };
+        scatter_input_gradient(&cols, from, width, &s.dx, r, &mut s.dz, z, &mut s.dprev[..r * prev_out]);
+        std::mem::swap(&mut s.da, &mut s.dprev);
     }
-    // Gate: softmax, then three dense layers back to z.
+    // Gate: the softmax, then its layers back to z.
     for i in 0..r {
-        let (cf, dc) = (&s.coef[i * e..(i + 1) * e], &mut s.dcoef[i * e..(i + 1) * e]);
+        let (cf, dc) = (&coef[i * e..(i + 1) * e], &mut dcoef[i * e..(i + 1) * e]);
         let dot: f32 = cf.iter().zip(dc.iter()).map(|(a, b)| a * b).sum();
         dc.iter_mut().zip(cf).for_each(|(d, c)| *d = c * (*d - dot));
     }
-    let [gd0, gd1, gd2] = &net.gate;
-    dense_backward(p, grad, gd2, r, &s.g2, &s.dcoef, &mut s.dg, gd2.inp, 0, false);
-    elu_backward(&mut s.dg, &s.g2);
-    dense_backward(p, grad, gd1, r, &s.g1, &s.dg, &mut s.da[..r * g], gd1.inp, 0, false);
-    elu_backward(&mut s.da[..r * g], &s.g1);
-    dense_backward(p, grad, gd0, r, &s.x[0], &s.da[..r * g], &mut s.dx[..r * z], z, 0, false);
-    s.dz.iter_mut().zip(&s.dx[..r * z]).for_each(|(a, b)| *a += b);
+    s.da[..r * e].copy_from_slice(dcoef);
+    for k in (0..net.gate.len()).rev() {
+        let d = &net.gate[k];
+        if sh.gate[k].activation == Activation::Elu {
+            elu_backward(&mut s.da[..r * d.out], &s.gate_out[k]);
+        }
+        let cols = sh.columns(&sh.gate, k);
+        let (from, width) = gradient_span(&cols);
+        dense_backward(p, grad, d, r, &s.gate_in[k], &s.da[..r * d.out], &mut s.dx[..r * width], width, from, false);
+        let prev_out = if k > 0 { sh.gate[k - 1].outputs } else { 0 };
+        scatter_input_gradient(&cols, from, width, &s.dx, r, &mut s.dz, z, &mut s.dprev[..r * prev_out]);
+        std::mem::swap(&mut s.da, &mut s.dprev);
+    }
     // Reparameterisation and KL: d/dμ and d/d log σ².
     for k in 0..r * z {
         let (mu, lv) = (s.mu[k], s.logvar[k]);
@@ -404,6 +427,57 @@ fn elu_backward_strided(d: &mut [f32], y: &[f32], ld: usize, col: usize) {
     let w = d.len() / (y.len() / ld);
     for (d, y) in d.chunks_exact_mut(w).zip(y.chunks_exact(ld)) {
         elu_backward(d, &y[col..col + w]);
+    }
+}
+
+/// A decoder layer's input rows: its parts (`columns`) from the latents, the condition and the
+/// previous layer's output, side by side.
+fn gather(x: &mut [f32], columns: &[(Part, usize, usize)], z: &[f32], cond: &[f32], previous: Option<&Vec<f32>>) {
+    let ld = columns.iter().map(|c| c.2).sum();
+    for &(part, at, w) in columns {
+        let src = match part {
+            Part::Latent => z,
+            Part::Condition => cond,
+            Part::Previous => previous.expect("checked: only a later layer reads the previous one"),
+        };
+        put_columns(x, ld, at, src, w);
+    }
+}
+
+/// The input columns whose gradient is needed: from the first to the last part that is not the
+/// condition (data). Returns `(from, width)`.
+fn gradient_span(columns: &[(Part, usize, usize)]) -> (usize, usize) {
+    let needed = columns.iter().filter(|c| c.0 != Part::Condition);
+    let from = needed.clone().map(|c| c.1).min().unwrap_or(0);
+    let to = needed.map(|c| c.1 + c.2).max().unwrap_or(0);
+    (from, to - from)
+}
+
+/// A layer's input gradient `dx` (`[r, width]`, columns `from..`) to where it goes: the latent's
+/// is added to `dz` (`[r, z]`), the previous layer's output's written to `dprev`
+/// (`[r, its width]`, zero when the layer does not read it).
+#[allow(clippy::too_many_arguments)]
+fn scatter_input_gradient(
+    columns: &[(Part, usize, usize)],
+    from: usize,
+    width: usize,
+    dx: &[f32],
+    r: usize,
+    dz: &mut [f32],
+    z: usize,
+    dprev: &mut [f32],
+) {
+    dprev.fill(0.0);
+    for &(part, at, w) in columns {
+        let col = at.wrapping_sub(from);
+        for i in 0..r {
+            let src = &dx[i * width..(i + 1) * width];
+            match part {
+                Part::Latent => dz[i * z..(i + 1) * z].iter_mut().zip(&src[col..col + w]).for_each(|(a, b)| *a += b),
+                Part::Previous => dprev[i * w..(i + 1) * w].copy_from_slice(&src[col..col + w]),
+                Part::Condition => {}
+            }
+        }
     }
 }
 

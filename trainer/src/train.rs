@@ -15,7 +15,7 @@ use candle_nn::{VarBuilder, VarMap};
 use indicatif::{ProgressBar, ProgressStyle};
 use mvae::dataset::{Clip, Dataset};
 use mvae::model::motion_model::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
-use mvae::model::{Mvae, MvaeConfig};
+use mvae::model::{DecoderShape, Mvae, MvaeConfig};
 use mvae::tensor_file::fnv1a;
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use rand::rngs::SmallRng;
@@ -197,12 +197,13 @@ pub struct Trainer {
     last: Option<EpochStats>,
 }
 
-/// The MVAE's parameters (names and shapes as `Mvae::new` declares them, sorted by name) in one
+/// The parameters of the MVAE with the decoder of `shape` (names and shapes as `Mvae::with_shape`
+/// declares them, sorted by name) in one
 /// flat buffer, initialised like PyTorch's `nn.Linear`, U(−1/√fan_in, 1/√fan_in), from a seeded
 /// generator. Weights are `[in, ...]`, so fan_in is dimension 0 of the layer's weight.
-pub fn init_params(config: &MvaeConfig, seed: u64) -> Result<(Vec<ParamEntry>, Vec<f32>)> {
+pub fn init_params(config: &MvaeConfig, shape: &DecoderShape, seed: u64) -> Result<(Vec<ParamEntry>, Vec<f32>)> {
     let varmap = VarMap::new();
-    Mvae::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
+    Mvae::with_shape(config, shape.clone(), VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
     let (entries, offset) = param_entries(&varmap);
     let mut rng = SmallRng::seed_from_u64(seed);
     let mut params = vec![0f32; offset];
@@ -217,10 +218,10 @@ pub fn init_params(config: &MvaeConfig, seed: u64) -> Result<(Vec<ParamEntry>, V
 }
 
 /// The same initial parameters as a candle model (for tests and tools that use autograd).
-pub fn init_mvae(config: &MvaeConfig, seed: u64, dtype: DType) -> Result<(VarMap, Mvae)> {
-    let (entries, params) = init_params(config, seed)?;
+pub fn init_mvae(config: &MvaeConfig, shape: &DecoderShape, seed: u64, dtype: DType) -> Result<(VarMap, Mvae)> {
+    let (entries, params) = init_params(config, shape, seed)?;
     let varmap = VarMap::new();
-    let mvae = Mvae::new(config, VarBuilder::from_varmap(&varmap, dtype, &Device::Cpu))?;
+    let mvae = Mvae::with_shape(config, shape.clone(), VarBuilder::from_varmap(&varmap, dtype, &Device::Cpu))?;
     {
         let vars = varmap.data().lock().unwrap();
         for e in &entries {
@@ -247,8 +248,9 @@ impl Trainer {
         if cfg.shards == 0 || cfg.shards > cfg.batch_size {
             bail!("shards must be between 1 and the batch size {}, got {}", cfg.batch_size, cfg.shards);
         }
-        let (entries, params) = init_params(&model_cfg, cfg.seed)?;
-        let net = Net::new(&model_cfg, &entries)?;
+        let shape = DecoderShape::of(&model_cfg);
+        let (entries, params) = init_params(&model_cfg, &shape, cfg.seed)?;
+        let net = Net::new(&model_cfg, shape, &entries)?;
         let shards = shard_rows(cfg.batch_size, cfg.shards).into_iter().map(|r| Shard::new(&net, r, params.len())).collect();
         let threads = cfg.shards.min(cores());
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
@@ -341,8 +343,8 @@ impl Trainer {
     fn copy_predictions(&self, out: &mut [f32]) {
         let mut at = 0;
         for s in &self.shards {
-            out[at..at + s.prediction.len()].copy_from_slice(&s.prediction);
-            at += s.prediction.len();
+            out[at..at + s.prediction().len()].copy_from_slice(s.prediction());
+            at += s.prediction().len();
         }
     }
 

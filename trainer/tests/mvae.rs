@@ -4,7 +4,7 @@ use candle_core::{DType, Device, Tensor};
 use mvae::dataset::{Clip, Dataset};
 use mvae::model::mvae::MvaeOutput;
 use mvae::model::MotionModel;
-use mvae::model::{losses, MvaeConfig};
+use mvae::model::{losses, DecoderShape, MvaeConfig};
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
@@ -33,7 +33,7 @@ fn train_cfg(epochs: [usize; 3]) -> TrainConfig {
 #[test]
 fn shapes_and_gate_is_a_distribution() {
     let cfg = tiny_config(15);
-    let (_, m) = init_mvae(&cfg, 3, DType::F32).unwrap();
+    let (_, m) = init_mvae(&cfg, &DecoderShape::of(&cfg), 3, DType::F32).unwrap();
     let prev = Tensor::randn(0f32, 1.0, (5, 15), &Device::Cpu).unwrap();
     let cur = Tensor::randn(0f32, 1.0, (5, 15), &Device::Cpu).unwrap();
     let (mu, logvar) = m.encoder.forward(&prev, &cur).unwrap();
@@ -48,7 +48,7 @@ fn shapes_and_gate_is_a_distribution() {
 #[test]
 fn gradients_match_finite_differences() {
     let cfg = tiny_config(15);
-    let (vm, m) = init_mvae(&cfg, 3, DType::F64).unwrap();
+    let (vm, m) = init_mvae(&cfg, &DecoderShape::of(&cfg), 3, DType::F64).unwrap();
     let prev = Tensor::randn(0f64, 1.0, (3, 15), &Device::Cpu).unwrap();
     let cur = Tensor::randn(0f64, 1.0, (3, 15), &Device::Cpu).unwrap();
     let eps = Tensor::randn(0f64, 1.0, (3, 4), &Device::Cpu).unwrap();
@@ -83,13 +83,31 @@ fn gradients_match_finite_differences() {
     assert!(nonzero >= 12, "only {nonzero} of 15 checked gradients are non-zero");
 }
 
+/// A decoder unlike the paper's, to show that every form follows its shape: a gate of two layers
+/// of its own width, the condition also entering the second expert layer, a fourth expert layer
+/// reading the previous one alone.
+fn changed_shape(cfg: &MvaeConfig) -> DecoderShape {
+    use mvae::model::{Activation::*, LayerShape, Part, Part::*};
+    let layer = |inputs: &[Part], outputs, activation| LayerShape { inputs: inputs.to_vec(), outputs, activation };
+    let mut s = DecoderShape::of(cfg);
+    s.gate = vec![layer(&[Condition, Latent], 5, Elu), layer(&[Previous], cfg.num_experts, Softmax)];
+    s.expert_layers[1].inputs = vec![Latent, Previous, Condition];
+    s.expert_layers.insert(2, layer(&[Previous], 7, Elu));
+    s
+}
+
 /// The written-out backward pass against candle's autograd on the same model and batch, whole and
-/// split into two shards.
+/// split into two shards, for the paper's decoder and for [`changed_shape`].
 #[test]
 fn backprop_matches_candle_autograd() {
-    use trainer::backprop::{forward_backward, Batch, Net, Shard};
     let cfg = tiny_config(15);
-    let (entries, params) = trainer::train::init_params(&cfg, 7).unwrap();
+    backprop_matches_candle_autograd_for(&cfg, DecoderShape::of(&cfg));
+    backprop_matches_candle_autograd_for(&cfg, changed_shape(&cfg));
+}
+
+fn backprop_matches_candle_autograd_for(cfg: &MvaeConfig, shape: DecoderShape) {
+    use trainer::backprop::{forward_backward, Batch, Net, Shard};
+    let (entries, params) = trainer::train::init_params(cfg, &shape, 7).unwrap();
     let (rows, beta) = (5, 0.7);
     let randn = |n: usize, seed: u64| -> Vec<f32> {
         use rand::{Rng, SeedableRng};
@@ -98,7 +116,7 @@ fn backprop_matches_candle_autograd() {
     };
     let (prev, cur, eps) = (randn(rows * 15, 1), randn(rows * 15, 2), randn(rows * 4, 3));
     // candle: the same initialisation as a candle model.
-    let (vm, m) = init_mvae(&cfg, 7, DType::F32).unwrap();
+    let (vm, m) = init_mvae(cfg, &shape, 7, DType::F32).unwrap();
     let vars = vm.data().lock().unwrap().clone();
     assert_eq!(vars.len(), entries.len());
     for e in &entries {
@@ -108,7 +126,7 @@ fn backprop_matches_candle_autograd() {
     let out = m.forward(&t(&prev, 15), &t(&cur, 15), &t(&eps, 4)).unwrap();
     let (recon, kl) = losses(&out, &t(&cur, 15)).unwrap();
     let grads = (&recon + (&kl * beta as f64).unwrap()).unwrap().backward().unwrap();
-    let net = Net::new(&cfg, &entries).unwrap();
+    let net = Net::new(cfg, shape, &entries).unwrap();
     for split in [vec![5], vec![3, 2]] {
         let mut at = 0;
         let mut shards = Vec::new();
@@ -132,6 +150,41 @@ fn backprop_matches_candle_autograd() {
                 assert!((got - w).abs() <= 1e-4 * scale, "{}[{i}] split {split:?}: {got} vs candle {w}", e.name);
             }
         }
+    }
+}
+
+/// The inference kernels against candle's decoder on the same weights, for the paper's decoder
+/// and for [`changed_shape`]: whole poses, gates and the root-velocity shortcut, each row's own
+/// condition and one shared by all.
+#[test]
+fn fast_decoders_match_candle_for_any_shape() {
+    use mvae::model::fast_decoder::{GemmLayer, Layer, PackedLayer};
+    use mvae::model::{Condition, FastDecoder};
+    fn check<L: Layer>(cfg: &MvaeConfig, shape: &DecoderShape) {
+        let (_, m) = init_mvae(cfg, shape, 5, DType::F32).unwrap();
+        let fast = FastDecoder::<L>::new(&m.decoder).unwrap();
+        let (b, f, z) = (7, cfg.frame_size, cfg.latent_size);
+        let prev = Tensor::randn(0f32, 1.0, (b, f), &Device::Cpu).unwrap();
+        let shared = Tensor::randn(0f32, 1.0, (1, f), &Device::Cpu).unwrap();
+        let zs = Tensor::randn(0f32, 1.0, (b, z), &Device::Cpu).unwrap();
+        let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let zv = flat(&zs);
+        for (cond, t) in [(flat(&prev), prev.clone()), (flat(&shared), shared.broadcast_as((b, f)).unwrap().contiguous().unwrap())] {
+            let c = if cond.len() == f { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
+            let (want, want_g) = m.decoder.forward(&t, &zs).unwrap();
+            let (got, got_g) = fast.forward(c, &zv, b);
+            let worst = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+            let want = flat(&want);
+            assert_eq!((got.len(), got_g.len()), (b * f, b * cfg.num_experts));
+            assert!(worst(&got, &want) < 1e-4 && worst(&got_g, &flat(&want_g)) < 1e-5, "{:?}", shape.expert_layers.len());
+            let roots: Vec<f32> = want.chunks_exact(f).flat_map(|p| p[..3].to_vec()).collect();
+            assert!(worst(&fast.root_velocities(c, &zv, b), &roots) < 1e-4);
+        }
+    }
+    let cfg = tiny_config(15);
+    for shape in [DecoderShape::of(&cfg), changed_shape(&cfg)] {
+        check::<PackedLayer>(&cfg, &shape);
+        check::<GemmLayer>(&cfg, &shape);
     }
 }
 
