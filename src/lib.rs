@@ -18,6 +18,7 @@ pub mod model;
 pub mod pose;
 pub mod render;
 pub mod skeleton;
+pub mod speed;
 pub mod task;
 pub mod tensor_file;
 

@@ -417,16 +417,16 @@ async function start(wasm) {
     }, { value: walk.count(), max: wasm.RandomWalkCell.max_count() });
     $('gating-char').max = walk.count();
     slider('gating-char', (i) => walk.select(i - 1));
-    const walkCell = addCell('walk', $('walk-canvas'), walk, () => ({ frames: walk.steps(), resets: walk.resets() }), [
-      $('walk-plot'),
-      $('gating-canvas'),
-    ]);
+    const walkStatus = () => ({ frames: walk.steps(), resets: walk.resets(), running: walk.walk_running_fraction(), mocapRunning: walk.mocap_running_fraction() });
+    const walkCell = addCell('walk', $('walk-canvas'), walk, walkStatus, [$('walk-plot'), $('walk-speeds'), $('gating-canvas')]);
     const plot = context2d($('walk-plot'));
+    const speeds = context2d($('walk-speeds'));
     const gating = context2d($('gating-canvas'));
     const walkResets = readout($('walk-readout'), () => (walk.resets() ? `${walk.resets()} character(s) reset after a diverged pose` : ''));
     walkCell.afterDraw = (shown) => {
       walkResets();
       if (shown(plot.canvas)) walk.draw_trajectories(plot, plot.canvas.width, plot.canvas.height);
+      if (shown(speeds.canvas)) walk.draw_speed_mix(speeds, speeds.canvas.width, speeds.canvas.height);
       if (shown(gating.canvas)) walk.draw_gating(gating, gating.canvas.width, gating.canvas.height);
     };
 

@@ -289,6 +289,38 @@ pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&s
     let _ = ctx.fill_text(label, 36.0, h - 4.0);
 }
 
+/// Distributions over bins `bin` wide from 0 (the last open-ended), as outlined bars on one axis
+/// in percent: `series` are (fractions per bin, colour, legend), the x axis labelled in `unit`.
+pub fn histograms(ctx: &Ctx, w: f64, h: f64, series: &[(&[f64], &str, &str)], bin: f32, unit: &str) {
+    let (left, bottom, top) = (36.0, 22.0, 10.0);
+    ctx.set_fill_style_str("#fff");
+    ctx.fill_rect(0.0, 0.0, w, h);
+    let bins = series.iter().map(|s| s.0.len()).max().unwrap_or(1).max(1);
+    let peak = series.iter().flat_map(|s| s.0.iter()).fold(0.01f64, |m, v| m.max(*v));
+    let (x, y) = (|k: usize| left + (w - left - 8.0) * k as f64 / bins as f64, |v: f64| h - bottom - (h - bottom - top) * v / peak);
+    ctx.set_fill_style_str("#666");
+    ctx.set_font("12px sans-serif");
+    for k in (0..=bins).step_by(4) {
+        let _ = ctx.fill_text(&format!("{}", k as f32 * bin), x(k) - 4.0, h - 6.0);
+    }
+    let _ = ctx.fill_text(&format!("{:.0} %", 100.0 * peak), 2.0, top + 4.0);
+    let _ = ctx.fill_text(unit, w - 48.0, h - 6.0);
+    for (i, (fractions, colour, legend)) in series.iter().enumerate() {
+        ctx.set_stroke_style_str(colour);
+        ctx.set_line_width(2.0);
+        ctx.begin_path();
+        ctx.move_to(x(0), y(0.0));
+        for (k, f) in fractions.iter().enumerate() {
+            ctx.line_to(x(k), y(*f));
+            ctx.line_to(x(k + 1), y(*f));
+        }
+        ctx.line_to(x(fractions.len()), y(0.0));
+        ctx.stroke();
+        ctx.set_fill_style_str(colour);
+        let _ = ctx.fill_text(legend, w - 220.0, top + 14.0 + 16.0 * i as f64);
+    }
+}
+
 /// Colour of `t` in 0..1 on a perceptual dark-blue → green → yellow scale (viridis, 5 stops).
 fn viridis(t: f32) -> [u8; 3] {
     const STOPS: [[f32; 3]; 5] = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];

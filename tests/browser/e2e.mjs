@@ -56,13 +56,17 @@ try {
   });
 
   await check('random walk and plots animate', async () => {
-    for (const id of ['walk-canvas', 'walk-plot', 'gating-canvas']) {
+    for (const id of ['walk-canvas', 'walk-plot', 'walk-speeds', 'gating-canvas']) {
       const el = page.locator('#' + id);
       const a = await el.screenshot({ path: `${out}/${id}-1.png` });
       await page.waitForTimeout(600);
       const b = await el.screenshot({ path: `${out}/${id}-2.png` });
       assert.ok(!a.equals(b), `${id} did not change`);
     }
+    // The speed mix: the shipped clips' own share of running frames, and the walks' so far.
+    const w = await page.evaluate(() => window.mvae.status().cells.walk);
+    console.log(`  random walks ${(100 * w.running).toFixed(1)} % running (${w.frames} frames), mocap clips ${(100 * w.mocapRunning).toFixed(1)} %`);
+    assert.ok(w.mocapRunning > 0.05 && w.mocapRunning < 0.6 && w.running >= 0 && w.running <= 1, JSON.stringify(w));
   });
 
   await check('clicking the ground in the MPC cell moves the target and the character follows', async () => {

@@ -18,6 +18,7 @@ use mvae::model::motion_model::{tensors_with_prefix, MotionModel};
 use mvae::model::Encoder;
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
+use mvae::speed::{self, SpeedHistogram};
 use mvae::tensor_file::TensorFile;
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
@@ -28,13 +29,9 @@ use std::time::Instant;
 /// The paper's mocap foot skate (Table 1, cm/frame): the threshold H* for which this data's mocap
 /// gives the same is reported too, as the paper calibrated H on its own data.
 pub const PAPER_MOCAP_SKATE_CM: f64 = 0.10;
-/// Root speed above which a frame counts as running (the data's walks stay below it).
-pub const RUNNING_SPEED: f32 = 2.0;
-/// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding), and
-/// of the speed histograms.
-const SPEED_BIN: f32 = 0.25;
-/// The speed histograms' last bin starts here (m/s): faster frames count in it.
-const HISTOGRAM_TOP: f32 = 4.0;
+/// Root-speed bins (m/s) in which the body's motion is compared with the mocap's (gliding): the
+/// speed histograms' ([`mvae::speed`]).
+const SPEED_BIN: f32 = speed::BIN;
 
 pub struct EvalOptions {
     pub starts: usize,
@@ -112,7 +109,7 @@ impl Track {
         }
         self.m.bone_err_sum += bone_error(cx.sk, &joints) as f64;
         self.m.bone_err_n += 1;
-        self.m.speeds.push(Vec2::new(pose[0], pose[1]).length() * fps);
+        self.m.speeds.push(speed::root_speed(pose, fps));
         // Unwrapped heading, for 1 s turning windows.
         let h = self.headings.last().map_or(root.heading, |last| last + pose[2]);
         self.headings.push(h);
@@ -155,20 +152,14 @@ fn quantile(s: &[f32], p: f32) -> f32 {
     s[((s.len() - 1) as f32 * p).round() as usize]
 }
 
-/// Fraction of frames faster than [`RUNNING_SPEED`].
+/// Fraction of frames faster than [`speed::RUNNING_SPEED`].
 fn running_fraction(speeds: &[f32]) -> f64 {
-    speeds.iter().filter(|&&v| v > RUNNING_SPEED).count() as f64 / speeds.len().max(1) as f64
+    SpeedHistogram::of(speeds.iter().copied()).running_fraction()
 }
 
-/// Fraction of `speeds` in each [`SPEED_BIN`] from 0 to [`HISTOGRAM_TOP`] (the last bin holds all faster).
+/// Fraction of `speeds` in each [`speed::BIN`] (the last bin holds all faster).
 fn speed_histogram(speeds: &[f32]) -> Vec<f64> {
-    let bins = (HISTOGRAM_TOP / SPEED_BIN) as usize + 1;
-    let mut h = vec![0f64; bins];
-    for v in speeds.iter().filter(|v| v.is_finite()) {
-        h[((v / SPEED_BIN) as usize).min(bins - 1)] += 1.0;
-    }
-    let n = speeds.len().max(1) as f64;
-    h.iter().map(|c| c / n).collect()
+    SpeedHistogram::of(speeds.iter().copied()).fractions()
 }
 
 fn distribution(v: &[f32]) -> Value {
@@ -358,7 +349,7 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
         },
         "speed_histogram": {
             "bin_m_per_s": SPEED_BIN,
-            "last_bin_from_m_per_s": HISTOGRAM_TOP,
+            "last_bin_from_m_per_s": speed::TOP,
             "mocap": speed_histogram(&mocap.speeds),
             "model": speed_histogram(&walks.speeds),
             "model_first_frames": speed_histogram(&early),
@@ -525,15 +516,6 @@ fn plot_speeds(path: &std::path::Path, report: &Value, model: &std::path::Path) 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn speed_histogram_fractions_and_the_open_last_bin() {
-        let h = speed_histogram(&[0.1, 0.2, 1.1, 9.0]);
-        assert_eq!(h.len(), 17);
-        assert_eq!((h[0], h[4], h[16]), (0.5, 0.25, 0.25));
-        assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        assert_eq!(running_fraction(&[1.0, 2.5, 3.0, 1.9]), 0.5);
-    }
 
     #[test]
     fn gliding_is_body_motion_below_the_mocap_floor() {

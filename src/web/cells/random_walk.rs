@@ -1,10 +1,12 @@
 //! Random walk cell (paper §4.1): N characters from one start frame, a fresh z ~ N(0, I) per
-//! character per step; root trajectories against the mocap's own, and the expert gating.
+//! character per step; root trajectories against the mocap's own, the walks' speeds against the
+//! mocap's (does the model keep the data's walks and runs?), and the expert gating.
 
 use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::model::MotionModel;
+use crate::speed::{self, root_speed, SpeedHistogram};
 use crate::web::view::{cell_view_methods, View};
 use crate::web::{draw, model_and_clips, Clips, Model};
 use glam::Vec2;
@@ -38,6 +40,9 @@ pub struct RandomWalkCell {
     trails: Vec<VecDeque<Vec2>>,
     mocap: Vec<Vec2>,
     gates: Vec<VecDeque<Vec<f32>>>,
+    /// Root speeds of every frame of the clips, and of the walks since their restart.
+    mocap_speeds: SpeedHistogram,
+    walk_speeds: SpeedHistogram,
     selected: usize,
     view: View,
     steps: u64,
@@ -51,6 +56,7 @@ impl RandomWalkCell {
     pub fn new(model: &Model, clips: &Clips, seed: u32) -> Result<RandomWalkCell, JsError> {
         let (model, clips) = model_and_clips(model, clips)?;
         let chars = Characters::new(&model, &[clips.frame(0)], vec![Root::default()]);
+        let mocap_speeds = SpeedHistogram::of((0..clips.num_frames()).map(|i| root_speed(clips.frame(i), clips.fps)));
         let mut c = RandomWalkCell {
             model,
             clips,
@@ -61,6 +67,8 @@ impl RandomWalkCell {
             trails: Vec::new(),
             mocap: Vec::new(),
             gates: Vec::new(),
+            mocap_speeds,
+            walk_speeds: SpeedHistogram::default(),
             selected: 0,
             view: View::default(),
             steps: 0,
@@ -111,6 +119,7 @@ impl RandomWalkCell {
         self.chars = Characters::new(&self.model, &vec![pose; self.count], vec![Root::default(); self.count]);
         self.trails = vec![VecDeque::from([Vec2::ZERO]); self.count];
         self.gates = vec![VecDeque::new(); self.count];
+        self.walk_speeds = SpeedHistogram::default();
         self.selected = self.selected.min(self.count - 1);
         self.steps = 0;
     }
@@ -136,6 +145,7 @@ impl RandomWalkCell {
             if t.len() > TRAIL + 1 {
                 t.pop_front();
             }
+            self.walk_speeds.add(root_speed(self.chars.pose(i), self.clips.fps));
             let g = &mut self.gates[i];
             g.push_back(self.chars.gates[i * e..(i + 1) * e].to_vec());
             if g.len() > GATE_HISTORY {
@@ -170,6 +180,27 @@ impl RandomWalkCell {
         let mut series: Vec<(&[Vec2], &str)> = trails.iter().map(|t| t.as_slice()).zip(colours.iter().map(String::as_str)).collect();
         series.push((&self.mocap, "#1f77b4"));
         draw::top_down(ctx, width, height, &series);
+    }
+
+    /// The fraction of the walks' frames since the restart, and of the mocap's, faster than
+    /// [`speed::RUNNING_SPEED`].
+    pub fn walk_running_fraction(&self) -> f64 {
+        self.walk_speeds.running_fraction()
+    }
+
+    pub fn mocap_running_fraction(&self) -> f64 {
+        self.mocap_speeds.running_fraction()
+    }
+
+    /// The walks' root speeds since the restart against the mocap's (percent of frames per bin).
+    pub fn draw_speed_mix(&self, ctx: &CanvasRenderingContext2d, width: f64, height: f64) {
+        let (walks, mocap) = (self.walk_speeds.fractions(), self.mocap_speeds.fractions());
+        let pct = |f: f64| format!("{:.0} %", 100.0 * f);
+        let series = [
+            (&walks[..], "#d62728", &*format!("random walks: {} running", pct(self.walk_running_fraction()))),
+            (&mocap[..], "#1f77b4", &*format!("mocap: {} running", pct(self.mocap_running_fraction()))),
+        ];
+        draw::histograms(ctx, width, height, &series, speed::BIN, "m/s");
     }
 
     /// Blending coefficients of the selected character over the last 5 s.
