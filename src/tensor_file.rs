@@ -144,7 +144,17 @@ impl TensorFileWriter {
     pub fn to_bytes(&self) -> Vec<u8> {
         let views: Vec<(String, TensorView)> =
             self.tensors.iter().map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).expect("valid tensor view"))).collect();
-        safetensors::serialize(views, Some(self.meta.clone())).expect("safetensors serialisation")
+        let mut bytes = safetensors::serialize(views, Some(self.meta.clone())).expect("safetensors serialisation");
+        // safetensors writes the metadata in a HashMap's random order; written again with its keys
+        // sorted (serde_json's maps are ordered) the header keeps its length, so identical content
+        // gives identical files.
+        let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
+        let header: serde_json::Value = serde_json::from_slice(bytes[8..8 + n].trim_ascii_end()).expect("safetensors writes JSON");
+        let sorted = serde_json::to_vec(&header).expect("JSON serialises");
+        assert!(sorted.len() <= n, "a sorted header is no longer");
+        bytes[8..8 + sorted.len()].copy_from_slice(&sorted);
+        bytes[8 + sorted.len()..8 + n].fill(b' ');
+        bytes
     }
 }
 
@@ -157,6 +167,22 @@ pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_same_content_gives_the_same_bytes() {
+        let write = || {
+            let mut w = TensorFileWriter::default();
+            for k in 0..20 {
+                w.meta(&format!("key{k}"), format!("value {k}"));
+            }
+            w.f32("b", &[2], &[1.0, 2.0]).i64("a", &[1], &[3]);
+            w.to_bytes()
+        };
+        let first = write();
+        assert!((0..10).all(|_| write() == first), "metadata written in another order");
+        let back = TensorFile::from_bytes(&first).unwrap();
+        assert_eq!((back.meta("key7").unwrap(), back.f32("b").unwrap().data.as_slice()), ("value 7", &[1.0, 2.0][..]));
+    }
 
     #[test]
     fn round_trip_with_metadata_and_f16() {
