@@ -175,6 +175,33 @@ pub fn gae(rewards: &[f32], values: &[f32], terminal: &[bool], gamma: f32, lambd
     adv
 }
 
+/// [`gae`] of each of `n` characters whose steps are stored frame major (`rewards[t · n + i]`;
+/// `values` one frame longer, its last the state after the last step), and the value targets
+/// `advantage + value`, both frame major as well.
+pub fn advantages_and_returns(
+    rewards: &[f32],
+    values: &[f32],
+    terminal: &[bool],
+    n: usize,
+    gamma: f32,
+    lambda: f32,
+) -> (Vec<f32>, Vec<f32>) {
+    let steps = rewards.len() / n.max(1);
+    assert!(values.len() == (steps + 1) * n && terminal.len() == steps * n, "{n} characters of {steps} steps");
+    let (mut advantages, mut returns) = (vec![0f32; n * steps], vec![0f32; n * steps]);
+    for i in 0..n {
+        let col = |v: &[f32], len: usize| (0..len).map(|t| v[t * n + i]).collect::<Vec<f32>>();
+        let (rw, vs) = (col(rewards, steps), col(values, steps + 1));
+        let term: Vec<bool> = (0..steps).map(|t| terminal[t * n + i]).collect();
+        let adv = gae(&rw, &vs, &term, gamma, lambda);
+        for t in 0..steps {
+            advantages[t * n + i] = adv[t];
+            returns[t * n + i] = adv[t] + vs[t];
+        }
+    }
+    (advantages, returns)
+}
+
 /// Samples of one update, row per (character, frame).
 #[derive(Default)]
 pub struct Rollout {
@@ -357,19 +384,7 @@ impl Ppo {
         r.reward_sum = rewards.iter().map(|&x| x as f64).sum();
         r.successes = envs.tasks.iter().map(|t| t.successes()).sum();
         r.diverged = envs.diverged;
-        // Per character, in time order; rows stay (frame, character) ordered.
-        r.advantages = vec![0f32; n * steps];
-        r.returns = vec![0f32; n * steps];
-        for i in 0..n {
-            let col = |v: &[f32], len: usize| (0..len).map(|t| v[t * n + i]).collect::<Vec<f32>>();
-            let (rw, vs) = (col(&rewards, steps), col(&values, steps + 1));
-            let term: Vec<bool> = (0..steps).map(|t| terminal[t * n + i]).collect();
-            let adv = gae(&rw, &vs, &term, cfg.gamma, cfg.lambda);
-            for t in 0..steps {
-                r.advantages[t * n + i] = adv[t];
-                r.returns[t * n + i] = adv[t] + vs[t];
-            }
-        }
+        (r.advantages, r.returns) = advantages_and_returns(&rewards, &values, &terminal, n, cfg.gamma, cfg.lambda);
         r
     }
 

@@ -4,7 +4,8 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use mvae::controller::policy::{ActorCritic, Policy, PolicyConfig, PolicyInfo};
 use mvae::model::MotionModel;
-use trainer::ppo::{gae, log_prob, ppo_gradient, Batch, GradShard, Ppo, PpoConfig};
+use mvae::tensor_file::TensorFile;
+use trainer::ppo::{advantages_and_returns, gae, log_prob, ppo_gradient, Batch, GradShard, Ppo, PpoConfig};
 
 fn tiny() -> PolicyConfig {
     PolicyConfig { observation: 7, action: 3, hidden: vec![8, 5] }
@@ -28,6 +29,25 @@ fn gae_by_hand() {
     let got = gae(&rewards, &values, &terminal, g, l);
     for (a, b) in got.iter().zip(want) {
         assert!((a - b).abs() < 1e-6, "{got:?} vs {want:?}");
+    }
+}
+
+/// Two characters stored frame major: each gets its own column's advantages, the bootstrap from
+/// its own value after the last step, and returns = advantage + value.
+#[test]
+fn advantages_of_interleaved_characters_by_hand() {
+    let (g, l) = (0.9f32, 0.5f32);
+    // Frames 0 and 1 of characters a and b: [a0, b0, a1, b1]; values one frame longer.
+    let rewards = [1.0, 3.0, 2.0, 0.0];
+    let values = [0.5, 1.0, 0.2, 0.4, 0.3, 0.7];
+    let terminal = [false, true, false, false];
+    let (adv, ret) = advantages_and_returns(&rewards, &values, &terminal, 2, g, l);
+    let (a1, b1) = (2.0 + g * 0.3 - 0.2, 0.0 + g * 0.7 - 0.4);
+    let a0 = 1.0 + g * 0.2 - 0.5 + g * l * a1;
+    let b0 = 3.0 - 1.0; // b's episode ended at frame 0: no bootstrap, nothing flows back
+    let want = [a0, b0, a1, b1];
+    for k in 0..4 {
+        assert!((adv[k] - want[k]).abs() < 1e-6 && (ret[k] - (want[k] + values[k])).abs() < 1e-6, "{adv:?} vs {want:?}");
     }
 }
 
@@ -196,7 +216,7 @@ fn ppo_improves_the_return_of_a_toy_task() {
 }
 
 /// `train-policy --init` starts from a policy file's weights and records it; a `--resume` of
-/// that run keeps the record.
+/// that run keeps the record and ends with the weights of the same run made without a stop.
 #[test]
 fn a_run_from_a_policy_file_records_where_it_started() {
     use clap::Parser;
@@ -227,4 +247,12 @@ fn a_run_from_a_policy_file_records_where_it_started() {
     let (resumed, resumed_bytes) = train("b", "4800", &["--resume"]);
     assert_eq!((resumed["updates"].as_u64(), &resumed["init"]), (Some(2), &warm["init"]));
     assert_ne!(first_bytes, resumed_bytes);
+    let (_, straight_bytes) = train("c", "4800", &["--init", &a, "--hidden", "8"]);
+    let tensors = |b: &[u8]| {
+        let mut t: Vec<(String, Vec<f32>)> = TensorFile::from_bytes(b).unwrap().f32s.into_iter().map(|(k, a)| (k, a.data)).collect();
+        t.sort_by(|x, y| x.0.cmp(&y.0));
+        t
+    };
+    let (resumed, straight) = (tensors(&resumed_bytes), tensors(&straight_bytes));
+    assert!(!resumed.is_empty() && resumed == straight, "a resumed run's weights differ from an uninterrupted run's");
 }
