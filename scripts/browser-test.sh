@@ -31,7 +31,7 @@ for _ in $(seq 900); do
   fi
   sleep 1
 done
-for f in / mvae.js mvae_bg.wasm relaxed/mvae.js relaxed/mvae_bg.wasm app.js worker.js simd.js gpu.js style.css \
+for f in / mvae.js mvae_bg.wasm relaxed/mvae.js relaxed/mvae_bg.wasm app.js page.js protocol.js cells/mpc.js worker.js simd.js gpu.js style.css \
          assets/mvae.safetensors assets/clips.safetensors; do
   bytes=$(curl -sf "$url/${f#/}" | wc -c) || { echo "GET /${f#/} failed" >&2; tail -20 "$log" >&2; exit 1; }
   [ "$bytes" -gt 0 ] || { echo "GET /${f#/} is empty" >&2; exit 1; }

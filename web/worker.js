@@ -7,6 +7,7 @@
 // It runs the build the page runs (simd.js: relaxed SIMD where the browser has it); a leader
 // started with `gpu` decodes every rollout on WebGPU (gpu.js) and has no followers.
 import { GpuDecoder } from './gpu.js';
+import * as msg from './protocol.js';
 import { loadModule } from './simd.js';
 
 // Weight of the newest measurement in each planner's running speed (rollouts per ms): a few
@@ -30,7 +31,7 @@ function split(n, speeds) {
 let wasm = null;
 let model = null;
 let gpu = null; // the leader's decoder on WebGPU (gpu.js), where the page asked for it
-const fail = (err) => self.postMessage({ type: 'error', message: String(err?.message ?? err) });
+const fail = (err) => self.postMessage(msg.error(String(err?.message ?? err)));
 // The module's panic hook reports through `window.mvaeReportError`, which a worker lacks: here
 // it goes to the page as an error message.
 self.window = self;
@@ -42,9 +43,9 @@ function follow(port) {
     try {
       const t0 = performance.now();
       const out = wasm.mpc_rollouts(model, m.request, m.n, m.h, m.int16, m.seed);
-      port.postMessage({ id: m.id, out, ms: performance.now() - t0 }, [out.buffer]);
+      port.postMessage(msg.shareDone(m.id, out, performance.now() - t0), [out.buffer]);
     } catch (err) {
-      port.postMessage({ id: m.id, error: String(err?.message ?? err) });
+      port.postMessage(msg.shareFailed(m.id, String(err?.message ?? err)));
     }
   };
 }
@@ -66,7 +67,7 @@ function lead(cell, ports, maxOwed) {
   const share = (port, request, n, h, int16) => new Promise((resolve, reject) => {
     const id = nextId++;
     pending.set(id, { resolve, reject });
-    port.postMessage({ id, request, n, h, int16, seed: seed++ });
+    port.postMessage(msg.share({ id, request, n, h, int16, seed: seed++ }));
   });
   // This worker's share: on the GPU (all the samples, f32) or in wasm.
   async function ownShare(request, n, h, int16) {
@@ -93,7 +94,8 @@ function lead(cell, ports, maxOwed) {
         owed += 1;
       } else {
         cell.apply_rollouts(shares);
-        self.postMessage({ type: 'step', epoch, state: cell.plan_request(), reached: cell.reached(), resets: cell.resets(), shares, memory: wasm.wasm_memory_bytes() }, shares.map((s) => s.buffer));
+        const state = cell.plan_request();
+        self.postMessage(msg.step({ epoch, state, reached: cell.reached(), resets: cell.resets(), shares, memory: wasm.wasm_memory_bytes() }), shares.map((s) => s.buffer));
       }
     } catch (err) {
       fail(err);
@@ -132,7 +134,7 @@ self.onmessage = async (e) => {
       if (m.gpu) gpu = await GpuDecoder.create(model.decoder_layers());
       if (m.role === 'leader') handle = lead(new wasm.MpcTargetCell(model, new wasm.Clips(m.clipBytes), LEADER_SEED), m.ports, m.maxOwed);
       else follow(m.port);
-      self.postMessage({ type: 'ready', kernel: gpu ? `WebGPU${gpu.software ? ' (software adapter)' : ''}, f32` : loaded.kernel, fallback: loaded.fallback });
+      self.postMessage(msg.ready(gpu ? `WebGPU${gpu.software ? ' (software adapter)' : ''}, f32` : loaded.kernel, loaded.fallback));
     } else {
       handle?.(m);
     }

@@ -53,6 +53,11 @@ impl JoystickCell {
         self.steps = 0;
     }
 
+    /// How far a stick must be pushed to count (the page's gamepad and touch stick use the same).
+    pub fn stick_deadzone() -> f32 {
+        DEADZONE
+    }
+
     /// The trained speed range (m/s), for the page's slider.
     pub fn speed_range(&self) -> Vec<f32> {
         let (lo, hi) = self.run.envs.tasks[0].speed_range;
