@@ -3,7 +3,7 @@
 //! same JSON), responsiveness to new directions (Joystick, Table 2), and for every task the foot
 //! skate (Table 1) with its ratio to the mocap's, the energy E and diverged characters.
 
-use crate::train_policy::{AnyTask, TaskOptions};
+use crate::train_policy::{AnyTask, TaskName, TaskOptions};
 use anyhow::{Context, Result};
 use glam::Vec2;
 use mvae::controller::hierarchy::LowLevel;
@@ -14,7 +14,7 @@ use mvae::dataset::Dataset;
 use mvae::env::{action_size, Envs, Step, ACTION_SCALE};
 use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use mvae::model::MotionModel;
-use mvae::task::joystick::{FT_PER_FRAME, SPEED_FRAMES};
+use mvae::task::joystick::SPEED_FRAMES;
 use mvae::task::path::Path;
 use mvae::task::{energy, Joystick, Maze, PathFollower, Target, Task, TimedTarget, FOOT, FPS};
 use rand::rngs::SmallRng;
@@ -25,9 +25,8 @@ use std::path::PathBuf;
 /// Command-line arguments of `trainer eval-policy`.
 #[derive(clap::Args)]
 pub struct EvalPolicyArgs {
-    /// target, timed-target, joystick, path or maze.
-    #[arg(long)]
-    pub task: String,
+    #[arg(long, value_enum)]
+    pub task: TaskName,
     /// The Maze's low-level controller (a Target policy).
     #[arg(long, default_value = "assets/target.safetensors")]
     pub low_level: PathBuf,
@@ -216,29 +215,22 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
     let read = |p: &PathBuf| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.dataset)?;
     let policy = Policy::from_bytes(&read(&args.policy)?).with_context(|| format!("loading {}", args.policy.display()))?;
-    let task_name = args.task.as_str();
-    let weight = |key: &str, default: f32| policy.training.as_ref().and_then(|t| t[key].as_f64()).map_or(default, |w| w as f32);
     // Evaluated at fixed paces (below), whatever range the Path trained at.
-    let options = TaskOptions {
-        energy_weight: weight("energy_weight", 0.8),
-        wall_penalty: weight("wall_penalty", Maze::WALL_PENALTY),
-        speed_weight: weight("speed_weight", FT_PER_FRAME),
-        path_rates: None,
-    };
+    let options = TaskOptions { path_rates: None, ..TaskOptions::of_record(policy.training.as_ref()) };
     let t0 = std::time::Instant::now();
     let feet = Feet::of(&data);
     let scene = Scene { model: &model, data: &data, feet: &feet, seed: args.seed };
     let mocap_skate = feet.mocap_skate_cm;
     let mut report = json!({
-        "task": args.task,
+        "task": args.task.name(),
         "policy": args.policy.display().to_string(),
         "episodes": args.episodes,
         "mocap_foot_skate_cm_per_frame": mocap_skate,
         "training": policy.training,
     });
-    let task = AnyTask::parse(task_name, &options, &args.low_level, &model)?;
+    let task = AnyTask::parse(args.task, &options, &args.low_level, &model)?;
     let check = |action: usize, frames: usize| -> Result<Value> {
-        policy.info.check(task_name, action, &model).with_context(|| format!("{}", args.policy.display()))?;
+        policy.info.check(args.task.name(), action, &model).with_context(|| format!("{}", args.policy.display()))?;
         Ok(json!(frames))
     };
     match task {

@@ -12,7 +12,6 @@ use mvae::controller::policy::{PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::env::{action_size, Envs};
 use mvae::model::MotionModel;
-use mvae::task::joystick::FT_PER_FRAME;
 use mvae::task::{Joystick, Maze, PathFollower, Target, Task, TimedTarget};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -20,9 +19,8 @@ use std::path::{Path, PathBuf};
 /// Command-line arguments of `trainer train-policy`.
 #[derive(clap::Args)]
 pub struct TrainPolicyArgs {
-    /// target, timed-target, joystick, path or maze.
-    #[arg(long)]
-    pub task: String,
+    #[arg(long, value_enum)]
+    pub task: TaskName,
     /// The Maze's low-level controller: a Target policy for the same decoder.
     #[arg(long, default_value = "assets/target.safetensors")]
     pub low_level: PathBuf,
@@ -40,14 +38,14 @@ pub struct TrainPolicyArgs {
     pub minutes: Option<f64>,
     /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7);
     /// the Path follower's is 0.75 × it, as in the authors' code.
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = TaskOptions::default().energy_weight)]
     pub energy_weight: f32,
     /// What touching a wall costs the Maze runner (its sectors earn 0.5 each).
-    #[arg(long, default_value_t = Maze::WALL_PENALTY)]
+    #[arg(long, default_value_t = TaskOptions::default().wall_penalty)]
     pub wall_penalty: f32,
     /// The Joystick reward's cost of a speed error per m/s (default: the authors' ft/frame, 0.109;
     /// 1.0 is m/s).
-    #[arg(long, default_value_t = FT_PER_FRAME)]
+    #[arg(long, default_value_t = TaskOptions::default().speed_weight)]
     pub speed_weight: f32,
     /// The Path follower's paces: each episode's rate along the path (1: the figure 8 at 1.55 m/s)
     /// drawn from LO,HI (default: 1).
@@ -89,7 +87,7 @@ pub struct PolicyRecord {
     /// The Maze's wall penalty (older Maze files: [`Maze::WALL_PENALTY`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_penalty: Option<f32>,
-    /// The Joystick's speed weight per m/s (older Joystick files: [`FT_PER_FRAME`]).
+    /// The Joystick's speed weight per m/s (older Joystick files: the authors' ft/frame).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_weight: Option<f32>,
     /// The Path follower's range of paces, if it trained at several.
@@ -107,13 +105,73 @@ pub struct PolicyRecord {
     pub init: Option<serde_json::Value>,
 }
 
-/// The options of the tasks that have them: reward weights, the Path's paces.
+/// The tasks, by their names on the command line and in policy files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TaskName {
+    Target,
+    TimedTarget,
+    Joystick,
+    Path,
+    Maze,
+}
+
+impl TaskName {
+    /// The task's name in policy files ([`Task::NAME`]), the same as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Target => Target::NAME,
+            Self::TimedTarget => TimedTarget::NAME,
+            Self::Joystick => Joystick::NAME,
+            Self::Path => PathFollower::NAME,
+            Self::Maze => Maze::NAME,
+        }
+    }
+}
+
+/// The options of the tasks that have them: reward weights, the Path's paces. The defaults are
+/// the tasks' own.
 #[derive(Clone, Copy, Debug)]
 pub struct TaskOptions {
     pub energy_weight: f32,
     pub wall_penalty: f32,
     pub speed_weight: f32,
     pub path_rates: Option<(f32, f32)>,
+}
+
+impl Default for TaskOptions {
+    fn default() -> Self {
+        Self {
+            energy_weight: Target::default().energy_weight,
+            wall_penalty: Maze::WALL_PENALTY,
+            speed_weight: Joystick::default().speed_weight,
+            path_rates: None,
+        }
+    }
+}
+
+impl TaskOptions {
+    /// The options `task` uses, as its policy file records them (the others `None`).
+    fn recorded(&self, task: TaskName) -> Recorded {
+        let energy = Some(self.energy_weight);
+        match task {
+            TaskName::Target | TaskName::TimedTarget => Recorded { energy_weight: energy, ..Recorded::default() },
+            TaskName::Path => Recorded { energy_weight: energy, path_rates: self.path_rates, ..Recorded::default() },
+            TaskName::Joystick => Recorded { speed_weight: Some(self.speed_weight), ..Recorded::default() },
+            TaskName::Maze => Recorded { wall_penalty: Some(self.wall_penalty), ..Recorded::default() },
+        }
+    }
+
+    /// The options a policy's training record gives, the defaults where it has none (older files).
+    pub fn of_record(training: Option<&serde_json::Value>) -> Self {
+        let d = Self::default();
+        let weight = |key: &str, default: f32| training.and_then(|t| t[key].as_f64()).map_or(default, |w| w as f32);
+        Self {
+            energy_weight: weight("energy_weight", d.energy_weight),
+            wall_penalty: weight("wall_penalty", d.wall_penalty),
+            speed_weight: weight("speed_weight", d.speed_weight),
+            path_rates: training.and_then(|t| serde_json::from_value(t["path_rates"].clone()).ok()),
+        }
+    }
 }
 
 /// The options a policy's record keeps: those of its task.
@@ -137,17 +195,19 @@ pub enum AnyTask {
 
 impl AnyTask {
     /// `low_level` is read for the Maze only.
-    pub fn parse(name: &str, options: &TaskOptions, low_level: &Path, model: &MotionModel) -> Result<Self> {
+    pub fn parse(name: TaskName, options: &TaskOptions, low_level: &Path, model: &MotionModel) -> Result<Self> {
         let TaskOptions { energy_weight, wall_penalty, speed_weight, path_rates } = *options;
         Ok(match name {
-            "target" => Self::Target(Target { energy_weight, ..Target::default() }),
-            "timed-target" => {
+            TaskName::Target => Self::Target(Target { energy_weight, ..Target::default() }),
+            TaskName::TimedTarget => {
                 Self::TimedTarget(TimedTarget { target: Target { energy_weight, ..Target::default() }, ..TimedTarget::default() })
             }
-            "joystick" => Self::Joystick(Joystick { speed_weight, ..Joystick::default() }),
+            TaskName::Joystick => Self::Joystick(Joystick { speed_weight, ..Joystick::default() }),
             // The authors' code weights the Path's energy term 0.75 × the Target's.
-            "path" => Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, rates: path_rates, ..PathFollower::default() }),
-            "maze" => {
+            TaskName::Path => {
+                Self::Path(PathFollower { energy_weight: 0.75 * energy_weight, rates: path_rates, ..PathFollower::default() })
+            }
+            TaskName::Maze => {
                 let read = || -> Result<LowLevel> {
                     let bytes = std::fs::read(low_level)?;
                     Ok(LowLevel::new(Policy::from_bytes(&bytes)?, model)?)
@@ -155,7 +215,6 @@ impl AnyTask {
                 let low_level = read().with_context(|| format!("the Maze's low-level controller {}", low_level.display()))?;
                 Self::Maze(Maze { wall_penalty, ..Maze::default() }, low_level)
             }
-            _ => bail!("unknown task `{name}`: target, timed-target, joystick, path or maze"),
         })
     }
 }
@@ -169,17 +228,13 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
     };
     let options =
         TaskOptions { energy_weight: args.energy_weight, wall_penalty: args.wall_penalty, speed_weight: args.speed_weight, path_rates };
-    // Each task records the options it uses.
-    let energy = Recorded { energy_weight: Some(args.energy_weight), ..Recorded::default() };
-    let path = Recorded { energy_weight: Some(args.energy_weight), path_rates, ..Recorded::default() };
-    let walls = Recorded { wall_penalty: Some(args.wall_penalty), ..Recorded::default() };
-    let speed = Recorded { speed_weight: Some(args.speed_weight), ..Recorded::default() };
-    match AnyTask::parse(&args.task, &options, &args.low_level, &model)? {
-        AnyTask::Target(t) => train(&args, &model, &data, t, None, energy),
-        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, None, energy),
-        AnyTask::Joystick(t) => train(&args, &model, &data, t, None, speed),
-        AnyTask::Path(t) => train(&args, &model, &data, t, None, path),
-        AnyTask::Maze(t, low) => train(&args, &model, &data, t, Some(low), walls),
+    let recorded = options.recorded(args.task);
+    match AnyTask::parse(args.task, &options, &args.low_level, &model)? {
+        AnyTask::Target(t) => train(&args, &model, &data, t, None, recorded),
+        AnyTask::TimedTarget(t) => train(&args, &model, &data, t, None, recorded),
+        AnyTask::Joystick(t) => train(&args, &model, &data, t, None, recorded),
+        AnyTask::Path(t) => train(&args, &model, &data, t, None, recorded),
+        AnyTask::Maze(t, low) => train(&args, &model, &data, t, Some(low), recorded),
     }
 }
 
@@ -364,5 +419,13 @@ mod tests {
         assert!(super::budget_spent(&log, 2, Some(1.0)).is_some_and(|m| (m - 65.5 / 60.0).abs() < 1e-9));
         assert_eq!(super::budget_spent(&log, 1, Some(1.0)), None);
         assert_eq!(super::budget_spent(&log, 2, None), None);
+    }
+
+    #[test]
+    fn command_line_names_are_the_tasks_names() {
+        use clap::ValueEnum;
+        for t in super::TaskName::value_variants() {
+            assert_eq!(t.to_possible_value().unwrap().get_name(), t.name());
+        }
     }
 }
