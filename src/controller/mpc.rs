@@ -48,17 +48,21 @@ impl Rollouts {
     }
 }
 
+/// The numbers after the pose in a packed state: root x, z, heading, target x, z.
+const STATE_AFTER_POSE: usize = 5;
+
 /// What planning starts from, sent to workers as `[pose(F), root x, z, heading, target x, z]`.
 pub fn pack_state(pose: &[f32], root: Root, target: Vec2) -> Vec<f32> {
     let mut v = pose.to_vec();
-    v.extend([root.position.x, root.position.y, root.heading, target.x, target.y]);
+    let after: [f32; STATE_AFTER_POSE] = [root.position.x, root.position.y, root.heading, target.x, target.y];
+    v.extend(after);
     v
 }
 
 /// The inverse of [`pack_state`] for poses of `frame_size` numbers.
 pub fn unpack_state(v: &[f32], frame_size: usize) -> Result<(&[f32], Root, Vec2), String> {
-    if v.len() != frame_size + 5 {
-        return Err(format!("MPC state has {} numbers, expected {}", v.len(), frame_size + 5));
+    if v.len() != frame_size + STATE_AFTER_POSE {
+        return Err(format!("MPC state has {} numbers, expected {}", v.len(), frame_size + STATE_AFTER_POSE));
     }
     let (pose, s) = v.split_at(frame_size);
     Ok((pose, Root::new(Vec2::new(s[0], s[1]), s[2]), Vec2::new(s[3], s[4])))

@@ -6,6 +6,7 @@
 //! the state, the leader and its followers each run [`mpc_rollouts`] on a share of the samples,
 //! `apply_rollouts` merges them — and the page's cell takes each step with `sync`.
 
+use super::policy_run::TRAIL;
 use crate::character::Root;
 use crate::controller::mpc::{best, pack_state, rollout_latents, rollouts, score, unpack_state, Plan, Rollouts};
 use crate::controller::Characters;
@@ -40,8 +41,6 @@ const FIRST_TARGET: Vec2 = Vec2::new(4.0, 6.0);
 /// New targets stay this close to the character, so one view frames both; the paper's arena
 /// (36 × 24 m) would often put them out of sight. The policy cells do the same.
 pub(crate) const RESPAWN_RANGE: f32 = 8.0;
-/// Root positions kept in the drawn trail (20 s).
-const TRAIL: usize = 600;
 
 #[wasm_bindgen]
 pub struct MpcTargetCell {

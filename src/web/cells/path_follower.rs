@@ -2,7 +2,7 @@
 //! figure 8 it was trained on, or along a path the visitor draws on the ground; its trail against
 //! the path, and the paper's variations (several characters, random actions with probability p).
 
-use super::policy_run::PolicyRun;
+use super::policy_run::{PolicyRun, METER_FRAMES};
 use crate::model::MotionModel;
 use crate::task::path::{Path, GAP, POINTS};
 use crate::task::{PathFollower, FPS};
@@ -22,8 +22,6 @@ const P_RANDOM: f32 = 0.2;
 const RATES: (f32, f32) = (0.25, 2.0);
 /// A drawn point closer than this to the last is dropped (m).
 const PEN_STEP: f32 = 0.2;
-/// Frames the live distance readout averages over (5 s).
-const METER_FRAMES: usize = 150;
 /// The top-down view of drawing: the camera's height above the ground (m).
 const DRAWING_DISTANCE: f32 = 40.0;
 

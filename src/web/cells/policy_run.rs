@@ -19,8 +19,8 @@ use web_sys::CanvasRenderingContext2d;
 
 /// Root positions kept in a trail (20 s).
 pub const TRAIL: usize = 600;
-/// Frames the live energy and skate readouts average over (5 s).
-const METER_FRAMES: usize = 150;
+/// Frames the live readouts average over (5 s): energy and skate here, the Path's distance.
+pub const METER_FRAMES: usize = 150;
 
 pub struct PolicyRun<T: Task> {
     pub envs: Envs<T>,

@@ -35,8 +35,8 @@ pub struct TargetPolicyCell {
     model: Rc<MotionModel>,
     clips: Clips,
     runners: Vec<Runner>,
-    /// Which runners step and draw: 0 the first, 1 the second, 2 both.
-    mode: usize,
+    /// The one runner that steps and draws, or `None`: all of them side by side.
+    only: Option<usize>,
     respawn: bool,
     rng: SmallRng,
     view: View,
@@ -45,7 +45,7 @@ pub struct TargetPolicyCell {
 
 impl TargetPolicyCell {
     fn shown(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.runners.len()).filter(move |&k| self.mode == 2 || self.mode == k || self.runners.len() == 1)
+        (0..self.runners.len()).filter(move |&k| self.only.is_none_or(|o| o == k) || self.runners.len() == 1)
     }
 
     fn first_shown(&self) -> &Runner {
@@ -62,7 +62,7 @@ impl TargetPolicyCell {
             model,
             clips: clips.clone(),
             runners: Vec::new(),
-            mode: 0,
+            only: Some(0),
             respawn: true,
             rng: SmallRng::seed_from_u64(seed as u64),
             view: View::default(),
@@ -82,9 +82,10 @@ impl TargetPolicyCell {
         Ok(())
     }
 
-    /// 0: the first policy, 1: the second, 2: both side by side.
+    /// The page's select: a policy's index (0 the first, 1 the second), or any larger number for
+    /// all of them side by side.
     pub fn set_mode(&mut self, mode: usize) {
-        self.mode = mode.min(2);
+        self.only = (mode < self.runners.len()).then_some(mode);
         self.reset();
     }
 
