@@ -85,29 +85,23 @@ fn a_policy_for_another_task_is_an_error() {
     assert!(PolicyFile::new(&TARGET_POLICY[..1000]).is_err(), "a truncated policy file");
 }
 
-fn joystick_readout(cell: &JoystickCell) -> serde_json::Value {
-    serde_json::from_str(&cell.readout()).unwrap()
-}
-
 #[wasm_bindgen_test]
 fn joystick_commands_are_relative_to_the_view_and_clamped() {
     let (model, clips) = load();
     let mut cell = JoystickCell::new(&model, &clips, &PolicyFile::new(JOYSTICK_POLICY).unwrap(), 1).unwrap();
     let [lo, hi] = cell.speed_range()[..] else { panic!("a range of two speeds") };
     cell.set_command(1.0, 0.0, 1.5);
-    let r = joystick_readout(&cell);
-    assert!((r["direction"].as_f64().unwrap() as f32 - cell.view_heading(1.0, 0.0)).abs() < 1e-6, "{r}");
-    assert_eq!(r["desiredSpeed"].as_f64().unwrap() as f32, 1.5);
+    let right = cell.direction();
+    assert!((right - cell.view_heading(1.0, 0.0)).abs() < 1e-6, "{right}");
+    assert_eq!(cell.desired_speed(), 1.5);
     // Orbiting the camera turns what "right" means; a stick at rest keeps the last direction.
     cell.orbit(200.0, 0.0);
     cell.set_command(0.05, 0.0, 99.0);
-    let held = joystick_readout(&cell);
-    assert_eq!(held["direction"], r["direction"]);
-    assert_eq!(held["desiredSpeed"].as_f64().unwrap() as f32, hi, "clamped to the trained range");
+    assert_eq!(cell.direction(), right);
+    assert_eq!(cell.desired_speed(), hi, "clamped to the trained range");
     cell.set_command(1.0, 0.0, 0.0);
-    let turned = joystick_readout(&cell);
-    assert!((turned["direction"].as_f64().unwrap() - r["direction"].as_f64().unwrap()).abs() > 1.0, "{turned}");
-    assert_eq!(turned["desiredSpeed"].as_f64().unwrap() as f32, lo);
+    assert!((cell.direction() - right).abs() > 1.0, "{}", cell.direction());
+    assert_eq!(cell.desired_speed(), lo);
     for _ in 0..30 {
         cell.step().unwrap();
     }
@@ -120,21 +114,21 @@ fn target_cell_runs_one_or_both_policies_and_keeps_a_target_when_asked() {
     let policy = PolicyFile::new(TARGET_POLICY).unwrap();
     let mut cell = TargetPolicyCell::new(&model, &clips, &policy, "a", 1).unwrap();
     cell.add_policy(&policy, "b", 2).unwrap();
-    let rows = |c: &TargetPolicyCell| serde_json::from_str::<Vec<serde_json::Value>>(&c.readout()).unwrap();
-    assert_eq!(rows(&cell).len(), 1);
+    assert_eq!(cell.shown_policies(), vec![0]);
     cell.set_mode(2);
-    assert_eq!(rows(&cell).len(), 2);
+    assert_eq!(cell.shown_policies(), vec![0, 1]);
+    cell.set_mode(1);
+    assert_eq!((cell.shown_policies(), cell.label(1)), (vec![1], "b".to_string()));
     cell.set_mode(0);
     cell.set_respawn(false);
-    let first = rows(&cell)[0]["target"].clone();
+    let first = cell.target_of(0);
     // The first target is 5.4 m away: reached within 10 s, and kept.
     for _ in 0..300 {
         cell.step().unwrap();
     }
-    let r = &rows(&cell)[0];
-    assert!(r["reached"].as_u64().unwrap() >= 1, "{r}");
-    assert_eq!(r["target"], first, "the target stays where it was");
-    assert!(r["energy"].as_f64().unwrap() > 0.0 && r["skateOverMocap"].as_f64().unwrap() > 0.0, "{r}");
+    assert!(cell.reached(0) >= 1 && cell.seconds_per_target(0).is_some(), "{}", cell.reached(0));
+    assert_eq!(cell.target_of(0), first, "the target stays where it was");
+    assert!(cell.energy(0).unwrap() > 0.0 && cell.skate_over_mocap(0).unwrap() > 0.0);
 }
 
 /// A character whose pose stops being finite is put back on its feet where it stood, and counted.

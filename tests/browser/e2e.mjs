@@ -182,7 +182,7 @@ try {
     await page.waitForTimeout(200);
     const aim = await page.evaluate(() => {
       const t = window.mvae.target;
-      const [x, z, h] = JSON.parse(t.readout())[0].root;
+      const [x, z, h] = Array.from(t.root_of(t.shown_policies()[0]));
       const c = document.getElementById('target-canvas');
       for (const a of [0.6, -0.6, 1.2, -1.2, 0, 2, -2, 3]) {
         const p = [x + 5 * Math.sin(h + a), z + 5 * Math.cos(h + a)];

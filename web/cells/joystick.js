@@ -59,15 +59,20 @@ export function setupJoystick({ wasm, model, clips }, policy) {
     controlStepsPerSecond: joystick.steps_per_second(),
     viewRight: joystick.view_heading(1, 0),
     gamepad: joystickCell.gamepad ?? null,
-    ...JSON.parse(joystick.readout()),
+    heading: joystick.heading(),
+    direction: joystick.direction(),
+    speed: joystick.speed(),
+    desiredSpeed: joystick.desired_speed(),
+    position: Array.from(joystick.position()),
+    diverged: joystick.diverged(),
   }));
   joystickControls(joystickCell, joystick, speedEl, range, wasm.JoystickCell.stick_deadzone());
   const deg = (a) => ((a * 180) / Math.PI).toFixed(0);
   joystickCell.afterDraw = readout($('joystick-readout'), () => {
-    const r = JSON.parse(joystick.readout());
     $('joystick-gamepad').textContent = joystickCell.gamepad ? `gamepad: ${joystickCell.gamepad}` : 'no gamepad';
-    return `heading off by ${deg(r.offset)}° · speed ${(r.speed ?? 0).toFixed(2)} of ${r.desiredSpeed.toFixed(2)} m/s · ` +
-      `${joystick.steps_per_second().toFixed(1)} control steps/s` + (r.diverged ? ` · ${r.diverged} reset(s) after a diverged pose` : '');
+    const diverged = joystick.diverged();
+    return `heading off by ${deg(joystick.heading_offset())}° · speed ${(joystick.speed() ?? 0).toFixed(2)} of ${joystick.desired_speed().toFixed(2)} m/s · ` +
+      `${joystick.steps_per_second().toFixed(1)} control steps/s` + (diverged ? ` · ${diverged} reset(s) after a diverged pose` : '');
   });
   window.mvae.joystick = joystick;
 }

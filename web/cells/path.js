@@ -17,11 +17,25 @@ export function setupPath({ wasm, model, clips }, policy) {
   $('path-figure8').addEventListener('click', () => path.use_figure_eight());
   $('path-variations').addEventListener('change', (e) => path.set_variations(e.target.checked));
   followBox.addEventListener('change', () => path.set_follow(followBox.checked));
+  // The cell's readout, as the page shows it and the tests read it.
+  const values = () => ({
+    pathDistance: path.path_distance(),
+    meanPathDistance: path.mean_path_distance(),
+    targetDistance: path.target_distance(),
+    withinReach: path.within_reach(),
+    pathSeconds: path.path_seconds(),
+    pathSpeed: path.path_speed(),
+    rate: path.rate(),
+    characters: path.characters(),
+    energy: path.energy(),
+    skateOverMocap: path.skate_over_mocap(),
+    diverged: path.diverged(),
+  });
   const pathCell = addCell('path', $('path-canvas'), path, () => ({
     steps: path.steps(),
     controlStepsPerSecond: path.steps_per_second(),
     drawing: path.drawing(),
-    ...JSON.parse(path.readout()),
+    ...values(),
   }));
   let penNote = '';
   pathCell.pen = {
@@ -35,7 +49,7 @@ export function setupPath({ wasm, model, clips }, policy) {
   };
   const fmt = (v, d) => (v == null ? '–' : v.toFixed(d));
   pathCell.afterDraw = readout($('path-readout'), () => {
-    const r = JSON.parse(path.readout());
+    const r = values();
     return (penNote ? `${penNote} · ` : '') +
       `${fmt(r.pathDistance, 2)} m from the path (last 5 s), ${fmt(r.meanPathDistance, 2)} m since the start · ` +
       `${fmt(r.targetDistance, 2)} m behind the target, within 2 ft of it ${fmt(100 * (r.withinReach ?? 0), 0)}% of the time · ` +

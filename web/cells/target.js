@@ -11,7 +11,18 @@ export function setupTarget({ wasm, model, clips }, targetPolicy, noEnergyPolicy
   $('target-respawn').addEventListener('change', (e) => target.set_respawn(e.target.checked));
   $('target-new').addEventListener('click', () => target.new_target());
   $('target-follow').addEventListener('change', (e) => target.set_follow(e.target.checked));
-  const rows = () => JSON.parse(target.readout());
+  // One row per policy shown, as the page shows it and the tests read it.
+  const rows = () => Array.from(target.shown_policies(), (k) => ({
+    label: target.label(k),
+    reached: target.reached(k),
+    secondsPerTarget: target.seconds_per_target(k),
+    distance: target.distance(k),
+    target: Array.from(target.target_of(k)),
+    root: Array.from(target.root_of(k)),
+    energy: target.energy(k),
+    skateOverMocap: target.skate_over_mocap(k),
+    diverged: target.diverged(k),
+  }));
   const targetCell = addCell('target', $('target-canvas'), target, () => ({
     controlStepsPerSecond: target.steps_per_second(),
     policies: rows(),

@@ -88,21 +88,37 @@ impl JoystickCell {
         Ok(())
     }
 
-    /// Heading, desired direction, their difference (radians, positive: the command is to the
-    /// left), actual speed over the last 0.5 s and desired speed (m/s), position (JSON).
-    pub fn readout(&self) -> String {
-        let t = &self.run.envs.tasks[0];
-        let root = self.run.root(0);
-        serde_json::json!({
-            "heading": root.heading,
-            "direction": t.direction,
-            "offset": wrap_angle(t.direction - root.heading),
-            "speed": self.speed.mean(),
-            "desiredSpeed": t.speed,
-            "position": root.position.to_array(),
-            "diverged": self.run.envs.diverged,
-        })
-        .to_string()
+    /// The character's heading and the desired direction (radians).
+    pub fn heading(&self) -> f32 {
+        self.run.root(0).heading
+    }
+
+    pub fn direction(&self) -> f32 {
+        self.run.envs.tasks[0].direction
+    }
+
+    /// The desired direction relative to the heading (radians, positive: to the left).
+    pub fn heading_offset(&self) -> f32 {
+        wrap_angle(self.direction() - self.heading())
+    }
+
+    /// The actual speed over the last 0.5 s (m/s), once there is one.
+    pub fn speed(&self) -> Option<f32> {
+        self.speed.mean()
+    }
+
+    /// The desired speed (m/s).
+    pub fn desired_speed(&self) -> f32 {
+        self.run.envs.tasks[0].speed
+    }
+
+    pub fn position(&self) -> Vec<f32> {
+        self.run.root(0).position.to_array().to_vec()
+    }
+
+    /// Characters reset after a diverged pose.
+    pub fn diverged(&self) -> usize {
+        self.run.envs.diverged
     }
 
     pub fn steps_per_second(&self) -> f64 {

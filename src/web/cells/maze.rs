@@ -132,19 +132,36 @@ impl MazeCell {
 
     /// This episode's sectors and seconds, and the finished episodes: their mean sectors and how
     /// many a wall ended (JSON).
-    pub fn readout(&self) -> String {
+    /// Sectors entered and seconds run in this episode.
+    pub fn sectors(&self) -> usize {
+        self.run.envs.tasks[0].visits
+    }
+
+    pub fn seconds(&self) -> f32 {
+        self.frames as f32 / FPS
+    }
+
+    /// Episodes ended before this one, how many of them by a wall, and their mean sectors.
+    pub fn episodes(&self) -> usize {
+        self.episodes.len()
+    }
+
+    pub fn ended_by_wall(&self) -> usize {
+        self.episodes.iter().filter(|e| e.1).count()
+    }
+
+    pub fn mean_sectors(&self) -> Option<f64> {
         let n = self.episodes.len();
-        serde_json::json!({
-            "sectors": self.run.envs.tasks[0].visits,
-            "seconds": self.frames as f32 / FPS,
-            "episodes": n,
-            "endedByWall": self.episodes.iter().filter(|e| e.1).count(),
-            "meanSectors": (n > 0).then(|| self.episodes.iter().map(|e| e.0).sum::<usize>() as f64 / n as f64),
-            "position": self.run.root(0).position.to_array(),
-            "dropping": self.dropping,
-            "diverged": self.run.envs.diverged,
-        })
-        .to_string()
+        (n > 0).then(|| self.episodes.iter().map(|e| e.0).sum::<usize>() as f64 / n as f64)
+    }
+
+    pub fn position(&self) -> Vec<f32> {
+        self.run.root(0).position.to_array().to_vec()
+    }
+
+    /// Characters reset after a diverged pose.
+    pub fn diverged(&self) -> usize {
+        self.run.envs.diverged
     }
 
     pub fn steps_per_second(&self) -> f64 {

@@ -179,25 +179,54 @@ impl PathFollowerCell {
         Ok(())
     }
 
-    /// Character 0's distance to the path (last 5 s and since the reset) and to the moving
-    /// target, frames within 2 ft of it, the path's length, pace and the multiplier (JSON).
-    pub fn readout(&self) -> String {
-        let t = &self.run.envs.tasks[0];
-        let root = self.run.root(0);
-        serde_json::json!({
-            "pathDistance": self.near.mean(),
-            "meanPathDistance": (self.steps > 0).then(|| self.near_sum / self.steps as f64),
-            "targetDistance": t.distance(&root),
-            "withinReach": (self.steps > 0).then(|| t.on_target as f64 / self.steps as f64),
-            "pathSeconds": self.path.len() as f32 / FPS,
-            "pathSpeed": self.path.mean_speed() * self.rate,
-            "rate": self.rate,
-            "characters": self.run.characters(),
-            "energy": self.run.energy(0),
-            "skateOverMocap": self.run.skate_over_mocap(0),
-            "diverged": self.run.envs.diverged,
-        })
-        .to_string()
+    /// Character 0's distance to the path (m) over the last 5 s, and since the reset.
+    pub fn path_distance(&self) -> Option<f32> {
+        self.near.mean()
+    }
+
+    pub fn mean_path_distance(&self) -> Option<f64> {
+        (self.steps > 0).then(|| self.near_sum / self.steps as f64)
+    }
+
+    /// Character 0's distance to the moving target (m), and the share of frames within 2 ft of it.
+    pub fn target_distance(&self) -> f32 {
+        self.run.envs.tasks[0].distance(&self.run.root(0))
+    }
+
+    pub fn within_reach(&self) -> Option<f64> {
+        (self.steps > 0).then(|| self.run.envs.tasks[0].on_target as f64 / self.steps as f64)
+    }
+
+    /// Seconds per lap at the trained pace, and the target's mean speed at this rate (m/s).
+    pub fn path_seconds(&self) -> f32 {
+        self.path.len() as f32 / FPS
+    }
+
+    pub fn path_speed(&self) -> f32 {
+        self.path.mean_speed() * self.rate
+    }
+
+    /// The speed multiplier.
+    pub fn rate(&self) -> f32 {
+        self.rate
+    }
+
+    pub fn characters(&self) -> usize {
+        self.run.characters()
+    }
+
+    /// Character 0's energy E and foot skate over the mocap's, over the last 5 s.
+    pub fn energy(&self) -> Option<f32> {
+        self.run.energy(0)
+    }
+
+    pub fn skate_over_mocap(&self) -> Option<f32> {
+        self.run.skate_over_mocap(0)
+    }
+
+    /// Characters reset after a diverged pose.
+    pub fn diverged(&self) -> usize {
+        self.run.envs.diverged
     }
 
     pub fn steps_per_second(&self) -> f64 {

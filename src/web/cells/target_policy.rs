@@ -152,29 +152,52 @@ impl TargetPolicyCell {
         }
     }
 
-    /// Per shown policy: label, targets reached, mean seconds per target, distance to the
-    /// target (m), energy E and foot skate over the mocap's, of the last 5 s (JSON).
-    pub fn readout(&self) -> String {
-        let rows: Vec<serde_json::Value> = self
-            .shown()
-            .map(|k| {
-                let r = &self.runners[k];
-                let t = &r.run.envs.tasks[0];
-                let mean_time = r.times.iter().sum::<f32>() / r.times.len().max(1) as f32;
-                serde_json::json!({
-                    "label": r.label,
-                    "reached": t.reached_count,
-                    "secondsPerTarget": if r.times.is_empty() { None } else { Some(mean_time) },
-                    "distance": t.distance(&r.run.root(0)),
-                    "target": t.target.to_array(),
-                    "root": [r.run.root(0).position.x, r.run.root(0).position.y, r.run.root(0).heading],
-                    "energy": r.run.energy(0),
-                    "skateOverMocap": r.run.skate_over_mocap(0),
-                    "diverged": r.run.envs.diverged,
-                })
-            })
-            .collect();
-        serde_json::Value::Array(rows).to_string()
+    /// The policies shown (indices for the getters below).
+    pub fn shown_policies(&self) -> Vec<u32> {
+        self.shown().map(|k| k as u32).collect()
+    }
+
+    pub fn label(&self, k: usize) -> String {
+        self.runners[k].label.clone()
+    }
+
+    /// Policy `k`'s targets reached, and its mean seconds per target once there is one.
+    pub fn reached(&self, k: usize) -> usize {
+        self.runners[k].run.envs.tasks[0].reached_count
+    }
+
+    pub fn seconds_per_target(&self, k: usize) -> Option<f32> {
+        let t = &self.runners[k].times;
+        (!t.is_empty()).then(|| t.iter().sum::<f32>() / t.len() as f32)
+    }
+
+    /// Policy `k`'s character: its distance to its target (m), the target and the root (x, z, heading).
+    pub fn distance(&self, k: usize) -> f32 {
+        let r = &self.runners[k].run;
+        r.envs.tasks[0].distance(&r.root(0))
+    }
+
+    pub fn target_of(&self, k: usize) -> Vec<f32> {
+        self.runners[k].run.envs.tasks[0].target.to_array().to_vec()
+    }
+
+    pub fn root_of(&self, k: usize) -> Vec<f32> {
+        let r = self.runners[k].run.root(0);
+        vec![r.position.x, r.position.y, r.heading]
+    }
+
+    /// Policy `k`'s energy E and foot skate over the mocap's, over the last 5 s.
+    pub fn energy(&self, k: usize) -> Option<f32> {
+        self.runners[k].run.energy(0)
+    }
+
+    pub fn skate_over_mocap(&self, k: usize) -> Option<f32> {
+        self.runners[k].run.skate_over_mocap(0)
+    }
+
+    /// Policy `k`'s characters reset after a diverged pose.
+    pub fn diverged(&self, k: usize) -> usize {
+        self.runners[k].run.envs.diverged
     }
 
     pub fn steps_per_second(&self) -> f64 {
