@@ -1,7 +1,7 @@
 //! Joystick cell (paper §6.2): the learned Joystick controller follows a direction and speed the
 //! visitor gives with keys, a gamepad or a drag, relative to the camera as in games.
 
-use super::policy_run::PolicyRun;
+use super::policy_run::{policy_cell_methods, PolicyRun};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::pose::wrap_angle;
@@ -112,19 +112,6 @@ impl JoystickCell {
         self.run.envs.tasks[0].speed
     }
 
-    pub fn position(&self) -> Vec<f32> {
-        self.run.root(0).position.to_array().to_vec()
-    }
-
-    /// Characters reset after a diverged pose.
-    pub fn diverged(&self) -> usize {
-        self.run.envs.diverged
-    }
-
-    pub fn steps_per_second(&self) -> f64 {
-        self.run.rate.per_second()
-    }
-
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
         let root = self.run.root(0);
         let proj = self.view.begin(ctx, width, height, root.position);
@@ -155,3 +142,4 @@ impl JoystickCell {
 }
 
 cell_view_methods!(JoystickCell);
+policy_cell_methods!(JoystickCell);

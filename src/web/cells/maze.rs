@@ -2,7 +2,7 @@
 //! only its 16 rays; the visitor watches from above or follows in 3D, and can drop the character
 //! anywhere. Touching a wall ends the episode and the character starts again somewhere else.
 
-use super::policy_run::PolicyRun;
+use super::policy_run::{policy_cell_methods, PolicyRun};
 use crate::character::Root;
 use crate::controller::hierarchy::LowLevel;
 use crate::model::MotionModel;
@@ -155,19 +155,6 @@ impl MazeCell {
         (n > 0).then(|| self.episodes.iter().map(|e| e.0).sum::<usize>() as f64 / n as f64)
     }
 
-    pub fn position(&self) -> Vec<f32> {
-        self.run.root(0).position.to_array().to_vec()
-    }
-
-    /// Characters reset after a diverged pose.
-    pub fn diverged(&self) -> usize {
-        self.run.envs.diverged
-    }
-
-    pub fn steps_per_second(&self) -> f64 {
-        self.run.rate.per_second()
-    }
-
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
         let root = self.run.root(0);
         let proj = self.view.begin(ctx, width, height, root.position);
@@ -201,3 +188,4 @@ impl MazeCell {
 }
 
 cell_view_methods!(MazeCell);
+policy_cell_methods!(MazeCell);

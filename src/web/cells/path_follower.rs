@@ -2,7 +2,7 @@
 //! figure 8 it was trained on, or along a path the visitor draws on the ground; its trail against
 //! the path, and the paper's variations (several characters, random actions with probability p).
 
-use super::policy_run::{PolicyRun, METER_FRAMES};
+use super::policy_run::{policy_cell_methods, PolicyRun, METER_FRAMES};
 use crate::model::MotionModel;
 use crate::task::path::{Path, GAP, POINTS};
 use crate::task::{PathFollower, FPS};
@@ -224,15 +224,6 @@ impl PathFollowerCell {
         self.run.skate_over_mocap(0)
     }
 
-    /// Characters reset after a diverged pose.
-    pub fn diverged(&self) -> usize {
-        self.run.envs.diverged
-    }
-
-    pub fn steps_per_second(&self) -> f64 {
-        self.run.rate.per_second()
-    }
-
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
         let n = self.run.characters() as f32;
         let centre = self.run.envs.chars.roots.iter().map(|r| r.position).sum::<Vec2>() / n;
@@ -254,3 +245,4 @@ impl PathFollowerCell {
 }
 
 cell_view_methods!(PathFollowerCell);
+policy_cell_methods!(PathFollowerCell);

@@ -140,3 +140,27 @@ impl<T: Task> PolicyRun<T> {
         }
     }
 }
+
+/// What a cell that runs one policy's character (`run: PolicyRun`) exports beside its view.
+macro_rules! policy_cell_methods {
+    ($cell:ty) => {
+        #[wasm_bindgen::prelude::wasm_bindgen]
+        impl $cell {
+            /// Control steps per second, measured over the last second.
+            pub fn steps_per_second(&self) -> f64 {
+                self.run.rate.per_second()
+            }
+
+            /// Characters reset after a diverged pose.
+            pub fn diverged(&self) -> usize {
+                self.run.envs.diverged
+            }
+
+            /// Character 0's ground position (x, z).
+            pub fn position(&self) -> Vec<f32> {
+                self.run.root(0).position.to_array().to_vec()
+            }
+        }
+    };
+}
+pub(crate) use policy_cell_methods;
