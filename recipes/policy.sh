@@ -6,6 +6,7 @@
 #   file, written after every update) and NAME-eval.json.
 #   MVAE       the decoder (default runs/mvae-motion-range/mvae.safetensors, recipes/mvae.sh)
 #   LOW_LEVEL  the Maze's low-level Target policy (default runs/target/target.safetensors)
+#   FRAMES     also stop after this many frames (default 100 M: the minutes decide)
 #   T          the trainer binary (default target/release/trainer)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +21,6 @@ mkdir -p "$out"
 resume=""
 [ -f "$out/$name.ckpt.safetensors" ] && resume="--resume"
 $T train-policy --task "$task" --mvae "$MVAE" --low-level "$LOW_LEVEL" --dataset "$DATASET" \
-  --out "$out/$name.ckpt.safetensors" --export "$out/$name.safetensors" --frames 100000000 --minutes "${MINUTES:-60}" "$@" $resume
+  --out "$out/$name.ckpt.safetensors" --export "$out/$name.safetensors" --frames "${FRAMES:-100000000}" --minutes "${MINUTES:-60}" "$@" $resume
 $T eval-policy --task "$task" --mvae "$MVAE" --low-level "$LOW_LEVEL" --policy "$out/$name.safetensors" --dataset "$DATASET" \
   --json > "$out/$name-eval.json"
