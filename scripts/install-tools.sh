@@ -23,10 +23,10 @@ for a in "$@"; do
 done
 
 # The test command lints with clippy and checks the format (both in rustup's default profile, not in its minimal one).
-for c in clippy rustfmt; do
-  if ! cargo "$c" --version >/dev/null 2>&1; then
-    log "adding rust component $c"
-    rustup component add "$c"
+for c in clippy:clippy fmt:rustfmt; do
+  if ! cargo "${c%%:*}" --version >/dev/null 2>&1; then
+    log "adding rust component ${c#*:}"
+    rustup component add "${c#*:}"
   fi
 done
 
