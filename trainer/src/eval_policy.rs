@@ -233,81 +233,93 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         policy.info.check(args.task.name(), action, &model).with_context(|| format!("{}", args.policy.display()))?;
         Ok(json!(frames))
     };
-    match task {
-        AnyTask::Target(t) => {
-            report["frames_per_episode"] = check(action_size(&model, None), Target::EPISODE_FRAMES)?;
-            report["policy_result"] = target_eval(&scene, t.clone(), args.episodes, mean_actions(&policy, args.episodes));
-            let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(&model, e, args.seed);
-            report["mpc_result"] = target_eval(&scene, t, args.mpc_episodes, mpc);
-            let (p, m) = (&report["policy_result"]["targets_per_minute"], &report["mpc_result"]["targets_per_minute"]);
-            // No ratio when the MPC reached nothing in its episodes.
-            report["policy_over_mpc_targets_per_minute"] = match (p.as_f64(), m.as_f64()) {
-                (Some(p), Some(m)) if m > 0.0 => json!(p / m),
-                _ => Value::Null,
-            };
-        }
+    let episodes = args.episodes;
+    let (frames, results) = match task {
+        AnyTask::Target(t) => (check(action_size(&model, None), Target::EPISODE_FRAMES)?, target_results(&scene, t, &policy, &args)),
         AnyTask::TimedTarget(t) => {
-            report["frames_per_episode"] = check(action_size(&model, None), TimedTarget::EPISODE_FRAMES)?;
             let mut targets = Targets::default();
-            let c = run(&scene, t, None, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| {
+            let c = run(&scene, t, None, episodes, mean_actions(&policy, episodes), |before, e, s| {
                 let b: Vec<&Target> = before.iter().map(|t| &t.target).collect();
                 let a: Vec<&Target> = e.tasks.iter().map(|t| &t.target).collect();
                 targets.watch(&b, &a, &e.chars.roots, s);
             });
-            report["policy_result"] = merge(common_json(&c, mocap_skate), targets.json(args.episodes));
+            let result = merge(common_json(&c, mocap_skate), targets.json(episodes));
+            (check(action_size(&model, None), TimedTarget::EPISODE_FRAMES)?, json!({ "policy_result": result }))
         }
         AnyTask::Joystick(t) => {
-            report["frames_per_episode"] = check(action_size(&model, None), Joystick::EPISODE_FRAMES)?;
             let mut j = JoystickMeasures::default();
-            let c = run(&scene, t, None, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| j.watch(before, e, s));
-            report["policy_result"] = merge(common_json(&c, mocap_skate), j.json());
+            let c = run(&scene, t, None, episodes, mean_actions(&policy, episodes), |before, e, s| j.watch(before, e, s));
+            let result = merge(common_json(&c, mocap_skate), j.json());
+            (check(action_size(&model, None), Joystick::EPISODE_FRAMES)?, json!({ "policy_result": result }))
         }
-        AnyTask::Path(t) => {
-            report["frames_per_episode"] = check(action_size(&model, None), PathFollower::EPISODE_FRAMES)?;
-            // The trained figure 8, then two it never saw at the same pace: a circle and a figure 8 of
-            // half the size; then the figure 8 at a running pace (rate × its 1.55 m/s).
-            let lap = t.path.len();
-            let running = RUNNING_PACE / t.path.mean_speed();
-            let paths = [
-                ("figure_8", (*t.path).clone(), 1.0),
-                ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed()), 1.0),
-                ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2), 1.0),
-                ("figure_8_at_2_5_m_per_s", (*t.path).clone(), running),
-            ];
-            for (name, path, rate) in paths {
-                let task = PathFollower { path: path.into(), rate, ..t.clone() };
-                let mut m = PathMeasures::default();
-                let c = run(&scene, task, None, args.episodes, mean_actions(&policy, args.episodes), |before, e, s| m.watch(before, e, s));
-                report["policy_result"][name] = merge(common_json(&c, mocap_skate), m.json());
-            }
-        }
+        AnyTask::Path(t) => (check(action_size(&model, None), PathFollower::EPISODE_FRAMES)?, path_results(&scene, t, &policy, episodes)),
         AnyTask::Maze(t, low) => {
-            report["frames_per_episode"] = check(action_size(&model, Some(&low)), Maze::EPISODE_FRAMES)?;
-            let mut m = MazeMeasures::default();
-            let c = run(&scene, t.clone(), Some(low), args.episodes, mean_actions(&policy, args.episodes), |before, e, s| {
-                m.watch(before, e, s)
-            });
-            report["policy_result"] = merge(common_json(&c, mocap_skate), m.json(&t));
-            // The baseline: the paper's random walk (z ~ N(0, I)) in the same maze from the same starts.
-            let mut rng = SmallRng::seed_from_u64(args.seed);
-            let random = |e: &Envs<Maze>, _: &[f32]| {
-                random_latents(&mut rng, e.len() * model.latent_size()).iter().map(|z| z / ACTION_SCALE).collect()
-            };
-            let mut r = MazeMeasures::default();
-            let c = run(&scene, t.clone(), None, args.episodes, random, |before, e, s| r.watch(before, e, s));
-            report["random_walk_result"] = merge(common_json(&c, mocap_skate), r.json(&t));
-            let sectors = |k: &str| report[k]["sectors_per_episode"].as_f64();
-            report["policy_over_random_walk_sectors"] = match (sectors("policy_result"), sectors("random_walk_result")) {
-                (Some(p), Some(r)) if r > 0.0 => json!(p / r),
-                _ => Value::Null,
-            };
+            let frames = check(action_size(&model, Some(&low)), Maze::EPISODE_FRAMES)?;
+            (frames, maze_results(&scene, t, low, &policy, &args))
         }
-    }
+    };
+    report["frames_per_episode"] = frames;
+    let report = merge(report, results);
     println!("{}", serde_json::to_string_pretty(&report)?);
     if !args.json {
         eprintln!("evaluated in {:.1} s", t0.elapsed().as_secs_f32());
     }
     Ok(())
+}
+
+/// `a / b` where both are numbers and `b` is positive; null where there is nothing to compare with.
+fn ratio(a: &Value, b: &Value) -> Value {
+    match (a.as_f64(), b.as_f64()) {
+        (Some(a), Some(b)) if b > 0.0 => json!(a / b),
+        _ => Value::Null,
+    }
+}
+
+/// The Target policy, and the paper's MPC from the same starts on `--mpc-episodes`.
+fn target_results(scene: &Scene, t: Target, policy: &Policy, args: &EvalPolicyArgs) -> Value {
+    let policy_result = target_eval(scene, t.clone(), args.episodes, mean_actions(policy, args.episodes));
+    let mpc = |e: &Envs<Target>, _: &[f32]| mpc_actions(scene.model, e, args.seed);
+    let mpc_result = target_eval(scene, t, args.mpc_episodes, mpc);
+    let over = ratio(&policy_result["targets_per_minute"], &mpc_result["targets_per_minute"]);
+    json!({ "policy_result": policy_result, "mpc_result": mpc_result, "policy_over_mpc_targets_per_minute": over })
+}
+
+/// The Path follower on the trained figure 8, then on two paths it never saw at the same pace (a
+/// circle and a figure 8 of half the size), then on the figure 8 at a running pace.
+fn path_results(scene: &Scene, t: PathFollower, policy: &Policy, episodes: usize) -> Value {
+    let lap = t.path.len();
+    let running = RUNNING_PACE / t.path.mean_speed();
+    let paths = [
+        ("figure_8", (*t.path).clone(), 1.0),
+        ("circle_25_ft", Path::circle(25.0 * FOOT, t.path.mean_speed()), 1.0),
+        ("figure_8_25_ft", Path::figure_eight(25.0 * FOOT, lap / 2), 1.0),
+        ("figure_8_at_2_5_m_per_s", (*t.path).clone(), running),
+    ];
+    let mut results = json!({});
+    for (name, path, rate) in paths {
+        let task = PathFollower { path: path.into(), rate, ..t.clone() };
+        let mut m = PathMeasures::default();
+        let c = run(scene, task, None, episodes, mean_actions(policy, episodes), |before, e, s| m.watch(before, e, s));
+        results[name] = merge(common_json(&c, scene.feet.mocap_skate_cm), m.json());
+    }
+    json!({ "policy_result": results })
+}
+
+/// The Maze policy through its low level, and the paper's random walk (z ~ N(0, I)) in the same
+/// maze from the same starts.
+fn maze_results(scene: &Scene, t: Maze, low: LowLevel, policy: &Policy, args: &EvalPolicyArgs) -> Value {
+    let skate = scene.feet.mocap_skate_cm;
+    let mut m = MazeMeasures::default();
+    let c = run(scene, t.clone(), Some(low), args.episodes, mean_actions(policy, args.episodes), |before, e, s| m.watch(before, e, s));
+    let policy_result = merge(common_json(&c, skate), m.json(&t));
+    let mut rng = SmallRng::seed_from_u64(args.seed);
+    let z = scene.model.latent_size();
+    let random = |e: &Envs<Maze>, _: &[f32]| random_latents(&mut rng, e.len() * z).iter().map(|z| z / ACTION_SCALE).collect();
+    let mut r = MazeMeasures::default();
+    let c = run(scene, t.clone(), None, args.episodes, random, |before, e, s| r.watch(before, e, s));
+    let random_result = merge(common_json(&c, skate), r.json(&t));
+    let over = ratio(&policy_result["sectors_per_episode"], &random_result["sectors_per_episode"]);
+    json!({ "policy_result": policy_result, "random_walk_result": random_result, "policy_over_random_walk_sectors": over })
 }
 
 /// The policy's mean actions (candle, as the page runs it).
