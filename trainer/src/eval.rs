@@ -233,69 +233,64 @@ pub fn spread_starts(d: &Dataset, n: usize) -> Vec<usize> {
     (0..n).map(|k| clips[k * clips.len() / n].mid_motion()).collect()
 }
 
-pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Value> {
-    if model.info.layout != d.layout {
-        bail!("the model's pose layout ({} joints) does not match the dataset's ({})", model.info.layout.joints, d.layout.joints);
-    }
-    if d.clips.iter().all(|c| c.len() < 2 || c.is_synthetic()) {
-        bail!("the dataset has no captured clip of two frames or more to evaluate against");
-    }
-    let sk = &d.skeleton;
-    let feet = foot_joints(sk);
-    let stance = stance_height(d, &feet);
-    let cx = Context { sk, layout: d.layout, feet: &feet, stance, fps: d.fps };
-
-    // Mocap: the captured clips only.
-    let mocap = merge(d.clips.iter().filter(|c| !c.is_synthetic()).map(|c| {
+/// The measures of the captured clips (synthesised ones left out).
+fn mocap_measures(d: &Dataset, cx: &Context) -> Measures {
+    merge(d.clips.iter().filter(|c| !c.is_synthetic()).map(|c| {
         let mut t = Track::new();
         let mut root = Root::default();
         for i in c.start..c.end {
             root.integrate(d.frame(i));
-            t.push(&cx, d.frame(i), &root, root.world_joints(&d.layout, d.frame(i)));
+            t.push(cx, d.frame(i), &root, root.world_joints(&d.layout, d.frame(i)));
         }
         t.finish(d.fps)
-    }));
-    let calibrated = calibrated_threshold(&mocap.feet, PAPER_MOCAP_SKATE_CM);
-    let floor = body_motion_floor(&mocap);
+    }))
+}
 
-    // Random walks; a walk stops being measured at its first diverged frame.
+/// The random walks from the spread start frames, each measured up to its first diverged frame,
+/// and where and why each that diverged did.
+fn random_walks(
+    model: &MotionModel,
+    d: &Dataset,
+    cx: &Context,
+    o: &EvalOptions,
+    rng: &mut SmallRng,
+) -> (Vec<Track>, Vec<Option<(usize, &'static str)>>) {
     let starts = spread_starts(d, o.starts);
     let poses: Vec<&[f32]> = starts.iter().map(|&i| d.frame(i)).collect();
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()]);
-    let mut rng = SmallRng::seed_from_u64(o.seed);
     let mut tracks: Vec<Track> = (0..poses.len()).map(|_| Track::new()).collect();
-    let mut diverged: Vec<Option<(usize, &str)>> = vec![None; poses.len()];
+    let mut diverged = vec![None; poses.len()];
     for frame in 0..o.frames {
-        chars.random_walk_step(model, &mut rng);
+        chars.random_walk_step(model, rng);
         for (i, t) in tracks.iter_mut().enumerate() {
             if diverged[i].is_some() {
                 continue;
             }
             let pose = chars.pose(i);
             let joints = chars.roots[i].world_joints(&d.layout, pose);
-            if let Some(why) = divergence(sk, &d.layout, pose) {
+            if let Some(why) = divergence(cx.sk, &d.layout, pose) {
                 diverged[i] = Some((frame + 1, why));
                 continue;
             }
-            t.push(&cx, pose, &chars.roots[i], joints);
+            t.push(cx, pose, &chars.roots[i], joints);
         }
     }
-    let early: Vec<f32> = tracks.iter().flat_map(|t| t.m.speeds.iter().take(o.early_frames).copied()).collect();
-    let walks = merge(tracks.into_iter().map(|t| t.finish(d.fps)));
+    (tracks, diverged)
+}
 
-    // Diversity: several walks from one start frame, spread of their roots after some frames.
-    let div_starts = spread_starts(d, o.diversity_starts);
-    let poses: Vec<&[f32]> = div_starts.iter().flat_map(|&i| std::iter::repeat_n(d.frame(i), o.diversity_walks)).collect();
+/// Several walks from each of a few start frames: the mean pairwise distance of their roots
+/// after some frames per start (among those that did not diverge), and the share that diverged.
+fn diversity(model: &MotionModel, d: &Dataset, o: &EvalOptions, rng: &mut SmallRng) -> (Vec<f32>, f32) {
+    let starts = spread_starts(d, o.diversity_starts);
+    let poses: Vec<&[f32]> = starts.iter().flat_map(|&i| std::iter::repeat_n(d.frame(i), o.diversity_walks)).collect();
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()]);
     let mut alive = vec![true; poses.len()];
     for _ in 0..o.diversity_frames {
-        chars.random_walk_step(model, &mut rng);
+        chars.random_walk_step(model, rng);
         for (i, ok) in alive.iter_mut().enumerate() {
-            let pose = chars.pose(i);
-            *ok &= divergence(sk, &d.layout, pose).is_none();
+            *ok &= divergence(&d.skeleton, &d.layout, chars.pose(i)).is_none();
         }
     }
-    // Mean pairwise root distance among the walks of each start that did not diverge.
     let mut spreads = Vec::new();
     for s in 0..o.diversity_starts {
         let idx: Vec<usize> = (s * o.diversity_walks..(s + 1) * o.diversity_walks).filter(|&i| alive[i]).collect();
@@ -311,8 +306,30 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
             spreads.push(sum / n as f32);
         }
     }
+    (spreads, alive.iter().filter(|a| !**a).count() as f32 / alive.len() as f32)
+}
+
+pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Value> {
+    if model.info.layout != d.layout {
+        bail!("the model's pose layout ({} joints) does not match the dataset's ({})", model.info.layout.joints, d.layout.joints);
+    }
+    if d.clips.iter().all(|c| c.len() < 2 || c.is_synthetic()) {
+        bail!("the dataset has no captured clip of two frames or more to evaluate against");
+    }
+    let sk = &d.skeleton;
+    let feet = foot_joints(sk);
+    let stance = stance_height(d, &feet);
+    let cx = Context { sk, layout: d.layout, feet: &feet, stance, fps: d.fps };
+
+    let mocap = mocap_measures(d, &cx);
+    let calibrated = calibrated_threshold(&mocap.feet, PAPER_MOCAP_SKATE_CM);
+    let floor = body_motion_floor(&mocap);
+    let mut rng = SmallRng::seed_from_u64(o.seed);
+    let (tracks, diverged) = random_walks(model, d, &cx, o, &mut rng);
+    let early: Vec<f32> = tracks.iter().flat_map(|t| t.m.speeds.iter().take(o.early_frames).copied()).collect();
+    let walks = merge(tracks.into_iter().map(|t| t.finish(d.fps)));
+    let (spreads, div_diverged) = diversity(model, d, o, &mut rng);
     let div_mean = spreads.iter().sum::<f32>() / spreads.len().max(1) as f32;
-    let div_diverged = alive.iter().filter(|a| !**a).count() as f32 / alive.len() as f32;
 
     let (ms, ws) = (summary(&mocap, calibrated, &floor), summary(&walks, calibrated, &floor));
     let ratio = |key: &str| ws[key].as_f64().unwrap_or(f64::NAN) / ms[key].as_f64().unwrap_or(f64::NAN);
