@@ -246,15 +246,12 @@ fn mocap_measures(d: &Dataset, cx: &Context) -> Measures {
     }))
 }
 
+/// Per walk, the frame at which it diverged and why, if it did.
+type Divergences = Vec<Option<(usize, &'static str)>>;
+
 /// The random walks from the spread start frames, each measured up to its first diverged frame,
 /// and where and why each that diverged did.
-fn random_walks(
-    model: &MotionModel,
-    d: &Dataset,
-    cx: &Context,
-    o: &EvalOptions,
-    rng: &mut SmallRng,
-) -> (Vec<Track>, Vec<Option<(usize, &'static str)>>) {
+fn random_walks(model: &MotionModel, d: &Dataset, cx: &Context, o: &EvalOptions, rng: &mut SmallRng) -> (Vec<Track>, Divergences) {
     let starts = spread_starts(d, o.starts);
     let poses: Vec<&[f32]> = starts.iter().map(|&i| d.frame(i)).collect();
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()]);

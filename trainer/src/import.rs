@@ -214,7 +214,15 @@ pub struct ImportReport {
 }
 
 /// Read, check and convert every file. Fails on the first bad file unless `skip_bad`.
-pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result<ImportReport> {
+/// The files parsed, and with `--skip-bad` the reasons of those left out.
+struct Parsed {
+    files: Vec<(PathBuf, Bvh)>,
+    skipped: Vec<String>,
+}
+
+/// Every file parsed, each checked against the first (hierarchy, frame time); with `--skip-bad` an
+/// unreadable one is reported and left out.
+fn parse_files(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result<Parsed> {
     let bar = if progress { ProgressBar::new(files.len() as u64) } else { ProgressBar::hidden() };
     bar.set_style(ProgressStyle::with_template("{spinner} parsing [{bar:40}] {pos}/{len} {msg} ({eta})").unwrap());
     let mut parsed: Vec<(PathBuf, Bvh)> = Vec::new();
@@ -244,6 +252,11 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         bar.inc(1);
     }
     bar.finish_and_clear();
+    Ok(Parsed { files: parsed, skipped })
+}
+
+pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result<ImportReport> {
+    let Parsed { files: parsed, mut skipped } = parse_files(files, opts, progress)?;
     let Some((_, reference)) = parsed.first() else { bail!("no readable BVH files") };
     let reference = reference.clone();
     let frame_time = reference.frame_time;
