@@ -282,8 +282,14 @@ fn forward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch) {
 }
 
 fn backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta: f32) {
+    decoder_backward(net, p, s, batch, scale);
+    encoder_backward(net, p, s, batch, scale, beta);
+}
+
+/// The decoder's parameter gradients, and the loss's gradient with respect to z in `s.dz`.
+fn decoder_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32) {
     let (c, sh) = (&net.config, &net.shape);
-    let (r, f, z, h, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
+    let (r, f, z, e) = (s.rows, c.frame_size, c.latent_size, c.num_experts);
     let grad = &mut s.grad;
     // d loss / d prediction.
     let prediction = s.expert_out.last().expect("a decoder has expert layers");
@@ -348,7 +354,14 @@ fn backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta
         scatter_input_gradient(&cols, from, width, &s.dx, r, &mut s.dz, z, &mut s.dprev[..r * prev_out]);
         std::mem::swap(&mut s.da, &mut s.dprev);
     }
-    // Reparameterisation and KL: d/dμ and d/d log σ².
+}
+
+/// From `s.dz` through the reparameterisation and the KL term to μ and log σ², then the encoder's
+/// parameter gradients.
+fn encoder_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta: f32) {
+    let c = &net.config;
+    let (r, f, z, h) = (s.rows, c.frame_size, c.latent_size, c.hidden_size);
+    let grad = &mut s.grad;
     for k in 0..r * z {
         let (mu, lv) = (s.mu[k], s.logvar[k]);
         let dz = s.dz[k];
