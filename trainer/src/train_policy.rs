@@ -238,15 +238,9 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
     }
 }
 
-fn train<T: Task + Send + Sync>(
-    args: &TrainPolicyArgs,
-    model: &MotionModel,
-    data: &Dataset,
-    task: T,
-    low_level: Option<LowLevel>,
-    recorded: Recorded,
-) -> Result<()> {
-    let action = action_size(model, low_level.as_ref());
+/// The run's PPO state, its policy's description and the training record it started from: resumed
+/// from the checkpoint, started from a policy file (`--init`) or new.
+fn start<T: Task>(args: &TrainPolicyArgs, model: &MotionModel, action: usize) -> Result<(Ppo, PolicyInfo, Option<serde_json::Value>)> {
     let cfg = PpoConfig {
         envs: args.envs,
         epochs: args.epochs,
@@ -259,7 +253,7 @@ fn train<T: Task + Send + Sync>(
         episode_frames: T::EPISODE_FRAMES,
         ..PpoConfig::default()
     };
-    let (mut ppo, info, init) = if args.resume {
+    Ok(if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
         info.check(T::NAME, action, model).context("resuming")?;
@@ -276,7 +270,18 @@ fn train<T: Task + Send + Sync>(
         let policy = PolicyConfig { observation: Envs::<T>::observation_size(model), action, hidden: args.hidden.clone() };
         let info = PolicyInfo { config: policy.clone(), task: T::NAME.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         (Ppo::new(policy, cfg)?, info, None)
-    };
+    })
+}
+
+fn train<T: Task + Send + Sync>(
+    args: &TrainPolicyArgs,
+    model: &MotionModel,
+    data: &Dataset,
+    task: T,
+    low_level: Option<LowLevel>,
+    recorded: Recorded,
+) -> Result<()> {
+    let (mut ppo, info, init) = start::<T>(args, model, action_size(model, low_level.as_ref()))?;
     let csv = args.files.out.with_extension("csv");
     let svg = args.files.out.with_extension("curve.svg");
     let per_update = (ppo.cfg.envs * ppo.cfg.episode_frames) as u64;
