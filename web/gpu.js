@@ -10,14 +10,17 @@ const ROWS = 8;
 const COLS = 64;
 const TILE = COLS;
 
+// A kernel's head: its uniform `p` (u32 fields) at binding 0, then its f32 storage buffers in order.
+function kernelHead(params, buffers) {
+  const bound = buffers.map(([name, access], i) => `@group(0) @binding(${i + 1}) var<storage, ${access}> ${name}: array<f32>;`);
+  return [`struct Params { ${params.map((f) => `${f}: u32`).join(', ')} }`, '@group(0) @binding(0) var<uniform> p: Params;', ...bound].join('\n');
+}
+
 const DENSE = /* wgsl */ `
-struct Params { rows: u32, in_a: u32, in_b: u32, cols: u32, a_offset: u32, b_shared: u32, elu: u32, pad: u32 }
-@group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> a: array<f32>;
-@group(0) @binding(2) var<storage, read> b: array<f32>;
-@group(0) @binding(3) var<storage, read> w: array<f32>;
-@group(0) @binding(4) var<storage, read> bias: array<f32>;
-@group(0) @binding(5) var<storage, read_write> y: array<f32>;
+${kernelHead(
+  ['rows', 'in_a', 'in_b', 'cols', 'a_offset', 'b_shared', 'elu', 'pad'],
+  [['a', 'read'], ['b', 'read'], ['w', 'read'], ['bias', 'read'], ['y', 'read_write']],
+)}
 const COLS = ${COLS}u;
 const TILE = ${TILE}u;
 // Input k of the tile for rows 0–3 at 2k, rows 4–7 at 2k + 1.
@@ -71,12 +74,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) t: u3
 }`;
 
 const BLEND = /* wgsl */ `
-struct Params { rows: u32, experts: u32, outputs: u32, elu: u32, vel_offset: u32, vel: u32, vel_width: u32, pad: u32 }
-@group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> logits: array<f32>;
-@group(0) @binding(2) var<storage, read> ys: array<f32>;
-@group(0) @binding(3) var<storage, read_write> out: array<f32>;
-@group(0) @binding(4) var<storage, read_write> vel: array<f32>;
+${kernelHead(
+  ['rows', 'experts', 'outputs', 'elu', 'vel_offset', 'vel', 'vel_width', 'pad'],
+  [['logits', 'read'], ['ys', 'read'], ['out', 'read_write'], ['vel', 'read_write']],
+)}
 
 // out[r, o] = Σ_e softmax(logits[r])_e · ys[r, e-th expert's column o], then ELU where asked;
 // the last layer also keeps the root velocities (its first vel_width columns) of every step.

@@ -16,6 +16,9 @@ use super::mvae::{Decoder, MvaeConfig, RawLayer};
 use super::shape::{Activation, DecoderShape, LayerShape, Part};
 use crate::pose::PoseLayout;
 
+// Four f32 lanes (`V`), eight i16 (`W`) and four i32 sums (`I`), for each target below. Safety of
+// their `unsafe` loads and stores: `p` points at as many readable (for `store`, writable) elements
+// as the value holds, at any alignment; `load_splat` reads one `f32`, `splat_pair` two `i16`.
 #[cfg(target_arch = "wasm32")]
 mod lanes {
     use core::arch::wasm32::*;
@@ -30,20 +33,17 @@ mod lanes {
         #[cfg(not(target_feature = "relaxed-simd"))]
         f32x4_add(a, f32x4_mul(b, c))
     }
-    /// # Safety
-    /// `p` must point at four readable `f32` (any alignment).
+    /// 16 bytes: `load` (four `f32`) and `load_w` (eight `i16`) are one instruction.
     #[inline(always)]
-    pub unsafe fn load(p: *const f32) -> V {
-        v128_load(p as *const v128)
+    pub unsafe fn load16<T>(p: *const T) -> v128 {
+        v128_load(p.cast())
     }
-    /// # Safety
-    /// `p` must point at one readable `f32`.
+    /// 4 bytes in every lane: `load_splat` (one `f32`) and `splat_pair` (two `i16`).
     #[inline(always)]
-    pub unsafe fn load_splat(p: *const f32) -> V {
-        v128_load32_splat(p as *const u32)
+    pub unsafe fn splat4<T>(p: *const T) -> v128 {
+        v128_load32_splat(p.cast())
     }
-    /// # Safety
-    /// `p` must point at four writable `f32` (any alignment).
+    pub use {load16 as load, load16 as load_w, splat4 as load_splat, splat4 as splat_pair};
     #[inline(always)]
     pub unsafe fn store(p: *mut f32, v: V) {
         v128_store(p as *mut v128, v)
@@ -64,18 +64,6 @@ mod lanes {
     #[inline(always)]
     pub fn dot_add(acc: I, a: W, b: W) -> I {
         i32x4_add(acc, i32x4_dot_i16x8(a, b))
-    }
-    /// # Safety
-    /// `p` must point at eight readable `i16`.
-    #[inline(always)]
-    pub unsafe fn load_w(p: *const i16) -> W {
-        v128_load(p as *const v128)
-    }
-    /// # Safety
-    /// `p` must point at two readable `i16`.
-    #[inline(always)]
-    pub unsafe fn splat_pair(p: *const i16) -> W {
-        v128_load32_splat(p as *const u32)
     }
     #[inline(always)]
     pub fn to_f32(v: I) -> V {

@@ -99,13 +99,13 @@ impl Walls {
 #[derive(Clone)]
 pub struct Maze {
     pub walls: Arc<Walls>,
+    /// Paid for each sector entered for the first time in an episode (the authors' code: 0.5).
     pub sector_bonus: f32,
     /// Paid (negative) on the step that touches a wall. The paper only ends the episode there;
     /// losing the sectors to come alone left a third of the episodes ending on a wall.
     pub wall_penalty: f32,
-    /// Sectors entered this episode, the start's included.
+    /// Sectors entered this episode, the start's included ([`Maze::visits`] counts them).
     pub visited: Vec<bool>,
-    pub visits: usize,
     /// The last step touched a wall.
     pub hit: bool,
 }
@@ -117,7 +117,6 @@ impl Default for Maze {
             sector_bonus: 0.5,
             wall_penalty: Self::WALL_PENALTY,
             visited: vec![false; SECTORS * SECTORS],
-            visits: 0,
             hit: false,
         }
     }
@@ -142,8 +141,12 @@ impl Maze {
         let s = self.walls.sector(p);
         let new = !self.visited[s];
         self.visited[s] = true;
-        self.visits += usize::from(new);
         new
+    }
+
+    /// Sectors entered this episode, the start's included.
+    pub fn visits(&self) -> usize {
+        self.visited.iter().filter(|&&v| v).count()
     }
 }
 
@@ -168,7 +171,6 @@ impl Task for Maze {
 
     fn reset(&mut self, root: &Root, _rng: &mut SmallRng) {
         self.visited.iter_mut().for_each(|v| *v = false);
-        self.visits = 0;
         self.hit = false;
         self.visit(root.position);
     }
@@ -192,7 +194,7 @@ impl Task for Maze {
     }
 
     fn successes(&self) -> usize {
-        self.visits
+        self.visits()
     }
 
     fn ended(&self) -> bool {
@@ -273,7 +275,7 @@ mod tests {
         let pose = vec![0.0; layout.dim()]; // the one joint at the root
         let a = Root::new(Vec2::new(-2.0, 0.0), 0.0);
         m.reset(&a, &mut rng);
-        assert_eq!(m.visits, 1);
+        assert_eq!(m.visits(), 1);
         assert_eq!(m.step(&a, &a, &pose, &layout, &mut rng), 0.0, "the start's sector is not new");
         let b = Root::new(Vec2::new(-2.0, 0.5), 0.0);
         assert_eq!(m.step(&a, &b, &pose, &layout, &mut rng), 0.5);

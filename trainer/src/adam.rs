@@ -8,13 +8,15 @@
 use rayon::prelude::*;
 
 pub struct Adam {
+    /// First and second moment estimates, one each per parameter.
     pub m: Vec<f32>,
     pub v: Vec<f32>,
+    /// Number of updates done (for bias correction).
+    pub step: u64,
+    /// The moments' decay rates and the denominator's ε.
     pub beta1: f32,
     pub beta2: f32,
     pub eps: f32,
-    /// Number of updates done (for bias correction).
-    pub step: u64,
 }
 
 /// Elements per parallel chunk: large enough to amortise scheduling, small enough to balance.

@@ -132,19 +132,10 @@ impl Track {
 }
 
 fn merge(tracks: impl IntoIterator<Item = Measures>) -> Measures {
-    let mut out = Measures::default();
-    for m in tracks {
-        out.feet.extend(m.feet);
-        out.bone_err_sum += m.bone_err_sum;
-        out.bone_err_n += m.bone_err_n;
-        out.speeds.extend(m.speeds);
-        out.turns.extend(m.turns);
-        out.track_turn_rates.extend(m.track_turn_rates);
-        out.body.extend(m.body);
-        out.velocity_gap_sum += m.velocity_gap_sum;
-        out.velocity_gap_n += m.velocity_gap_n;
-    }
-    out
+    join_parts!(tracks => Measures {
+        concat: [feet, speeds, turns, track_turn_rates, body],
+        sum: [bone_err_sum, bone_err_n, velocity_gap_sum, velocity_gap_n],
+    })
 }
 
 /// Quantile `p` of sorted values.

@@ -366,12 +366,23 @@ fn mpc_actions(model: &MotionModel, e: &Envs<Target>, seed: u64) -> Vec<f32> {
     chunks.concat()
 }
 
+/// One new direction: the frames it took to meet (or, never met, all it had), its side and the
+/// speed asked meanwhile.
+#[derive(Clone, Copy)]
+struct Turn {
+    frames: usize,
+    left: bool,
+    asked_speed: f32,
+    met: bool,
+}
+
 /// Responsiveness to new directions (the paper's Table 2) and tracking errors.
 #[derive(Default)]
 struct JoystickMeasures {
-    /// Per character: frames since the last new direction, and its side (true: to the left).
-    pending: Vec<Option<(usize, bool)>>,
-    times: Vec<(f32, bool)>,
+    /// Per character: the new direction not met yet.
+    pending: Vec<Option<Turn>>,
+    /// New directions met, or not before the next one came; those the episode's end cut short are left out.
+    turns: Vec<Turn>,
     angle_error: f64,
     speed_error: f64,
     frames: usize,
@@ -381,8 +392,6 @@ struct JoystickMeasures {
     speed_bins: Vec<(f64, usize)>,
     /// The same over the frames at least [`STEADY_AFTER_S`] after the speed was last asked.
     steady_bins: Vec<(f64, usize)>,
-    /// Directions the character did not meet before the next one came: frames it had, and side.
-    unmet: Vec<(f32, bool)>,
 }
 
 /// Width of the asked-speed bins the actual speed is reported in (m/s).
@@ -426,43 +435,65 @@ impl JoystickMeasures {
             if (before.frame % SPEED_FRAMES) as f32 >= STEADY_AFTER_S * FPS {
                 add_to_bin(&mut self.steady_bins, before.speed, v);
             }
-            if let Some((n, left)) = self.pending[i].as_mut() {
-                *n += 1;
+            if let Some(turn) = self.pending[i].as_mut() {
+                turn.frames += 1;
                 if rel.abs() < ON_HEADING.to_radians() {
-                    self.times.push((*n as f32 / FPS, *left));
+                    self.turns.push(Turn { met: true, ..*turn });
                     self.pending[i] = None;
                 }
             }
             if t.direction != before.direction {
                 // A direction still not met when the next one comes counts at its whole window.
-                if let Some((n, left)) = self.pending[i] {
-                    self.unmet.push((n as f32 / FPS, left));
-                }
-                self.pending[i] = Some((0, rel > 0.0));
+                self.turns.extend(self.pending[i].take());
+                self.pending[i] = Some(Turn { frames: 0, left: rel > 0.0, asked_speed: t.speed, met: false });
                 self.changes += 1;
             }
         }
     }
 
     fn json(&self) -> Value {
-        let mean = |times: &[&(f32, bool)], side: Option<bool>| {
-            let v: Vec<f32> = times.iter().filter(|x| side.is_none_or(|s| x.1 == s)).map(|x| x.0).collect();
+        let mean = |keep: &dyn Fn(&Turn) -> bool| {
+            let v: Vec<f32> = self.turns.iter().filter(|t| keep(t)).map(|t| t.frames as f32 / FPS).collect();
             json!({"seconds": v.iter().sum::<f32>() / v.len().max(1) as f32, "changes": v.len()})
         };
-        let met: Vec<&(f32, bool)> = self.times.iter().collect();
-        let all: Vec<&(f32, bool)> = self.times.iter().chain(&self.unmet).collect();
+        let met = self.turns.iter().filter(|t| t.met).count();
+        // Per bin of the speed asked while turning: the share met and the mean time, never-met ones counted.
+        let mut by_speed: Vec<(usize, usize, f32)> = Vec::new();
+        for t in &self.turns {
+            let bin = (t.asked_speed / SPEED_BIN) as usize;
+            if by_speed.len() <= bin {
+                by_speed.resize(bin + 1, (0, 0, 0.0));
+            }
+            by_speed[bin].0 += 1;
+            by_speed[bin].1 += usize::from(t.met);
+            by_speed[bin].2 += t.frames as f32 / FPS;
+        }
+        let by_speed: Vec<Value> = by_speed
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.0 > 0)
+            .map(|(k, b)| {
+                json!({
+                    "asked_m_per_s": [k as f32 * SPEED_BIN, (k + 1) as f32 * SPEED_BIN],
+                    "changes": b.0,
+                    "met": b.1 as f64 / b.0 as f64,
+                    "seconds_counting_unmet": b.2 / b.0 as f32,
+                })
+            })
+            .collect();
         json!({
             // Of the directions met before the next one came (DIRECTION_FRAMES later).
-            "seconds_to_new_direction": mean(&met, None),
-            "new_directions_met": self.times.len() as f64 / self.changes.max(1) as f64,
-            "seconds_to_new_direction_left": mean(&met, Some(true)),
-            "seconds_to_new_direction_right": mean(&met, Some(false)),
+            "seconds_to_new_direction": mean(&|t| t.met),
+            "new_directions_met": met as f64 / self.changes.max(1) as f64,
+            "seconds_to_new_direction_left": mean(&|t| t.met && t.left),
+            "seconds_to_new_direction_right": mean(&|t| t.met && !t.left),
             // The paper's mean over every new direction: one never met counts at its whole window;
             // directions the episode's end cut short are left out.
-            "seconds_to_new_direction_counting_unmet": mean(&all, None),
-            "seconds_to_new_direction_counting_unmet_left": mean(&all, Some(true)),
-            "seconds_to_new_direction_counting_unmet_right": mean(&all, Some(false)),
-            "new_directions_unmet": self.unmet.len(),
+            "seconds_to_new_direction_counting_unmet": mean(&|_| true),
+            "seconds_to_new_direction_counting_unmet_left": mean(&|t| t.left),
+            "seconds_to_new_direction_counting_unmet_right": mean(&|t| !t.left),
+            "new_directions_by_asked_speed": by_speed,
+            "new_directions_unmet": self.turns.len() - met,
             "mean_abs_direction_error_deg": self.angle_error / self.frames.max(1) as f64,
             "mean_abs_speed_error_m_per_s": self.speed_error / self.frames.max(1) as f64,
             // What the character does at each asked speed: the decoder sets the reachable range.
@@ -520,10 +551,10 @@ impl MazeMeasures {
             *frames += 1;
             if s.terminal[i] {
                 // The task was reset; the step's own new sector (if any) is not counted.
-                self.episodes.push((before.visits, *frames, !s.diverged[i]));
+                self.episodes.push((before.visits(), *frames, !s.diverged[i]));
                 self.running[i] = None;
             } else if *frames == Maze::EPISODE_FRAMES {
-                self.episodes.push((e.tasks[i].visits, *frames, false));
+                self.episodes.push((e.tasks[i].visits(), *frames, false));
                 self.running[i] = None;
             }
         }

@@ -3,6 +3,8 @@
 use anyhow::{bail, Context, Result};
 use mvae::dataset::Dataset;
 use mvae::model::MotionModel;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
 use std::path::Path;
 
 /// A model file (or checkpoint), with the file named in any error.
@@ -48,33 +50,65 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// Append row number `n` (its first field, counted from 1) to the CSV log at `path`, written
-/// atomically, and return the log. Rows numbered `n` or later are dropped first: a run killed
-/// between writing its log and its checkpoint logs that row again when resumed.
-pub fn append_log_row(path: &Path, header: &str, n: usize, row: &str) -> Result<String> {
-    let old = std::fs::read_to_string(path).unwrap_or_default();
-    let mut log = format!("{header}\n");
-    for line in old.lines().skip(1).filter(|l| l.split(',').next().and_then(|k| k.parse::<usize>().ok()).is_some_and(|k| k < n)) {
-        log += line;
-        log.push('\n');
+/// One row of a training log: an update's or an epoch's numbers, serde field names as the header.
+pub trait LogRow: Serialize + DeserializeOwned {
+    /// The row's number, counted from 1 (its first field).
+    fn number(&self) -> usize;
+}
+
+/// The rows of the CSV log at `path`; none where there is no file yet.
+pub fn read_log<R: LogRow>(path: &Path) -> Result<Vec<R>> {
+    match std::fs::read(path) {
+        Ok(bytes) => csv::Reader::from_reader(&bytes[..])
+            .deserialize()
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("reading the training log {} (another run's, or edited?)", path.display())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
     }
-    log += row.trim_end();
-    log.push('\n');
-    write_atomic(path, log.as_bytes())?;
-    Ok(log)
+}
+
+/// Append `row` to the CSV log at `path`, written atomically, and return every row. Rows numbered
+/// as `row` or later are dropped first: a run killed between writing its log and its checkpoint
+/// logs that row again when resumed.
+pub fn append_log_row<R: LogRow>(path: &Path, row: R) -> Result<Vec<R>> {
+    let mut rows: Vec<R> = read_log(path)?;
+    rows.retain(|r| r.number() < row.number());
+    rows.push(row);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in &rows {
+        w.serialize(r)?;
+    }
+    write_atomic(path, &w.into_inner().context("writing a training log row")?)?;
+    Ok(rows)
 }
 
 #[cfg(test)]
 mod tests {
+    #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Row {
+        n: usize,
+        v: String,
+    }
+
+    impl super::LogRow for Row {
+        fn number(&self) -> usize {
+            self.n
+        }
+    }
+
     #[test]
     fn a_resumed_row_replaces_the_rows_from_it_on() {
-        let path = std::env::temp_dir().join(format!("log-rows-{}.csv", std::process::id()));
-        let _ = std::fs::remove_file(&path);
-        for (n, row) in [(1, "1,a"), (2, "2,b"), (3, "3,c"), (2, "2,B")] {
-            super::append_log_row(&path, "n,v", n, row).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.csv");
+        for (n, v) in [(1, "a"), (2, "b"), (3, "c"), (2, "B")] {
+            super::append_log_row(&path, Row { n, v: v.into() }).unwrap();
         }
         // Killed after logging 3 but before its checkpoint: resumed at 2, which replaces 2 and 3.
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "n,v\n1,a\n2,B\n");
-        std::fs::remove_file(&path).unwrap();
+        // Another run's log under the same name is an error naming it, not a silent rewrite.
+        std::fs::write(&path, "epoch,recon\n1,0.5\n").unwrap();
+        let e = super::append_log_row(&path, Row { n: 1, v: "x".into() }).unwrap_err();
+        assert!(format!("{e:#}").contains("log.csv"), "{e:#}");
     }
 }

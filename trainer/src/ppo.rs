@@ -44,6 +44,7 @@ pub struct PpoConfig {
     /// Passes over each update's samples, and their minibatch size.
     pub epochs: usize,
     pub minibatch: usize,
+    /// PPO's clip ε, the discount and GAE's λ (the paper: 0.2, 0.99, 0.95).
     pub clip: f32,
     pub gamma: f32,
     pub lambda: f32,
@@ -52,6 +53,7 @@ pub struct PpoConfig {
     pub lr_decay: f32,
     pub lr_min: f32,
     pub max_grad_norm: f32,
+    /// Hidden widths of the actor and of the critic.
     pub hidden: Vec<usize>,
     pub seed: u64,
     /// Groups of characters collected in parallel, and shards of each minibatch.
@@ -205,6 +207,7 @@ pub fn advantages_and_returns(
 /// Samples of one update, row per (character, frame).
 #[derive(Default)]
 pub struct Rollout {
+    /// Per row: the observation, the action taken and its log-probability, GAE's advantage and return.
     pub obs: Vec<f32>,
     pub actions: Vec<f32>,
     pub log_probs: Vec<f32>,
@@ -400,18 +403,10 @@ impl Ppo {
                 .map(|(k, &n)| self.collect_group(model, data, task, low_level, n, seed ^ ((k as u64) << 32)))
                 .collect()
         });
-        let mut r = Rollout::default();
-        for p in parts {
-            r.obs.extend(p.obs);
-            r.actions.extend(p.actions);
-            r.log_probs.extend(p.log_probs);
-            r.advantages.extend(p.advantages);
-            r.returns.extend(p.returns);
-            r.reward_sum += p.reward_sum;
-            r.successes += p.successes;
-            r.diverged += p.diverged;
-            r.rows += p.rows;
-        }
+        let mut r = join_parts!(parts => Rollout {
+            concat: [obs, actions, log_probs, advantages, returns],
+            sum: [reward_sum, successes, diverged, rows],
+        });
         // Advantages normalised over the whole rollout.
         let n = r.advantages.len() as f64;
         let mean = r.advantages.iter().map(|&a| a as f64).sum::<f64>() / n;

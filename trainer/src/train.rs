@@ -8,7 +8,7 @@
 
 use crate::adam::Adam;
 use crate::backprop::{forward_backward, param_entries, Batch, Net, ParamEntry, Shard};
-use crate::io::{append_log_row, write_atomic};
+use crate::io::{append_log_row, write_atomic, LogRow};
 use anyhow::{bail, Context, Result};
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
@@ -578,44 +578,35 @@ pub struct TrainMvaeArgs {
     pub resume: bool,
 }
 
+impl TrainMvaeArgs {
+    /// The run's settings, for a new run.
+    fn config(&self) -> Result<TrainConfig> {
+        let [sup, ramp, auto] = self.epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
+        Ok(TrainConfig {
+            epochs: [sup, ramp, auto],
+            batch_size: self.batch_size,
+            rollout: self.rollout,
+            lr: self.lr,
+            beta: self.beta,
+            seed: self.seed,
+            rollouts_per_epoch: (self.rollouts_per_epoch > 0).then_some(self.rollouts_per_epoch),
+            shards: default_shards(self.batch_size),
+            hold_out_every: self.hold_out_every,
+            oversample: self.oversample.clone(),
+        })
+    }
+}
+
 /// `trainer train-mvae`: a new run or `--resume`, then the epoch loop.
 pub fn run(args: TrainMvaeArgs) -> Result<()> {
-    let TrainMvaeArgs {
-        files: RunFiles { dataset, out, export },
-        epochs,
-        batch_size,
-        rollout,
-        lr,
-        beta,
-        seed,
-        rollouts_per_epoch,
-        hold_out_every,
-        oversample,
-        f16,
-        resume,
-    } = args;
-    let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
-    let mut trainer = if resume {
-        let t = Trainer::resume(&data, &out)?;
+    let RunFiles { dataset, out, export } = &args.files;
+    let data = Dataset::load(dataset).map_err(anyhow::Error::msg)?;
+    let mut trainer = if args.resume {
+        let t = Trainer::resume(&data, out)?;
         println!("resuming {} at epoch {} of {}", out.display(), t.epoch + 1, t.cfg.total_epochs());
         t
     } else {
-        let [sup, ramp, auto] = epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
-        let shards = default_shards(batch_size);
-        let rollouts_per_epoch = (rollouts_per_epoch > 0).then_some(rollouts_per_epoch);
-        let cfg = TrainConfig {
-            epochs: [sup, ramp, auto],
-            batch_size,
-            rollout,
-            lr,
-            beta,
-            seed,
-            rollouts_per_epoch,
-            shards,
-            hold_out_every,
-            oversample,
-        };
-        Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), cfg)?
+        Trainer::new(&data, MvaeConfig::paper(data.layout.dim()), args.config()?)?
     };
     let held: Vec<&mvae::dataset::Clip> = data.clips.iter().filter(|c| held_out(c, trainer.cfg.hold_out_every)).collect();
     println!(
@@ -624,8 +615,41 @@ pub fn run(args: TrainMvaeArgs) -> Result<()> {
         data.clips.len(),
         held.iter().map(|c| c.len()).sum::<usize>()
     );
-    train_loop(&mut trainer, &out, export.as_deref(), f16)?;
+    train_loop(&mut trainer, out, export.as_deref(), args.f16)?;
     Ok(())
+}
+
+/// One line of the MVAE's training log (`<out>.csv`).
+#[derive(Serialize, Deserialize)]
+struct EpochRow {
+    /// Counted from 1.
+    epoch: usize,
+    recon: f32,
+    kl: f32,
+    recon_over_kl: f32,
+    ground_truth_p: f32,
+    lr: f32,
+    frames_per_s: f32,
+}
+
+impl EpochRow {
+    fn of(s: &EpochStats) -> Self {
+        Self {
+            epoch: s.epoch + 1,
+            recon: s.recon,
+            kl: s.kl,
+            recon_over_kl: s.recon / s.kl,
+            ground_truth_p: s.p,
+            lr: s.lr,
+            frames_per_s: s.frames_per_s,
+        }
+    }
+}
+
+impl LogRow for EpochRow {
+    fn number(&self) -> usize {
+        self.epoch
+    }
 }
 
 /// Epoch loop with progress bar, CSV log, loss plot and an atomic checkpoint after every epoch.
@@ -647,17 +671,15 @@ fn train_loop(t: &mut Trainer, out: &std::path::Path, export: Option<&std::path:
                 println!("epoch {}/{total} batch {b}/{batches}: recon {r:.5} kl {k:.5}", epoch + 1);
             }
         })?;
-        let row = format!("{},{},{},{},{},{},{}", s.epoch + 1, s.recon, s.kl, s.recon / s.kl, s.p, s.lr, s.frames_per_s);
-        let log = append_log_row(&csv, "epoch,recon,kl,recon_over_kl,ground_truth_p,lr,frames_per_s", s.epoch + 1, &row)?;
+        let log = append_log_row(&csv, EpochRow::of(&s))?;
         t.save_checkpoint(out)?;
         if let Some(e) = export {
             write_atomic(e, &t.export_decoder(f16))?;
         }
-        let rows: Vec<Vec<f32>> = log.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect();
         crate::plot::loss_curves(
             &svg,
             "MVAE training",
-            &[("reconstruction (MSE)", rows.iter().map(|r| r[1]).collect()), ("KL", rows.iter().map(|r| r[2]).collect())],
+            &[("reconstruction (MSE)", log.iter().map(|r| r.recon).collect()), ("KL", log.iter().map(|r| r.kl).collect())],
         )
         .context("writing loss plot")?;
         let line = format!(

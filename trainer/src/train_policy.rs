@@ -1,7 +1,7 @@
 //! `trainer train-policy`: PPO on one task with a frozen decoder, with a progress bar, a CSV log,
 //! a learning-curve plot, an atomic checkpoint after every update and `--resume`.
 
-use crate::io::{append_log_row, write_atomic};
+use crate::io::{append_log_row, read_log, write_atomic, LogRow};
 use crate::ppo::{Ppo, PpoConfig, UpdateStats};
 use crate::train::{DatasetId, RunFiles};
 use anyhow::{bail, Context, Result};
@@ -292,7 +292,7 @@ fn train<T: Task + Send + Sync>(
     bar.reset_eta();
     // A resumed run whose log has already spent the budget trains no further update.
     if args.resume {
-        if let Some(spent) = budget_spent(&std::fs::read_to_string(&csv).unwrap_or_default(), ppo.update, args.minutes) {
+        if let Some(spent) = budget_spent(&read_log(&csv)?, ppo.update, args.minutes) {
             println!("time budget already reached: {spent:.1} min of training; nothing to do");
             return Ok(());
         }
@@ -314,7 +314,7 @@ fn train<T: Task + Send + Sync>(
             commit: env!("TRAINER_COMMIT").into(),
             init: init.clone(),
         };
-        let log = append_log_row(&csv, CSV_HEADER, last.update, &csv_line(&last))?;
+        let log = append_log_row(&csv, last)?;
         write_atomic(&args.files.out, &ppo.checkpoint_bytes(&info, &record))?;
         if let Some(e) = &args.files.export {
             write_atomic(e, &ppo.policy_bytes(&info, &record))?;
@@ -353,58 +353,33 @@ fn training_record(bytes: &[u8]) -> Result<serde_json::Value> {
     Ok(mvae::tensor_file::TensorFile::from_bytes(bytes)?.meta_json("training")?)
 }
 
-const CSV_HEADER: &str = "update,frames,episode_return,successes_per_minute,policy_loss,value_loss,clip_fraction,approx_kl,mean_std,lr,diverged,skipped_steps,collect_s,update_s,frames_per_s";
+impl LogRow for UpdateStats {
+    fn number(&self) -> usize {
+        self.update
+    }
+}
 
 /// The minutes of training the log records through update `through`, when they reach the `--minutes` budget.
-fn budget_spent(log: &str, through: usize, minutes: Option<f64>) -> Option<f64> {
+fn budget_spent(log: &[UpdateStats], through: usize, minutes: Option<f64>) -> Option<f64> {
     let spent = training_seconds(log, through) / 60.0;
     minutes.filter(|&m| spent >= m).map(|_| spent)
 }
 
 /// Σ (collect_s + update_s) over the log's rows up to update `through`: the time this run has spent training.
 /// (Rows past the checkpoint, logged by a run killed before it saved, are not counted.)
-fn training_seconds(log: &str, through: usize) -> f64 {
-    let column = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
-    let (c, u) = (column("collect_s"), column("update_s"));
-    // A field that is not a number counts as no time.
-    log_rows(log).iter().filter(|r| r[0] <= through as f32).flat_map(|r| [r[c], r[u]]).filter(|v| !v.is_nan()).map(f64::from).sum()
-}
-
-/// The log's rows as numbers (NaN where a field is not one).
-fn log_rows(log: &str) -> Vec<Vec<f32>> {
-    log.lines().skip(1).filter(|l| !l.is_empty()).map(|l| l.split(',').map(|v| v.parse().unwrap_or(f32::NAN)).collect()).collect()
-}
-
-fn csv_line(s: &UpdateStats) -> String {
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-        s.update,
-        s.frames,
-        s.episode_return,
-        s.successes_per_minute,
-        s.policy_loss,
-        s.value_loss,
-        s.clip_fraction,
-        s.approx_kl,
-        s.mean_std,
-        s.lr,
-        s.diverged,
-        s.skipped_steps,
-        s.collect_s,
-        s.update_s,
-        s.frames_per_s
-    )
+fn training_seconds(log: &[UpdateStats], through: usize) -> f64 {
+    // A time that is not a number counts as none.
+    log.iter().filter(|r| r.update <= through).flat_map(|r| [r.collect_s, r.update_s]).filter(|v| !v.is_nan()).map(f64::from).sum()
 }
 
 /// Return and successes per minute against millions of frames.
-fn plot(svg: &Path, task: &str, log: &str) -> Result<()> {
-    let rows = log_rows(log);
-    let series = |k: usize| rows.iter().map(|r| (r[1] / 1e6, r[k])).collect::<Vec<_>>();
+fn plot(svg: &Path, task: &str, log: &[UpdateStats]) -> Result<()> {
+    let series = |y: fn(&UpdateStats) -> f32| log.iter().map(|r| (r.frames as f32 / 1e6, y(r))).collect::<Vec<_>>();
     crate::plot::learning_curves(
         svg,
         &format!("PPO, {task}"),
         "million frames",
-        &[("episode return", series(2)), ("successes per minute", series(3))],
+        &[("episode return", series(|r| r.episode_return)), ("successes per minute", series(|r| r.successes_per_minute))],
     )
     .context("writing the learning curve")
 }
@@ -413,11 +388,13 @@ fn plot(svg: &Path, task: &str, log: &str) -> Result<()> {
 mod tests {
     #[test]
     fn training_time_sums_collection_and_update_over_the_log() {
-        let row = |n: usize, collect: f32, update: f32| {
-            let s = super::UpdateStats { update: n, collect_s: collect, update_s: update, ..Default::default() };
-            super::csv_line(&s)
+        let row = |n: usize, collect: f32, update: f32| super::UpdateStats {
+            update: n,
+            collect_s: collect,
+            update_s: update,
+            ..Default::default()
         };
-        let log = format!("{}\n{}{}", super::CSV_HEADER, row(1, 20.0, 30.5), row(2, 10.0, 5.0));
+        let log = [row(1, 20.0, 30.5), row(2, 10.0, 5.0)];
         assert!((super::training_seconds(&log, 2) - 65.5).abs() < 1e-6);
         assert!((super::training_seconds(&log, 1) - 50.5).abs() < 1e-6);
         // 65.5 s of training spends a 1-minute budget; at update 1 (50.5 s) it is not spent yet.

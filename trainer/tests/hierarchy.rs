@@ -72,7 +72,7 @@ fn a_wall_ends_the_episode_and_restarts_clear_of_the_walls() {
     let root = envs.chars.roots[0];
     assert!(walls.distance(root.position) >= START_CLEARANCE, "restarted clear of the walls");
     assert!(walls.ray(root.position, root.local_to_world_2d(Vec2::Y), START_RUNWAY) >= START_RUNWAY, "facing open floor");
-    assert_eq!((envs.tasks[0].visits, envs.tasks[0].hit), (1, false));
+    assert_eq!((envs.tasks[0].visits(), envs.tasks[0].hit), (1, false));
 }
 
 #[test]

@@ -3,14 +3,12 @@
 
 use super::policy_run::{policy_cell_methods, PolicyRun};
 use crate::character::Root;
-use crate::model::MotionModel;
 use crate::pose::wrap_angle;
 use crate::task::{Joystick, FPS};
 use crate::web::meter::Rolling;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
 use glam::Vec2;
-use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
 
@@ -23,8 +21,6 @@ const ARROW: f32 = 1.2;
 
 #[wasm_bindgen]
 pub struct JoystickCell {
-    model: Rc<MotionModel>,
-    clips: Clips,
     run: PolicyRun<Joystick>,
     speed: Rolling,
     view: View,
@@ -37,17 +33,16 @@ impl JoystickCell {
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, seed: u32) -> Result<JoystickCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
         let task = Joystick { random_commands: false, ..Joystick::default() };
-        let run = PolicyRun::new(&model, clips, policy, task, None, 1, seed as u64)?;
-        let mut c = JoystickCell { model, clips: clips.clone(), run, speed: Rolling::new(SPEED_FRAMES), view: View::default(), steps: 0 };
+        let run = PolicyRun::new(model, clips.clone(), policy, task, None, 1, seed as u64)?;
+        let mut c = JoystickCell { run, speed: Rolling::new(SPEED_FRAMES), view: View::default(), steps: 0 };
         c.reset();
         Ok(c)
     }
 
     /// Restart at the origin from a running start pose, asked to keep going the way it faces.
     pub fn reset(&mut self) {
-        let pose = start_pose(&self.clips.data).to_vec();
         let root = Root::default();
-        self.run.place(&self.model, &pose, &[root]);
+        self.run.place(&[root]);
         self.run.envs.tasks[0].direction = root.heading;
         self.speed.clear();
         self.steps = 0;
@@ -81,7 +76,7 @@ impl JoystickCell {
     }
 
     pub fn step(&mut self) -> Result<(), JsError> {
-        self.run.step(&self.model, &self.clips)?;
+        self.run.step()?;
         let p = self.run.envs.chars.pose(0);
         self.speed.push(Vec2::new(p[0], p[1]).length() * FPS);
         self.steps += 1;
@@ -122,7 +117,7 @@ impl JoystickCell {
             let tip = root.position + ARROW * Vec2::new(heading.sin(), heading.cos());
             draw::ground_arrow(ctx, &proj, root.position, tip, colour);
         }
-        self.run.draw(ctx, &proj, &self.model, 0);
+        self.run.draw(ctx, &proj, 0);
         // Speed bar: actual speed filled, desired speed as a tick, over the trained range.
         let (lo, hi) = t.speed_range;
         let frac = |v: f32| ((v - 0.0) / (hi * 1.1)).clamp(0.0, 1.0) as f64;

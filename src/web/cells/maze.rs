@@ -5,15 +5,13 @@
 use super::policy_run::{policy_cell_methods, PolicyRun};
 use crate::character::Root;
 use crate::controller::hierarchy::LowLevel;
-use crate::model::MotionModel;
 use crate::task::maze::{RAYS, SECTORS, START_CLEARANCE};
 use crate::task::{Maze, Task, FPS};
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, js_err, model_and_clips, start_pose, Clips, Model, PolicyFile};
+use crate::web::{draw, js_err, model_and_clips, Clips, Model, PolicyFile};
 use glam::{Vec2, Vec3};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
-use std::rc::Rc;
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
 
@@ -25,8 +23,6 @@ const ABOVE_DISTANCE: f32 = 66.0;
 
 #[wasm_bindgen]
 pub struct MazeCell {
-    model: Rc<MotionModel>,
-    clips: Clips,
     run: PolicyRun<Maze>,
     rng: SmallRng,
     above: bool,
@@ -45,10 +41,8 @@ impl MazeCell {
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, low_level: &PolicyFile, seed: u32) -> Result<MazeCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
         let low = LowLevel::new((*low_level.0).clone(), &model).map_err(|e| js_err(format!("the Maze's low-level policy: {e}")))?;
-        let run = PolicyRun::new(&model, clips, policy, Maze::default(), Some(low), 1, seed as u64)?;
+        let run = PolicyRun::new(model, clips.clone(), policy, Maze::default(), Some(low), 1, seed as u64)?;
         let mut c = MazeCell {
-            model,
-            clips: clips.clone(),
             run,
             rng: SmallRng::seed_from_u64(seed as u64),
             above: false,
@@ -72,8 +66,7 @@ impl MazeCell {
     }
 
     fn place(&mut self, root: Root) {
-        let pose = start_pose(&self.clips.data).to_vec();
-        self.run.place(&self.model, &pose, &[root]);
+        self.run.place(&[root]);
         self.frames = 0;
     }
 
@@ -114,8 +107,8 @@ impl MazeCell {
     }
 
     pub fn step(&mut self) -> Result<(), JsError> {
-        let visits = self.run.envs.tasks[0].visits;
-        let s = self.run.step(&self.model, &self.clips)?;
+        let visits = self.run.envs.tasks[0].visits();
+        let s = self.run.step()?;
         self.frames += 1;
         if s.terminal[0] || self.frames >= Maze::EPISODE_FRAMES {
             self.episodes.push((visits, !s.diverged[0] && s.terminal[0]));
@@ -134,7 +127,7 @@ impl MazeCell {
     /// many a wall ended (JSON).
     /// Sectors entered and seconds run in this episode.
     pub fn sectors(&self) -> usize {
-        self.run.envs.tasks[0].visits
+        self.run.envs.tasks[0].visits()
     }
 
     pub fn seconds(&self) -> f32 {
@@ -183,7 +176,7 @@ impl MazeCell {
         });
         draw::polygons(ctx, &proj, faces, "rgba(90,90,90,0.35)");
         draw::ground_paths(ctx, &proj, walls.segments.iter().map(|s| &s[..]), "#555", 2.0);
-        self.run.draw(ctx, &proj, &self.model, 0);
+        self.run.draw(ctx, &proj, 0);
     }
 }
 

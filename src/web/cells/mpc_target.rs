@@ -143,11 +143,10 @@ impl MpcTargetCell {
     #[wasm_bindgen(constructor)]
     pub fn new(model: &Model, clips: &Clips, seed: u32) -> Result<MpcTargetCell, JsError> {
         let (model, clips) = model_and_clips(model, clips)?;
-        let chars = Characters::new(&model, &[clips.frame(0)], vec![Root::default()]);
         let mut c = MpcTargetCell {
+            chars: Characters::new(&model, &[start_pose(&clips)], vec![Root::default()]),
             model,
             clips,
-            chars,
             task: Target { target: FIRST_TARGET, respawn_range: RESPAWN_RANGE, ..Target::default() },
             rng: SmallRng::seed_from_u64(seed as u64),
             plan: Plan { samples: SAMPLES, horizon: HORIZON, precision: precision(INT16_ROLLOUTS) },

@@ -3,14 +3,12 @@
 //! the path, and the paper's variations (several characters, random actions with probability p).
 
 use super::policy_run::{policy_cell_methods, PolicyRun, METER_FRAMES};
-use crate::model::MotionModel;
 use crate::task::path::{Path, GAP, POINTS};
 use crate::task::{PathFollower, FPS};
 use crate::web::meter::Rolling;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
 use glam::Vec2;
-use std::rc::Rc;
 use std::sync::Arc;
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
@@ -27,8 +25,6 @@ const DRAWING_DISTANCE: f32 = 40.0;
 
 #[wasm_bindgen]
 pub struct PathFollowerCell {
-    model: Rc<MotionModel>,
-    clips: Clips,
     policy: PolicyFile,
     run: PolicyRun<PathFollower>,
     path: Arc<Path>,
@@ -53,10 +49,8 @@ impl PathFollowerCell {
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, seed: u32) -> Result<PathFollowerCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
         let task = PathFollower::default();
-        let run = PolicyRun::new(&model, clips, policy, task.clone(), None, 1, seed as u64)?;
+        let run = PolicyRun::new(model, clips.clone(), policy, task.clone(), None, 1, seed as u64)?;
         let mut c = PathFollowerCell {
-            model,
-            clips: clips.clone(),
             policy: policy.clone(),
             run,
             trained_speed: task.path.mean_speed(),
@@ -78,9 +72,8 @@ impl PathFollowerCell {
 
     /// Every character at the path's start, facing along it, the path's clock at 0.
     pub fn reset(&mut self) {
-        let pose = start_pose(&self.clips.data).to_vec();
         let roots: Vec<_> = self.run.envs.tasks.iter_mut().map(|t| t.start_at(0.0)).collect();
-        self.run.place(&self.model, &pose, &roots);
+        self.run.place(&roots);
         self.run.p_random = if self.variations { P_RANDOM } else { 0.0 };
         self.near.clear();
         self.near_sum = 0.0;
@@ -90,7 +83,7 @@ impl PathFollowerCell {
     fn restart(&mut self) -> Result<(), JsError> {
         let task = PathFollower { path: self.path.clone(), rate: self.rate, ..PathFollower::default() };
         let n = if self.variations { VARIATIONS } else { 1 };
-        self.run = PolicyRun::new(&self.model, &self.clips, &self.policy, task, None, n, self.seed)?;
+        self.run = PolicyRun::new(self.run.model.clone(), self.run.clips.clone(), &self.policy, task, None, n, self.seed)?;
         self.reset();
         Ok(())
     }
@@ -171,7 +164,7 @@ impl PathFollowerCell {
     }
 
     pub fn step(&mut self) -> Result<(), JsError> {
-        self.run.step(&self.model, &self.clips)?;
+        self.run.step()?;
         let d = self.path.distance(self.run.root(0).position);
         self.near.push(d);
         self.near_sum += d as f64;
@@ -240,7 +233,7 @@ impl PathFollowerCell {
         if let Some(d) = &self.drawing {
             draw::ground_path(ctx, &proj, d, "#555", 2.0);
         }
-        self.run.draw(ctx, &proj, &self.model, 1);
+        self.run.draw(ctx, &proj, 1);
     }
 }
 

@@ -10,7 +10,7 @@ use crate::model::MotionModel;
 use crate::render::Projector;
 use crate::task::{energy, Task};
 use crate::web::meter::{Rolling, StepRate};
-use crate::web::{draw, js_err, now_ms, policy_for, Clips, PolicyFile};
+use crate::web::{draw, js_err, now_ms, policy_for, start_pose, Clips, PolicyFile};
 use glam::{Vec2, Vec3};
 use std::collections::VecDeque;
 use std::rc::Rc;
@@ -23,6 +23,8 @@ pub const TRAIL: usize = 600;
 pub const METER_FRAMES: usize = 150;
 
 pub struct PolicyRun<T: Task> {
+    pub model: Rc<MotionModel>,
+    pub clips: Clips,
     pub envs: Envs<T>,
     policy: Rc<Policy>,
     feet: Rc<Feet>,
@@ -39,20 +41,22 @@ impl<T: Task> PolicyRun<T> {
     /// `n` characters doing copies of `task` with `policy` (through `low_level` if there is one),
     /// which must be one for `T` on `model`.
     pub fn new(
-        model: &MotionModel,
-        clips: &Clips,
+        model: Rc<MotionModel>,
+        clips: Clips,
         policy: &PolicyFile,
         task: T,
         low_level: Option<LowLevel>,
         n: usize,
         seed: u64,
     ) -> Result<Self, JsError> {
-        let policy = policy_for::<T>(policy, model, low_level.as_ref())?;
-        let envs = Envs::new(model, &clips.data, task, low_level, n, seed);
+        let policy = policy_for::<T>(policy, &model, low_level.as_ref())?;
+        let envs = Envs::new(&model, &clips.data, task, low_level, n, seed);
         let mut r = Self {
+            feet: clips.feet.clone(),
+            model,
+            clips,
             envs,
             policy,
-            feet: clips.feet.clone(),
             joints: Vec::new(),
             trails: Vec::new(),
             energy: Vec::new(),
@@ -60,7 +64,7 @@ impl<T: Task> PolicyRun<T> {
             p_random: 0.0,
             rate: StepRate::default(),
         };
-        r.restart_meters(model);
+        r.restart_meters();
         Ok(r)
     }
 
@@ -69,39 +73,40 @@ impl<T: Task> PolicyRun<T> {
         self.envs.len()
     }
 
-    /// Every character in `pose` at its root in `roots`, each task starting afresh.
-    pub fn place(&mut self, model: &MotionModel, pose: &[f32], roots: &[Root]) {
+    /// Every character in the start pose ([`start_pose`]) at its root in `roots`, each task starting afresh.
+    pub fn place(&mut self, roots: &[Root]) {
+        let pose = start_pose(&self.clips.data);
         for (i, r) in roots.iter().enumerate() {
-            self.envs.place(model, i, pose, *r);
+            self.envs.place(&self.model, i, pose, *r);
         }
-        self.restart_meters(model);
+        self.restart_meters();
     }
 
-    fn restart_meters(&mut self, model: &MotionModel) {
+    fn restart_meters(&mut self) {
         let n = self.characters();
-        self.joints = (0..n).map(|i| self.world_joints(model, i)).collect();
+        self.joints = (0..n).map(|i| self.world_joints(i)).collect();
         self.trails = (0..n).map(|i| VecDeque::from([self.envs.chars.roots[i].position])).collect();
         self.energy = vec![Rolling::new(METER_FRAMES); n];
         self.skate = vec![Rolling::new(METER_FRAMES); n];
     }
 
-    fn world_joints(&self, model: &MotionModel, i: usize) -> Vec<Vec3> {
-        self.envs.chars.roots[i].world_joints(&model.info.layout, self.envs.chars.pose(i))
+    fn world_joints(&self, i: usize) -> Vec<Vec3> {
+        self.envs.chars.roots[i].world_joints(&self.model.info.layout, self.envs.chars.pose(i))
     }
 
     /// One control step of every character (one whose episode ended starts a new one, as in
     /// training).
-    pub fn step(&mut self, model: &MotionModel, clips: &Clips) -> Result<Step, JsError> {
-        let s = self.envs.step_policy(model, &clips.data, &self.policy, self.p_random).map_err(js_err)?;
+    pub fn step(&mut self) -> Result<Step, JsError> {
+        let s = self.envs.step_policy(&self.model, &self.clips.data, &self.policy, self.p_random).map_err(js_err)?;
         for i in 0..self.characters() {
-            let joints = self.world_joints(model, i);
+            let joints = self.world_joints(i);
             let trail = &mut self.trails[i];
             if s.terminal[i] {
                 trail.clear();
             } else {
                 let steps: Vec<f32> = self.feet.steps(&self.joints[i], &joints).map(|f| 100.0 * f.skate(SKATE_HEIGHT)).collect();
                 self.skate[i].push(steps.iter().sum::<f32>() / steps.len().max(1) as f32);
-                self.energy[i].push(energy(self.envs.chars.pose(i), &model.info.layout));
+                self.energy[i].push(energy(self.envs.chars.pose(i), &self.model.info.layout));
             }
             trail.push_back(self.envs.chars.roots[i].position);
             if trail.len() > TRAIL {
@@ -128,7 +133,7 @@ impl<T: Task> PolicyRun<T> {
     }
 
     /// Shadows, then trails and characters in palette colours from `colour`.
-    pub fn draw(&self, ctx: &CanvasRenderingContext2d, proj: &Projector, model: &MotionModel, colour: usize) {
+    pub fn draw(&self, ctx: &CanvasRenderingContext2d, proj: &Projector, colour: usize) {
         for j in &self.joints {
             draw::shadow(ctx, proj, j);
         }
@@ -136,7 +141,7 @@ impl<T: Task> PolicyRun<T> {
             let trail: Vec<Vec2> = self.trails[i].iter().copied().collect();
             let c = draw::PALETTE[(colour + i) % draw::PALETTE.len()].0;
             draw::ground_path(ctx, proj, &trail, &draw::css(c, 1.0), 1.0);
-            draw::skeleton(ctx, proj, &model.info.skeleton, j, colour + i);
+            draw::skeleton(ctx, proj, &self.model.info.skeleton, j, colour + i);
         }
     }
 }

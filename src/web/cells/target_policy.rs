@@ -8,7 +8,7 @@ use crate::character::Root;
 use crate::model::MotionModel;
 use crate::task::{Target, FPS};
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
@@ -76,7 +76,7 @@ impl TargetPolicyCell {
     /// Another policy for the same task (the one without the energy penalty), shown by `set_mode`.
     pub fn add_policy(&mut self, policy: &PolicyFile, label: &str, seed: u32) -> Result<(), JsError> {
         let task = Target { respawn_range: RESPAWN_RANGE, respawn_on_reach: self.respawn, ..Target::default() };
-        let run = PolicyRun::new(&self.model, &self.clips, policy, task, None, 1, seed as u64 + self.runners.len() as u64)?;
+        let run = PolicyRun::new(self.model.clone(), self.clips.clone(), policy, task, None, 1, seed as u64 + self.runners.len() as u64)?;
         self.runners.push(Runner { label: label.into(), run, times: Vec::new(), since: 0 });
         self.reset();
         Ok(())
@@ -100,12 +100,11 @@ impl TargetPolicyCell {
     /// Every character restarts at the origin from a running start pose, facing +z, the first
     /// target ahead of it; side by side when both run.
     pub fn reset(&mut self) {
-        let pose = start_pose(&self.clips.data).to_vec();
         let shown: Vec<usize> = self.shown().collect();
         for (slot, &k) in shown.iter().enumerate() {
             let x = if shown.len() > 1 { 0.75 - 1.5 * slot as f32 } else { 0.0 };
             let r = &mut self.runners[k];
-            r.run.place(&self.model, &pose, &[Root::new(Vec2::new(x, 0.0), 0.0)]);
+            r.run.place(&[Root::new(Vec2::new(x, 0.0), 0.0)]);
             r.run.envs.tasks[0].set_target(FIRST_TARGET + Vec2::new(x, 0.0));
             r.times.clear();
             r.since = 0;
@@ -118,7 +117,7 @@ impl TargetPolicyCell {
         for k in shown {
             let r = &mut self.runners[k];
             let before = r.run.envs.tasks[0].reached_count;
-            r.run.step(&self.model, &self.clips)?;
+            r.run.step()?;
             r.since += 1;
             if r.run.envs.tasks[0].reached_count > before {
                 r.times.push(r.since as f32 / FPS);
@@ -227,7 +226,7 @@ impl TargetPolicyCell {
             draw::ground_marker(ctx, &proj, t.target, 0.08, &draw::css(c, 1.0));
         }
         for &k in &shown {
-            self.runners[k].run.draw(ctx, &proj, &self.model, k);
+            self.runners[k].run.draw(ctx, &proj, k);
         }
     }
 }

@@ -9,7 +9,7 @@ use crate::character::Root;
 use crate::model::MotionModel;
 use crate::task::Target;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, start_pose, Clips, Model, PolicyFile};
+use crate::web::{draw, model_and_clips, Clips, Model, PolicyFile};
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
@@ -26,8 +26,6 @@ const CAMERA_DISTANCE: f32 = 9.0;
 
 #[wasm_bindgen]
 pub struct VariationsCell {
-    model: Rc<MotionModel>,
-    clips: Clips,
     policy: PolicyFile,
     run: PolicyRun<Target>,
     p_random: f32,
@@ -42,10 +40,8 @@ impl VariationsCell {
     #[wasm_bindgen(constructor)]
     pub fn new(model: &Model, clips: &Clips, policy: &PolicyFile, seed: u32) -> Result<VariationsCell, JsError> {
         let (model, _) = model_and_clips(model, clips)?;
-        let run = Self::run(&model, clips, policy, COUNT, seed as u64)?;
+        let run = Self::run(model, clips.clone(), policy, COUNT, seed as u64)?;
         let mut c = VariationsCell {
-            model,
-            clips: clips.clone(),
             policy: policy.clone(),
             run,
             p_random: P_RANDOM,
@@ -59,13 +55,13 @@ impl VariationsCell {
         Ok(c)
     }
 
-    fn run(model: &MotionModel, clips: &Clips, policy: &PolicyFile, n: usize, seed: u64) -> Result<PolicyRun<Target>, JsError> {
+    fn run(model: Rc<MotionModel>, clips: Clips, policy: &PolicyFile, n: usize, seed: u64) -> Result<PolicyRun<Target>, JsError> {
         let task = Target { respawn_on_reach: false, ..Target::default() };
         PolicyRun::new(model, clips, policy, task, None, n, seed)
     }
 
     pub fn set_count(&mut self, n: usize) -> Result<(), JsError> {
-        self.run = Self::run(&self.model, &self.clips, &self.policy, n.clamp(1, MAX_COUNT), self.seed)?;
+        self.run = Self::run(self.run.model.clone(), self.run.clips.clone(), &self.policy, n.clamp(1, MAX_COUNT), self.seed)?;
         self.reset();
         Ok(())
     }
@@ -90,8 +86,7 @@ impl VariationsCell {
 
     /// All characters at the origin in the same pose, the first target ahead.
     pub fn reset(&mut self) {
-        let pose = start_pose(&self.clips.data).to_vec();
-        self.run.place(&self.model, &pose, &vec![Root::default(); self.run.characters()]);
+        self.run.place(&vec![Root::default(); self.run.characters()]);
         self.run.p_random = self.p_random;
         self.set_target(FIRST_TARGET);
         self.steps = 0;
@@ -105,7 +100,7 @@ impl VariationsCell {
 
     pub fn step(&mut self) -> Result<(), JsError> {
         let before: usize = self.run.envs.tasks.iter().map(|t| t.reached_count).sum();
-        self.run.step(&self.model, &self.clips)?;
+        self.run.step()?;
         if self.run.envs.tasks.iter().map(|t| t.reached_count).sum::<usize>() > before {
             // A new target within range of the characters' centre, the same for all.
             let centre = self.run.envs.chars.roots.iter().map(|r| r.position).sum::<Vec2>() / self.run.characters() as f32;
@@ -145,7 +140,7 @@ impl VariationsCell {
         let proj = self.view.begin(ctx, width, height, (centre + target) * 0.5);
         draw::ground_marker(ctx, &proj, target, self.run.envs.tasks[0].reach_radius, "rgba(214,39,40,0.3)");
         draw::ground_marker(ctx, &proj, target, 0.08, "#d62728");
-        self.run.draw(ctx, &proj, &self.model, 0);
+        self.run.draw(ctx, &proj, 0);
     }
 }
 
