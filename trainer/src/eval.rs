@@ -60,6 +60,8 @@ struct Measures {
     speeds: Vec<f32>,
     /// Heading change over 1 s windows (deg/s): the raw per-frame rate is mostly pelvis sway.
     turns: Vec<f32>,
+    /// The same over the windows whose mean root speed is a run's ([`speed::RUNNING_SPEED`]).
+    running_turns: Vec<f32>,
     /// Mean signed turning rate of each motion (deg/s).
     track_turn_rates: Vec<f64>,
     /// (root speed, mean joint displacement relative to the root) per frame, m/s and m/frame.
@@ -116,7 +118,12 @@ impl Track {
         let w = fps.round() as usize;
         if self.headings.len() > w {
             let n = self.headings.len();
-            self.m.turns.push((self.headings[n - 1] - self.headings[n - 1 - w]).to_degrees());
+            let turn = (self.headings[n - 1] - self.headings[n - 1 - w]).to_degrees();
+            self.m.turns.push(turn);
+            let window_speed = self.m.speeds[n - w..].iter().sum::<f32>() / w as f32;
+            if window_speed > speed::RUNNING_SPEED {
+                self.m.running_turns.push(turn);
+            }
         }
         self.prev = Some((joints, pose.to_vec()));
     }
@@ -133,7 +140,7 @@ impl Track {
 
 fn merge(tracks: impl IntoIterator<Item = Measures>) -> Measures {
     join_parts!(tracks => Measures {
-        concat: [feet, speeds, turns, track_turn_rates, body],
+        concat: [feet, speeds, turns, running_turns, track_turn_rates, body],
         sum: [bone_err_sum, bone_err_n, velocity_gap_sum, velocity_gap_n],
     })
 }
@@ -202,6 +209,7 @@ fn gliding_fraction(m: &Measures, floor: &[Option<f32>]) -> f64 {
 
 fn summary(m: &Measures, calibrated: f32, floor: &[Option<f32>]) -> Value {
     let abs_turns: Vec<f32> = m.turns.iter().map(|t| t.abs()).collect();
+    let abs_running_turns: Vec<f32> = m.running_turns.iter().map(|t| t.abs()).collect();
     let (turn, turn_se) = mean_and_se(&m.track_turn_rates);
     json!({
         "foot_skate_cm_per_frame": mean_skate_cm(&m.feet, SKATE_HEIGHT),
@@ -211,6 +219,7 @@ fn summary(m: &Measures, calibrated: f32, floor: &[Option<f32>]) -> Value {
         "running_fraction": running_fraction(&m.speeds),
         "turning_rate_deg_per_s_1s_window": distribution(&m.turns),
         "abs_turning_rate_deg_per_s_1s_window": distribution(&abs_turns),
+        "abs_turning_rate_deg_per_s_1s_window_running": distribution(&abs_running_turns),
         "signed_turning_rate_deg_per_s": { "mean": turn, "standard_error": turn_se, "tracks": m.track_turn_rates.len() },
         "gliding_fraction": gliding_fraction(m, floor),
         "velocity_position_gap_cm_per_frame": 100.0 * m.velocity_gap_sum / m.velocity_gap_n.max(1) as f64,

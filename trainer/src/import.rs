@@ -2,7 +2,7 @@
 
 use crate::bvh::{Bvh, BvhError};
 use crate::io::write_atomic;
-use crate::transition::{gait_of, run_length_without_tail, synthesize, Class, SourceClip, TransitionOptions};
+use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -326,7 +326,7 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
             c.trimmed = frames.len() - keep;
             frames.truncate(keep);
         }
-        let synthesised = transitions(&clips, &skeleton, &axes, t)?;
+        let synthesised = transitions(&clips, &skeleton, &axes, 1.0 / frame_time, t)?;
         clips.extend(synthesised);
     }
     let clips = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
@@ -339,6 +339,7 @@ fn transitions(
     clips: &[(Clip, Vec<WorldFrame>)],
     skeleton: &Skeleton,
     axes: &RootAxes,
+    fps: f32,
     opts: &TransitionOptions,
 ) -> Result<Vec<(Clip, Vec<WorldFrame>)>> {
     let feet: [usize; 2] = foot_joints(skeleton).try_into().map_err(|f: Vec<usize>| {
@@ -348,7 +349,7 @@ fn transitions(
     let sources: Vec<SourceClip> =
         clips.iter().map(|(c, frames)| SourceClip { name: &c.name, content: c.content.as_deref(), frames }).collect();
     let style_of = |name: &str| clips.iter().find(|(c, _)| c.name == name).and_then(|(c, _)| c.style.clone());
-    let made = synthesize(&sources, feet, axes, opts);
+    let mut made = synthesize(&sources, feet, axes, opts);
     let mut costs: Vec<f32> = made.iter().map(|t| t.cost).collect();
     costs.sort_by(f32::total_cmp);
     if let (Some(first), Some(last)) = (costs.first(), costs.last()) {
@@ -358,6 +359,9 @@ fn transitions(
             q(0.5),
             q(0.9)
         );
+    }
+    if opts.run_turns {
+        made.extend(run_turns(&sources, feet, fps, opts));
     }
     Ok(made
         .into_iter()
@@ -370,7 +374,7 @@ fn transitions(
                 content: Some(TRANSITION_CONTENT.into()),
                 style,
                 mirrored: false,
-                sources: vec![t.from.clone(), t.to.clone()],
+                sources: if t.from == t.to { vec![t.from.clone()] } else { vec![t.from.clone(), t.to.clone()] },
                 trimmed: 0,
             };
             (clip, t.frames)
@@ -473,6 +477,10 @@ pub struct ImportArgs {
     /// Frames over which a transition blends pose and root velocity.
     #[arg(long, default_value_t = TransitionOptions::default().window)]
     pub transition_window: usize,
+    /// With --transitions: also bend every run clip into a turn to the left or right at 30–90 °/s
+    /// about its stance foot (the runs of the data do not turn).
+    #[arg(long, requires = "transitions")]
+    pub run_turns: bool,
 }
 
 /// `trainer import`: read the files, write the dataset, print its summary.
@@ -490,11 +498,16 @@ pub fn run(args: ImportArgs) -> Result<()> {
         transitions,
         transition_pairs,
         transition_window,
+        run_turns,
     } = args;
     let t = Instant::now();
     let files = collect_files(&data, list.as_deref())?;
-    let transitions =
-        transitions.then_some(TransitionOptions { pairs_per_kind: transition_pairs, window: transition_window, ..Default::default() });
+    let transitions = transitions.then_some(TransitionOptions {
+        pairs_per_kind: transition_pairs,
+        window: transition_window,
+        run_turns,
+        ..Default::default()
+    });
     let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale, transitions };
     let report = import(&files, &opts, true)?;
     write_atomic(&out, &report.dataset.to_bytes())?;

@@ -6,6 +6,11 @@
 //! best (joint positions and velocities, so the feet are in the same phase), a blend over a short
 //! window in root space with the root velocity ramped from the first clip's to the second's, and
 //! a margin of each clip's own frames around the blend so that training rollouts cross it.
+//!
+//! The runs never turn either (5.7 °/s against the walk turns' 21 °/s, `stats_by_content_style.csv`),
+//! so a running character can only turn by slowing to a walk. [`bend`] makes turning runs by path
+//! editing (Gleicher 2001): each frame turned a little more about the lower foot, so the foot in
+//! stance stays where it was and the turn teaches no skating.
 
 use glam::{Mat3, Quat, Vec3};
 use mvae::pose::{root_of, wrap_angle, RootAxes, WorldFrame};
@@ -33,11 +38,13 @@ pub struct TransitionOptions {
     /// so that rollouts start before the blend and end after it).
     pub margin: usize,
     pub seed: u64,
+    /// Also bend every run clip into a turn ([`run_turns`]).
+    pub run_turns: bool,
 }
 
 impl Default for TransitionOptions {
     fn default() -> Self {
-        Self { pairs_per_kind: 30, window: 15, margin: 10, seed: 1 }
+        Self { pairs_per_kind: 30, window: 15, margin: 10, seed: 1, run_turns: false }
     }
 }
 
@@ -66,6 +73,9 @@ pub enum Kind {
     FastToSlowRun,
     RunOn,
     WalkOn,
+    /// A run bent into a turn ([`bend`]), not a blend of two clips.
+    RunTurnLeft,
+    RunTurnRight,
 }
 
 impl Kind {
@@ -95,6 +105,8 @@ impl Kind {
             Kind::FastToSlowRun => "fast-to-slow-run",
             Kind::RunOn => "run-on",
             Kind::WalkOn => "walk-on",
+            Kind::RunTurnLeft => "run-turn-left",
+            Kind::RunTurnRight => "run-turn-right",
         }
     }
 
@@ -106,7 +118,7 @@ impl Kind {
             Kind::FastToSlowWalk => (Class::FastWalk, Class::SlowWalk),
             Kind::SlowToFastRun => (Class::SlowRun, Class::FastRun),
             Kind::FastToSlowRun => (Class::FastRun, Class::SlowRun),
-            Kind::RunOn => (Class::Run, Class::Run),
+            Kind::RunOn | Kind::RunTurnLeft | Kind::RunTurnRight => (Class::Run, Class::Run),
             Kind::WalkOn => (Class::Walk, Class::Walk),
         }
     }
@@ -138,8 +150,81 @@ pub struct Transition {
 
 impl Transition {
     pub fn name(&self) -> String {
-        format!("transition_{}_{}_to_{}_foot{}", self.kind.name(), self.from, self.to, self.stance_foot)
+        match self.kind {
+            Kind::RunTurnLeft | Kind::RunTurnRight => format!("transition_{}_{}_{:.0}dps", self.kind.name(), self.from, self.cost),
+            _ => format!("transition_{}_{}_to_{}_foot{}", self.kind.name(), self.from, self.to, self.stance_foot),
+        }
     }
+}
+
+/// The turn rates runs are bent to, °/s, drawn uniformly. The walk turns of the data turn 90° in
+/// about 5 s (21 °/s on average); 90 °/s at 2.5 m/s is a 1.6 m radius, which a runner takes leaning
+/// about 20° into it (the bend does not lean).
+pub const TURN_RATES_DEG_PER_S: (f32, f32) = (30.0, 90.0);
+/// Frames over which a bend's turn rate rises from 0 and falls back to 0; it is straight for the
+/// [`TransitionOptions::margin`] frames at either end, so the clip leaves and joins straight runs.
+const TURN_RAMP: usize = 15;
+
+/// The share of the full turn rate at frame `t` of an `n`-frame bend: 0 in the margins, a smooth
+/// ramp of [`TURN_RAMP`] frames up and down, 1 between.
+fn turn_profile(t: usize, n: usize, margin: usize) -> f32 {
+    let from_ends = t.saturating_sub(margin).min((n - 1).saturating_sub(margin).saturating_sub(t));
+    if t < margin || t + margin >= n {
+        return 0.0;
+    }
+    smoothstep((from_ends as f32 / TURN_RAMP as f32).min(1.0))
+}
+
+/// `frames` turned by `rate` (rad per frame, positive to the left) times [`turn_profile`]: each
+/// frame's pose is the source's, carried by a planar rigid motion that turns by the frame's share
+/// of the rate about the lower of the two `feet`. The foot in stance therefore moves in each frame
+/// exactly as it did in the capture (there, by no more than its own skate), and the root path bends.
+pub fn bend(frames: &[WorldFrame], feet: [usize; 2], rate: f32, margin: usize) -> Vec<WorldFrame> {
+    let n = frames.len();
+    let (mut rot, mut shift) = (Mat3::IDENTITY, Vec3::ZERO);
+    let mut out = Vec::with_capacity(n);
+    for (t, f) in frames.iter().enumerate() {
+        let lower = if f.positions[feet[0]].y <= f.positions[feet[1]].y { feet[0] } else { feet[1] };
+        let mut pivot = rot * f.positions[lower] + shift;
+        pivot.y = 0.0;
+        // Turn about the vertical through the pivot: x ↦ r (x − pivot) + pivot, after the motion so far.
+        let r = Mat3::from_rotation_y(rate * turn_profile(t, n, margin));
+        rot = r * rot;
+        shift = r * (shift - pivot) + pivot;
+        out.push(WorldFrame {
+            positions: f.positions.iter().map(|p| rot * *p + shift).collect(),
+            rotations: f.rotations.iter().map(|g| rot * *g).collect(),
+        });
+    }
+    out
+}
+
+/// Every run clip bent once ([`bend`]), to the left or the right at random, at a rate drawn from
+/// [`TURN_RATES_DEG_PER_S`]; clips too short for the ramps and margins are skipped. The turn rate
+/// (°/s) stands in the transition's `cost`.
+pub fn run_turns(clips: &[SourceClip], feet: [usize; 2], fps: f32, opts: &TransitionOptions) -> Vec<Transition> {
+    // Seeded as the kind after the blends would be.
+    let mut rng = SmallRng::seed_from_u64(opts.seed ^ (Kind::ALL.len() as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let min_len = 2 * (opts.margin + TURN_RAMP) + 1;
+    clips
+        .iter()
+        .filter(|c| gait_of(c.content) == Some(Class::Run) && c.frames.len() >= min_len)
+        .map(|c| {
+            let left = rng.random_bool(0.5);
+            let deg = rng.random_range(TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1);
+            let rate = if left { deg } else { -deg }.to_radians() / fps;
+            Transition {
+                kind: if left { Kind::RunTurnLeft } else { Kind::RunTurnRight },
+                from: c.name.to_string(),
+                to: c.name.to_string(),
+                from_frame: 0,
+                to_frame: 0,
+                stance_foot: feet[0],
+                cost: deg,
+                frames: bend(c.frames, feet, rate, opts.margin),
+            }
+        })
+        .collect()
 }
 
 /// A clip in root space: per frame its root (ground position, heading), joint positions and
@@ -402,6 +487,42 @@ mod tests {
                 frame
             })
             .collect()
+    }
+
+    #[test]
+    fn a_bent_run_turns_as_profiled_and_its_stance_foot_does_not_slide_more() {
+        let frames = clip(90, 0.08, 20.0, 0.0);
+        let rate = 60f32.to_radians() / 30.0;
+        let out = bend(&frames, [1, 0], rate, 10);
+        let rows = features(&out, &AXES);
+        // Straight in the margins, the full rate in the middle, to the left (positive heading change).
+        assert!(rows[1..10].iter().all(|r| r[2].abs() < 1e-5));
+        assert!(rows[80..].iter().all(|r| r[2].abs() < 1e-5));
+        assert!(rows[30..60].iter().all(|r| (r[2] - rate).abs() < 1e-4), "{:?}", rows[45]);
+        let turned = wrap_angle(root_of(&out[89], &AXES).1 - root_of(&frames[89], &AXES).1);
+        let expected: f32 = (0..90).map(|t| rate * turn_profile(t, 90, 10)).sum();
+        assert!((turned - expected).abs() < 1e-3 && expected > 60f32.to_radians(), "{turned} {expected}");
+        // The lower foot moves frame to frame by just as much as in the source (the toy's foot, always
+        // the lower joint, slides as it swings: the bend adds nothing to that); the root's path bends.
+        for t in 1..90 {
+            let (a, b) =
+                ((out[t].positions[1] - out[t - 1].positions[1]).length(), (frames[t].positions[1] - frames[t - 1].positions[1]).length());
+            assert!((a - b).abs() < 1e-5, "frame {t}: {a} against {b}");
+        }
+        // Joint positions and rotations in root space are the source's, to the displacement of the pivot.
+        let (lo, ls) = (Local::new(&out, &AXES), Local::new(&frames, &AXES));
+        for t in 0..90 {
+            assert!((lo.positions[t][1] - ls.positions[t][1]).length() < 1e-4, "frame {t}");
+        }
+        // Too short for the margins and ramps: not bent.
+        let runs = [
+            SourceClip { name: "r", content: Some("run"), frames: &frames },
+            SourceClip { name: "s", content: Some("run"), frames: &frames[..40] },
+        ];
+        let made = run_turns(&runs, [1, 0], 30.0, &TransitionOptions::default());
+        assert_eq!(made.len(), 1);
+        assert!((TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1).contains(&made[0].cost));
+        assert!(made[0].name().starts_with("transition_run-turn-"));
     }
 
     #[test]

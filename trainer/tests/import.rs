@@ -259,6 +259,24 @@ fn transitions_join_walks_to_runs_and_name_their_sources() {
     assert!(s.contains(&format!("synthesised transitions: {} clips", synthetic.len())), "{s}");
     assert!(s.contains("walk-to-run") && s.contains("foot skate"), "{s}");
 
+    // With run turns: each run clip (the mirror too) bent once, its one source named, turning the
+    // way its name says in the middle and straight at its ends.
+    let bent = ImportOptions { transitions: Some(TransitionOptions { run_turns: true, ..t }), ..opts.clone() };
+    let d = import(&files, &bent, false).unwrap().dataset;
+    let turns: Vec<_> = d.clips.iter().filter(|c| c.name.contains("run-turn-")).collect();
+    assert_eq!(turns.len(), 2, "{:?}", turns.iter().map(|c| &c.name).collect::<Vec<_>>());
+    for c in &turns {
+        assert_eq!(c.content.as_deref(), Some(TRANSITION_CONTENT));
+        assert!(c.sources.len() == 1 && c.sources[0].starts_with("run"), "{:?}", c.sources);
+        let source = d.clips.iter().find(|s| s.name == c.sources[0]).unwrap();
+        assert_eq!(c.len(), source.len());
+        let left = if c.name.contains("run-turn-left") { 1.0 } else { -1.0 };
+        let extra = |k: usize| d.frame(c.start + k)[2] - d.frame(source.start + k)[2];
+        assert!(left * extra(c.len() / 2) > 29f32.to_radians() / 30.0, "{}: {}", c.name, extra(c.len() / 2));
+        assert!(extra(2).abs() < 1e-5 && extra(c.len() - 2).abs() < 1e-5);
+    }
+    assert!(summary(&d).contains("run-turn-"));
+
     // The plain fixture has no foot joints: the error says what the flag needs.
     let plain = vec![write(&dir, "walk.bvh", &circle_walk(60, 100.0)), write(&dir, "run.bvh", &circle_walk(60, 250.0))];
     let e = import(&plain, &opts, false).err().expect("no feet").to_string();
