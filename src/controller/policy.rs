@@ -16,6 +16,8 @@ use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
 pub const FORMAT: &str = "mvae-policy/1";
+/// The most hidden layers a policy file may ask for.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PolicyConfig {
@@ -31,6 +33,23 @@ impl PolicyConfig {
     /// The paper's networks: two hidden layers of 256 ReLU units (the authors' code has three).
     pub fn paper(observation: usize, action: usize) -> Self {
         Self { observation, action, hidden: vec![256, 256] }
+    }
+
+    /// Widths a net can be built from: none zero, none beyond what fits in memory, at most
+    /// [`MAX_HIDDEN_LAYERS`] hidden layers (a file asking for more is corrupt or not a policy).
+    pub fn check(&self) -> std::result::Result<(), String> {
+        const MAX_WIDTH: usize = 65_536;
+        if self.hidden.len() > MAX_HIDDEN_LAYERS {
+            return Err(format!("{} hidden layers, more than {MAX_HIDDEN_LAYERS}", self.hidden.len()));
+        }
+        let widths =
+            [("observation", self.observation), ("action", self.action)].into_iter().chain(self.hidden.iter().map(|&h| ("hidden", h)));
+        for (name, w) in widths {
+            if w == 0 || w > MAX_WIDTH {
+                return Err(format!("{name} width {w} is not within 1..={MAX_WIDTH}"));
+            }
+        }
+        Ok(())
     }
 
     /// Input and output width of each layer of a net with `out` outputs.
@@ -107,7 +126,9 @@ impl PolicyInfo {
         if got != FORMAT {
             return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected `{FORMAT}` (a policy file)") });
         }
-        f.meta_json("policy")
+        let info: Self = f.meta_json("policy")?;
+        info.config.check().map_err(|msg| FileError::BadMeta { key: "policy".into(), msg })?;
+        Ok(info)
     }
 
     /// An error unless this policy was trained for `task` on `model`, with `action` outputs (the

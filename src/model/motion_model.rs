@@ -40,6 +40,7 @@ impl ModelInfo {
             return Err(FileError::BadMeta { key: "format".into(), msg: format!("`{got}`, expected one of {formats:?}") });
         }
         let config: MvaeConfig = f.meta_json("config")?;
+        config.check().map_err(|msg| FileError::BadMeta { key: "config".into(), msg })?;
         let layout = PoseLayout::read(f)?;
         if layout.dim() != config.frame_size {
             return Err(FileError::Invalid(format!("config frame_size {} but layout dim {}", config.frame_size, layout.dim())));

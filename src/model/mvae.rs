@@ -26,6 +26,24 @@ impl MvaeConfig {
     pub fn paper(frame_size: usize) -> Self {
         Self { frame_size, latent_size: 32, hidden_size: 256, num_experts: 6, gate_hidden_size: 256 }
     }
+
+    /// Sizes a decoder can be built from: none zero, none beyond what fits in memory several
+    /// times over (a file asking for more is corrupt or not a model).
+    pub fn check(&self) -> std::result::Result<(), String> {
+        const MAX_WIDTH: usize = 65_536;
+        const MAX_EXPERTS: usize = 256;
+        let sizes = [
+            ("frame_size", self.frame_size, MAX_WIDTH),
+            ("latent_size", self.latent_size, MAX_WIDTH),
+            ("hidden_size", self.hidden_size, MAX_WIDTH),
+            ("gate_hidden_size", self.gate_hidden_size, MAX_WIDTH),
+            ("num_experts", self.num_experts, MAX_EXPERTS),
+        ];
+        match sizes.iter().find(|(_, v, max)| *v == 0 || v > max) {
+            Some((name, v, max)) => Err(format!("{name} is {v}, not within 1..={max}")),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Fully connected layer with the weight stored `[in, out]` (so `x · W`, no transpose).

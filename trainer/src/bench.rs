@@ -72,10 +72,10 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
 pub struct BenchTrainArgs {
     #[arg(long)]
     pub dataset: PathBuf,
-    #[arg(long, default_value = "64,256", value_delimiter = ',')]
+    #[arg(long, default_value = "64,256", value_delimiter = ',', value_parser = crate::flags::count())]
     pub batch_sizes: Vec<usize>,
     /// Mini-batches (rollouts of 8 steps) timed per batch size.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, value_parser = crate::flags::count())]
     pub batches: usize,
 }
 
@@ -107,10 +107,10 @@ pub struct BenchPolicyArgs {
     #[arg(long, default_value = "assets/clips.safetensors")]
     pub dataset: PathBuf,
     /// PPO updates timed (the paper's settings: 100 characters × 1200 frames, 10 epochs of 1000).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = crate::flags::count())]
     pub updates: usize,
     /// Hidden layers of the actor and critic (the paper: 256,256; the authors' code: 256,256,256).
-    #[arg(long, default_value = "256,256", value_delimiter = ',')]
+    #[arg(long, default_value = "256,256", value_delimiter = ',', value_parser = crate::flags::count())]
     pub hidden: Vec<usize>,
 }
 

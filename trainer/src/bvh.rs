@@ -111,7 +111,12 @@ const MAX_DEPTH: usize = 64;
 
 impl Bvh {
     pub fn load(path: &Path) -> Result<Self, BvhError> {
-        let text = std::fs::read_to_string(path).map_err(|e| BvhError { file: path.display().to_string(), line: 0, msg: e.to_string() })?;
+        let err = |msg: String| BvhError { file: path.display().to_string(), line: 0, msg };
+        // A FIFO or a device would block the read or never end.
+        if !path.is_file() {
+            return Err(err("not a regular file".into()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
         Self::parse(&text, &path.display().to_string())
     }
 

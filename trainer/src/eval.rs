@@ -460,9 +460,9 @@ pub struct EvalMvaeArgs {
     /// Print JSON only.
     #[arg(long)]
     pub json: bool,
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = crate::flags::count())]
     pub walks: usize,
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = crate::flags::count())]
     pub frames: usize,
     /// Also compare against this model (e.g. its f16 export): same latents, joint drift.
     #[arg(long)]
@@ -475,6 +475,11 @@ pub struct EvalMvaeArgs {
 /// `trainer eval-mvae`: the report as JSON on stdout.
 pub fn run(args: EvalMvaeArgs) -> Result<()> {
     let EvalMvaeArgs { model, dataset, json, walks, frames, against, speed_plot } = args;
+    // Every walk frame's measures are kept (about 60 bytes): 50 M frames is some 3 GB.
+    const MAX_WALK_FRAMES: usize = 50_000_000;
+    if walks * frames > MAX_WALK_FRAMES {
+        bail!("--walks {walks} × --frames {frames} is more than {MAX_WALK_FRAMES} frames to measure: fewer walks or frames");
+    }
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;
     let m = MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;

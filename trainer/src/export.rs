@@ -1,6 +1,6 @@
 //! The page's files from training outputs: the decoder from a checkpoint, a few clips from a dataset.
 
-use crate::io::write_atomic;
+use crate::io::{distinct_outputs, write_atomic};
 use anyhow::{Context, Result};
 use mvae::dataset::Dataset;
 use std::path::PathBuf;
@@ -20,8 +20,13 @@ pub struct ExportModelArgs {
 /// `trainer export-model`.
 pub fn model(args: ExportModelArgs) -> Result<()> {
     let ExportModelArgs { checkpoint, out, f16 } = args;
+    distinct_outputs(&[("--out", &out)], &[("--checkpoint", &checkpoint)])?;
     let bytes = std::fs::read(&checkpoint).with_context(|| format!("reading {}", checkpoint.display()))?;
-    let model = crate::train::export_checkpoint(&bytes, f16)?;
+    let model = crate::train::export_checkpoint(&bytes, f16).with_context(|| format!("exporting {}", checkpoint.display()))?;
+    // What is written must load as the page loads it: a checkpoint with a missing or mis-shaped
+    // decoder tensor stops here, not in the browser.
+    mvae::model::MotionModel::from_bytes(&model)
+        .with_context(|| format!("the model exported from {} does not load", checkpoint.display()))?;
     write_atomic(&out, &model)?;
     println!("wrote {} ({:.1} MB)", out.display(), model.len() as f64 / 1e6);
     Ok(())
@@ -35,7 +40,7 @@ pub struct ExportClipsArgs {
     #[arg(long, default_value = "assets/clips.safetensors")]
     pub out: PathBuf,
     /// Clips taken per content label (captured and unmirrored, in file order).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = crate::flags::count())]
     pub per_content: usize,
 }
 
@@ -43,6 +48,7 @@ pub struct ExportClipsArgs {
 /// content label.
 pub fn clips(args: ExportClipsArgs) -> Result<()> {
     let ExportClipsArgs { dataset, out, per_content } = args;
+    distinct_outputs(&[("--out", &out)], &[("--dataset", &dataset)])?;
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let mut taken: std::collections::BTreeMap<Option<String>, usize> = Default::default();
     let picked: Vec<usize> = (0..data.clips.len())

@@ -64,31 +64,54 @@ pub fn collect_files(data: &[PathBuf], list: Option<&Path>) -> Result<Vec<PathBu
         };
         return Ok(text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(|l| base.join(l)).collect());
     }
-    let mut out = Vec::new();
+    let mut found = Found::default();
     for d in data {
         if d.is_dir() {
-            walk(d, &mut out)?;
+            found.walk(d)?;
+        } else if !d.is_file() {
+            // A FIFO or device would block the read, or never end.
+            bail!("{} is not a regular file (nor a folder)", d.display());
         } else {
-            out.push(d.clone());
+            found.add(d);
         }
     }
-    if out.is_empty() {
+    if found.files.is_empty() {
         bail!("no .bvh files found in {data:?}");
     }
-    Ok(out)
+    Ok(found.files)
 }
 
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.map(|e| e.map(|e| e.path())).collect::<Result<_, _>>()?;
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            walk(&p, out)?;
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
-            out.push(p);
+/// The BVH files of a search, each once however many links lead to it.
+#[derive(Default)]
+struct Found {
+    files: Vec<PathBuf>,
+    /// Folders and files already taken, symlinks resolved: a link back up the tree is not followed again.
+    seen: std::collections::HashSet<PathBuf>,
+}
+
+impl Found {
+    fn add(&mut self, p: &Path) {
+        if self.seen.insert(p.canonicalize().unwrap_or_else(|_| p.to_path_buf())) {
+            self.files.push(p.to_path_buf());
         }
     }
-    Ok(())
+
+    fn walk(&mut self, dir: &Path) -> Result<()> {
+        if !self.seen.insert(dir.canonicalize().with_context(|| format!("reading {}", dir.display()))?) {
+            return Ok(());
+        }
+        let entries = std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
+        let mut entries: Vec<PathBuf> = entries.map(|e| e.map(|e| e.path())).collect::<Result<_, _>>()?;
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                self.walk(&p)?;
+            } else if p.is_file() && p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+                self.add(&p);
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Content/style labels from the `.json` sidecar and `cfg/{content,style}_label.txt` beside it.
@@ -464,7 +487,7 @@ pub struct ImportArgs {
     #[arg(long, default_value = "+x", value_parser = parse_axis)]
     pub up_axis: glam::Vec3,
     /// Scale from BVH units to metres.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, value_parser = crate::flags::positive)]
     pub scale: f32,
     /// Add synthesised transitions between walks and runs, between slow and fast clips of each gait
     /// and from every clip's end into another clip of its gait (content `transition`), and cut the
@@ -472,10 +495,10 @@ pub struct ImportArgs {
     #[arg(long)]
     pub transitions: bool,
     /// Pairs of clips drawn per kind of transition; each gives one clip per stance foot.
-    #[arg(long, default_value_t = TransitionOptions::default().pairs_per_kind)]
+    #[arg(long, default_value_t = TransitionOptions::default().pairs_per_kind, value_parser = crate::flags::count())]
     pub transition_pairs: usize,
     /// Frames over which a transition blends pose and root velocity.
-    #[arg(long, default_value_t = TransitionOptions::default().window)]
+    #[arg(long, default_value_t = TransitionOptions::default().window, value_parser = crate::flags::count())]
     pub transition_window: usize,
     /// With --transitions: also bend every run clip into a turn to the left or right at 30–90 °/s
     /// about its stance foot (the runs of the data do not turn).
@@ -500,8 +523,13 @@ pub fn run(args: ImportArgs) -> Result<()> {
         transition_window,
         run_turns,
     } = args;
+    if forward_axis.cross(up_axis).length() < 0.5 {
+        bail!("--forward-axis and --up-axis must be different axes (got {forward_axis} and {up_axis})");
+    }
     let t = Instant::now();
     let files = collect_files(&data, list.as_deref())?;
+    let inputs: Vec<(&str, &Path)> = files.iter().map(|f| ("--data", f.as_path())).chain(list.as_deref().map(|l| ("--list", l))).collect();
+    crate::io::distinct_outputs(&[("--out", &out)], &inputs)?;
     let transitions = transitions.then_some(TransitionOptions {
         pairs_per_kind: transition_pairs,
         window: transition_window,

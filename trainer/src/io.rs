@@ -5,7 +5,7 @@ use mvae::dataset::Dataset;
 use mvae::model::MotionModel;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A model file (or checkpoint), with the file named in any error.
 pub fn load_model(path: &Path) -> Result<MotionModel> {
@@ -36,6 +36,33 @@ pub fn same_layout(m: &MotionModel, model: &Path, d: &Dataset, data: &Path) -> R
     Ok(())
 }
 
+/// The file `path` names, symlinks resolved, whether or not it exists yet (then its folder's).
+fn resolved(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    match (dir.canonicalize(), path.file_name()) {
+        (Ok(d), Some(name)) => d.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// An error unless every output (flag, path) is a file of its own: not one of the inputs, which it
+/// would overwrite, and not another output.
+pub fn distinct_outputs(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<()> {
+    for (k, (flag, out)) in outputs.iter().enumerate() {
+        let o = resolved(out);
+        let others = inputs.iter().map(|(f, p)| (f, p, "input")).chain(outputs[..k].iter().map(|(f, p)| (f, p, "output")));
+        for (other_flag, other, kind) in others {
+            if resolved(other) == o {
+                bail!("{flag} {} is also the {kind} {other_flag}: it would be overwritten", out.display());
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Write `bytes` to `path` atomically: a kill leaves either the old file or the new one, never half.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -45,9 +72,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut name = path.file_name().with_context(|| format!("{} is not a file name", path.display()))?.to_os_string();
     name.push(".tmp");
     let tmp = path.with_file_name(name);
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    // A failed write (a full disk) leaves no partial file behind to keep the disk full.
+    let written = std::fs::write(&tmp, bytes)
+        .with_context(|| format!("writing {}", tmp.display()))
+        .and_then(|()| std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display())));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// One row of a training log: an update's or an epoch's numbers, serde field names as the header.
@@ -95,6 +127,24 @@ mod tests {
         fn number(&self) -> usize {
             self.n
         }
+    }
+
+    #[test]
+    fn an_output_may_not_be_an_input_or_another_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let data = dir.path().join("data.safetensors");
+        std::fs::write(&data, b"x").unwrap();
+        let link = dir.path().join("link.safetensors");
+        std::os::unix::fs::symlink(&data, &link).unwrap();
+        let new = dir.path().join("new.safetensors");
+        let inputs = [("--dataset", data.as_path())];
+        assert!(super::distinct_outputs(&[("--out", &new)], &inputs).is_ok());
+        for out in [&data, &link, &dir.path().join(".").join("data.safetensors")] {
+            let e = super::distinct_outputs(&[("--out", out)], &inputs).unwrap_err().to_string();
+            assert!(e.contains("--out") && e.contains("--dataset"), "{e}");
+        }
+        let e = super::distinct_outputs(&[("--out", &new), ("--export", &new)], &inputs).unwrap_err().to_string();
+        assert!(e.contains("--export") && e.contains("output --out"), "{e}");
     }
 
     #[test]

@@ -20,6 +20,7 @@ pub mod bvh;
 pub mod eval;
 pub mod eval_policy;
 pub mod export;
+pub mod flags;
 pub mod import;
 pub mod io;
 pub mod mlp;

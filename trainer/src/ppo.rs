@@ -60,6 +60,34 @@ pub struct PpoConfig {
     pub groups: usize,
 }
 
+impl PpoConfig {
+    /// Settings a run can use: counts from 1 (no more than [`crate::flags::MAX_COUNT`]), rates
+    /// finite and in range. A checkpoint's settings are checked as the flags are.
+    pub fn check(&self) -> Result<(), String> {
+        let counts = [
+            ("envs", self.envs),
+            ("episode_frames", self.episode_frames),
+            ("epochs", self.epochs),
+            ("minibatch", self.minibatch),
+            ("groups", self.groups),
+        ];
+        if let Some((name, v)) = counts.iter().find(|(_, v)| *v == 0 || *v as u64 > crate::flags::MAX_COUNT) {
+            return Err(format!("PPO setting {name} is {v}, not within 1..={}", crate::flags::MAX_COUNT));
+        }
+        if self.envs < self.groups {
+            return Err(format!("{} characters cannot be split into {} groups", self.envs, self.groups));
+        }
+        let rates = [("lr", self.lr), ("lr_decay", self.lr_decay), ("lr_min", self.lr_min), ("gamma", self.gamma), ("lambda", self.lambda)];
+        if let Some((name, v)) = rates.iter().find(|(_, v)| !(*v > 0.0 && *v <= 1.0)) {
+            return Err(format!("PPO setting {name} is {v}, not within (0, 1]"));
+        }
+        if !(self.clip > 0.0 && self.clip.is_finite() && self.max_grad_norm > 0.0 && self.max_grad_norm.is_finite()) {
+            return Err(format!("PPO settings clip {} and max_grad_norm {} must be finite and above 0", self.clip, self.max_grad_norm));
+        }
+        Ok(())
+    }
+}
+
 impl Default for PpoConfig {
     fn default() -> Self {
         Self {
@@ -330,9 +358,8 @@ pub struct Ppo {
 
 impl Ppo {
     pub fn new(policy: PolicyConfig, cfg: PpoConfig) -> Result<Self> {
-        if cfg.envs < cfg.groups || cfg.minibatch == 0 || cfg.epochs == 0 || cfg.groups == 0 {
-            bail!("need at least one character per group, a minibatch and an epoch");
-        }
+        cfg.check().map_err(anyhow::Error::msg)?;
+        policy.check().map_err(anyhow::Error::msg)?;
         let net = PolicyNet::new(&policy)?;
         let params = net.init(cfg.seed);
         let mut opt = Adam::new(net.num_params);

@@ -547,24 +547,24 @@ pub struct TrainMvaeArgs {
     #[command(flatten)]
     pub files: RunFiles,
     /// Epochs of the supervised, scheduled-sampling and autoregressive phases.
-    #[arg(long, default_value = "20,20,140", value_delimiter = ',')]
+    #[arg(long, default_value = "20,20,140", value_delimiter = ',', value_parser = crate::flags::count_or_zero())]
     pub epochs: Vec<usize>,
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = crate::flags::count())]
     pub batch_size: usize,
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, value_parser = crate::flags::count())]
     pub rollout: usize,
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, value_parser = crate::flags::unit)]
     pub lr: f32,
     /// Weight of the KL term, both terms summed over their elements (docs/mvae-training.md: 0.5 measured best).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = crate::flags::non_negative)]
     pub beta: f32,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Rollouts per epoch: the paper's data gave 30,000 (its frame count); 0 takes one per valid start frame.
-    #[arg(long, default_value_t = 30_000)]
+    #[arg(long, default_value_t = 30_000, value_parser = crate::flags::count_or_zero())]
     pub rollouts_per_epoch: usize,
     /// Hold out one source clip in this many, with its mirror, for the evaluation (0: none).
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = 25, value_parser = crate::flags::count_or_zero())]
     pub hold_out_every: usize,
     /// Draw the rollout starts of clips with this content label K times as often (CONTENT=K,
     /// comma-separated, e.g. run=3,transition=2).
@@ -582,6 +582,16 @@ impl TrainMvaeArgs {
     /// The run's settings, for a new run.
     fn config(&self) -> Result<TrainConfig> {
         let [sup, ramp, auto] = self.epochs[..] else { anyhow::bail!("--epochs takes three numbers: supervised,ramp,autoregressive") };
+        if sup + ramp + auto == 0 {
+            anyhow::bail!("--epochs 0,0,0 trains nothing: give at least one epoch");
+        }
+        if self.rollouts_per_epoch > 0 && self.rollouts_per_epoch < self.batch_size {
+            anyhow::bail!(
+                "--rollouts-per-epoch {} is less than one batch (--batch-size {}): an epoch would have no batch",
+                self.rollouts_per_epoch,
+                self.batch_size
+            );
+        }
         Ok(TrainConfig {
             epochs: [sup, ramp, auto],
             batch_size: self.batch_size,
@@ -600,6 +610,9 @@ impl TrainMvaeArgs {
 /// `trainer train-mvae`: a new run or `--resume`, then the epoch loop.
 pub fn run(args: TrainMvaeArgs) -> Result<()> {
     let RunFiles { dataset, out, export } = &args.files;
+    let outputs: Vec<(&str, &std::path::Path)> =
+        [("--out", out.as_path())].into_iter().chain(export.as_deref().map(|e| ("--export", e))).collect();
+    crate::io::distinct_outputs(&outputs, &[("--dataset", dataset)])?;
     let data = Dataset::load(dataset).map_err(anyhow::Error::msg)?;
     let mut trainer = if args.resume {
         let t = Trainer::resume(&data, out)?;

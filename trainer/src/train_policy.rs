@@ -30,43 +30,43 @@ pub struct TrainPolicyArgs {
     #[command(flatten)]
     pub files: RunFiles,
     /// Stop after this many simulated frames (the paper: 1e8).
-    #[arg(long, default_value_t = 20_000_000)]
+    #[arg(long, default_value_t = 20_000_000, value_parser = clap::value_parser!(u64).range(1..=10_000_000_000))]
     pub frames: u64,
     /// Also stop after the update at which this run's training time (collection + update, summed
     /// over its log, so a resumed run counts its earlier sessions) reaches this many minutes.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::flags::minutes)]
     pub minutes: Option<f64>,
     /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7);
     /// the Path follower's is 0.75 × it, as in the authors' code.
-    #[arg(long, default_value_t = TaskOptions::default().energy_weight)]
+    #[arg(long, default_value_t = TaskOptions::default().energy_weight, value_parser = crate::flags::non_negative)]
     pub energy_weight: f32,
     /// What touching a wall costs the Maze runner (its sectors earn 0.5 each).
-    #[arg(long, default_value_t = TaskOptions::default().wall_penalty)]
+    #[arg(long, default_value_t = TaskOptions::default().wall_penalty, value_parser = crate::flags::non_negative)]
     pub wall_penalty: f32,
     /// The Joystick reward's cost of a speed error per m/s (default: the authors' ft/frame, 0.109;
     /// 1.0 is m/s).
-    #[arg(long, default_value_t = TaskOptions::default().speed_weight)]
+    #[arg(long, default_value_t = TaskOptions::default().speed_weight, value_parser = crate::flags::non_negative)]
     pub speed_weight: f32,
     /// The Path follower's paces: each episode's rate along the path (1: the figure 8 at 1.55 m/s)
     /// drawn from LO,HI (default: 1).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::flags::positive)]
     pub path_rates: Option<Vec<f32>>,
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = crate::flags::count())]
     pub envs: usize,
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::flags::count())]
     pub epochs: usize,
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = crate::flags::count())]
     pub minibatch: usize,
     /// Initial learning rate, decayed by 0.99 per update to --lr-min.
-    #[arg(long, default_value_t = 3e-5)]
+    #[arg(long, default_value_t = 3e-5, value_parser = crate::flags::unit)]
     pub lr: f32,
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, default_value_t = 1e-5, value_parser = crate::flags::unit)]
     pub lr_min: f32,
     /// Discount per frame (the paper: 0.99, a horizon of about 3 s).
-    #[arg(long, default_value_t = 0.99)]
+    #[arg(long, default_value_t = 0.99, value_parser = crate::flags::unit)]
     pub gamma: f32,
     /// Hidden layer widths of the actor and the critic.
-    #[arg(long, default_value = "256,256", value_delimiter = ',')]
+    #[arg(long, default_value = "256,256", value_delimiter = ',', value_parser = crate::flags::count())]
     pub hidden: Vec<usize>,
     #[arg(long, default_value_t = 16)]
     pub seed: u64,
@@ -220,6 +220,15 @@ impl AnyTask {
 }
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
+    let f = &args.files;
+    let outputs: Vec<(&str, &Path)> =
+        [("--out", f.out.as_path())].into_iter().chain(f.export.as_deref().map(|e| ("--export", e))).collect();
+    let mut inputs = vec![("--mvae", args.mvae.as_path()), ("--dataset", f.dataset.as_path()), ("--low-level", args.low_level.as_path())];
+    inputs.extend(args.init.as_deref().map(|i| ("--init", i)));
+    crate::io::distinct_outputs(&outputs, &inputs)?;
+    if args.lr_min > args.lr {
+        bail!("--lr-min {} is above --lr {}: the learning rate decays from --lr down to --lr-min", args.lr_min, args.lr);
+    }
     let (model, data) = crate::io::load_model_and_data(&args.mvae, &args.files.dataset)?;
     let path_rates = match args.path_rates.as_deref() {
         None => None,

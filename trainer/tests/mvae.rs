@@ -325,6 +325,16 @@ fn bad_weight_files_are_errors() {
     w.meta_json("config", &MvaeConfig { hidden_size: 32, ..tiny_config(15) });
     let err = MotionModel::from_bytes(&w.to_bytes()).err().expect("mismatched shapes must fail").to_string();
     assert!(err.contains("decoder weights"), "{err}");
+    // Sizes no decoder has (none, or more than memory holds) are refused before anything is built.
+    for bad in [
+        MvaeConfig { num_experts: 0, ..tiny_config(15) },
+        MvaeConfig { hidden_size: 0, ..tiny_config(15) },
+        MvaeConfig { latent_size: 1 << 40, ..tiny_config(15) },
+    ] {
+        w.meta_json("config", &bad);
+        let err = MotionModel::from_bytes(&w.to_bytes()).err().expect("absurd sizes must fail").to_string();
+        assert!(err.contains("config") && err.contains("not within"), "{err}");
+    }
     // f16 export loads and stays close to f32.
     let half = MotionModel::from_bytes(&t.export_decoder(true)).unwrap();
     let prev = Tensor::randn(0f32, 1.0, (4, 15), &Device::Cpu).unwrap();
