@@ -151,12 +151,8 @@ mod tests {
 
     #[test]
     fn commands_change_on_their_frames() {
-        let layout = PoseLayout::new(1);
-        let pose = vec![0.0; layout.dim()];
-        let mut rng = SmallRng::seed_from_u64(2);
-        let mut j = Joystick::default();
-        let root = Root::default();
-        j.reset(&root, &mut rng);
+        let (mut j, root) = (Joystick::default(), Root::default());
+        let (layout, pose, mut rng) = crate::task::started(&mut j, &root, 2);
         let (mut directions, mut speeds) = (vec![j.direction], vec![j.speed]);
         for _ in 0..SPEED_FRAMES * 2 {
             j.step(&root, &root, &pose, &layout, &mut rng);

@@ -73,6 +73,17 @@ pub fn energy(pose: &[f32], layout: &PoseLayout) -> f32 {
     (rv[0] * rv[0] + rv[1] * rv[1] + joints) / (FOOT * FOOT) + rv[2] * rv[2]
 }
 
+/// For the tasks' tests: `task` reset at `root`, with a one-joint pose layout, a still pose of it
+/// and the seeded generator the steps go on with.
+#[cfg(test)]
+pub(crate) fn started<T: Task>(task: &mut T, root: &Root, seed: u64) -> (PoseLayout, Vec<f32>, SmallRng) {
+    use rand::SeedableRng;
+    let layout = PoseLayout::new(1);
+    let mut rng = SmallRng::seed_from_u64(seed);
+    task.reset(root, &mut rng);
+    (layout, vec![0.0; layout.dim()], rng)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -66,16 +66,11 @@ impl Task for TimedTarget {
 mod tests {
     use super::*;
     use glam::Vec2;
-    use rand::SeedableRng;
 
     #[test]
     fn a_target_times_out_without_bonus() {
-        let layout = PoseLayout::new(1);
-        let still = vec![0.0; layout.dim()];
-        let mut rng = SmallRng::seed_from_u64(3);
-        let mut t = TimedTarget::default();
-        let root = Root::new(Vec2::ZERO, 0.0);
-        t.reset(&root, &mut rng);
+        let (mut t, root) = (TimedTarget::default(), Root::new(Vec2::ZERO, 0.0));
+        let (layout, still, mut rng) = crate::task::started(&mut t, &root, 3);
         t.remaining = 0.05; // two frames
         let first = t.target.target;
         let mut obs = [0.0; 3];

@@ -53,18 +53,39 @@ pub(crate) fn js_err(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }
 
-/// The loaded model, shared by every cell.
-#[wasm_bindgen]
-pub struct Model(Rc<MotionModel>);
+/// A file the page fetched, parsed once and shared by the cells: `new(bytes)` parses it, and a
+/// corrupt or mismatched file is a readable error that says which file it was.
+macro_rules! shared_file {
+    ($(#[$doc:meta])* $name:ident($parsed:ty), $what:literal) => {
+        $(#[$doc])*
+        #[wasm_bindgen]
+        #[derive(Clone)]
+        pub struct $name(Rc<$parsed>);
+
+        #[wasm_bindgen]
+        impl $name {
+            #[wasm_bindgen(constructor)]
+            pub fn new(bytes: &[u8]) -> Result<$name, JsError> {
+                <$parsed>::from_bytes(bytes).map(|p| $name(Rc::new(p))).map_err(|e| js_err(format!("{}: {e}", $what)))
+            }
+        }
+    };
+}
+
+shared_file!(
+    /// The loaded model (`mvae.safetensors`), shared by every cell.
+    Model(MotionModel),
+    "model file"
+);
+shared_file!(
+    /// A trained policy (`assets/<task>.safetensors`), shared by the cells that run it; whether it
+    /// suits the model and the task is checked by each cell that runs it ([`policy_for`]).
+    PolicyFile(Policy),
+    "policy file"
+);
 
 #[wasm_bindgen]
 impl Model {
-    /// Parse `mvae.safetensors`; a corrupt or mismatched file is a readable error.
-    #[wasm_bindgen(constructor)]
-    pub fn new(bytes: &[u8]) -> Result<Model, JsError> {
-        MotionModel::from_bytes(bytes).map(|m| Model(Rc::new(m))).map_err(|e| js_err(format!("model file: {e}")))
-    }
-
     /// A one-line description for the page.
     pub fn describe(&self) -> String {
         let c = &self.0.info.config;
@@ -150,18 +171,8 @@ impl Clips {
     }
 }
 
-/// A trained policy (`assets/<task>.safetensors`), shared by the cells that run it.
-#[wasm_bindgen]
-#[derive(Clone)]
-pub struct PolicyFile(Rc<Policy>);
-
 #[wasm_bindgen]
 impl PolicyFile {
-    #[wasm_bindgen(constructor)]
-    pub fn new(bytes: &[u8]) -> Result<PolicyFile, JsError> {
-        Policy::from_bytes(bytes).map(|p| PolicyFile(Rc::new(p))).map_err(|e| js_err(format!("policy file: {e}")))
-    }
-
     /// A one-line description for the page: networks and training budget.
     pub fn describe(&self) -> String {
         let hidden: Vec<String> = self.0.info.config.hidden.iter().map(|h| h.to_string()).collect();

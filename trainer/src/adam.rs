@@ -13,11 +13,13 @@ pub struct Adam {
     pub v: Vec<f32>,
     /// Number of updates done (for bias correction).
     pub step: u64,
-    /// The moments' decay rates and the denominator's ε.
-    pub beta1: f32,
-    pub beta2: f32,
+    /// The denominator's ε (PyTorch's 1e-8; the authors' PPO sets 1e-5).
     pub eps: f32,
 }
+
+/// The moments' decay rates: PyTorch's defaults, which both the MVAE and the PPO code use.
+const BETA1: f32 = 0.9;
+const BETA2: f32 = 0.999;
 
 /// Elements per parallel chunk: large enough to amortise scheduling, small enough to balance.
 const CHUNK: usize = 1 << 15;
@@ -26,7 +28,7 @@ const BLOCK: usize = 512;
 
 impl Adam {
     pub fn new(num_params: usize) -> Self {
-        Self { m: vec![0.0; num_params], v: vec![0.0; num_params], beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+        Self { m: vec![0.0; num_params], v: vec![0.0; num_params], eps: 1e-8, step: 0 }
     }
 
     /// One update of `params` with learning rate `lr` and the gradient `scale · Σ grads[k]`
@@ -35,7 +37,7 @@ impl Adam {
         assert!(params.len() == self.m.len() && grads.iter().all(|g| g.len() == params.len()), "adam: sizes");
         self.step += 1;
         let t = self.step as i32;
-        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        let (b1, b2, eps) = (BETA1, BETA2, self.eps);
         let step = lr / (1.0 - b1.powi(t));
         let inv_c2 = 1.0 / (1.0 - b2.powi(t));
         params.par_chunks_mut(CHUNK).zip(self.m.par_chunks_mut(CHUNK)).zip(self.v.par_chunks_mut(CHUNK)).enumerate().for_each(

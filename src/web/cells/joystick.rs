@@ -19,6 +19,7 @@ const SPEED_FRAMES: usize = 15;
 /// Length of the on-screen heading arrows (m).
 const ARROW: f32 = 1.2;
 
+/// One character steered by the visitor (keys, gamepad or touch stick) through the Joystick policy.
 #[wasm_bindgen]
 pub struct JoystickCell {
     run: PolicyRun<Joystick>,
