@@ -134,6 +134,12 @@ pub struct Dataset {
     pub fps: f32,
 }
 
+/// The largest size a pose feature may have (metres, metres or radians per frame, orientation axis
+/// components): a root that moves a kilometre in a frame, or a joint a kilometre from it, is no motion.
+pub const MAX_FEATURE: f32 = 1e3;
+/// The frame rates a dataset may have (frames per second).
+pub const FPS_RANGE: (f32, f32) = (1.0, 1000.0);
+
 impl Dataset {
     /// Assemble from clips of feature rows; computes the normalisation.
     pub fn new(layout: PoseLayout, skeleton: Skeleton, clips: Vec<(Clip, Vec<Vec<f32>>)>, fps: f32) -> Self {
@@ -219,9 +225,34 @@ impl Dataset {
         if skeleton.len() != layout.joints {
             return Err(FileError::Invalid(format!("{} joints in skeleton, {} in layout", skeleton.len(), layout.joints)));
         }
-        let fps = f.meta("fps")?.parse().ok().filter(|v: &f32| v.is_finite() && *v > 0.0);
-        let fps = fps.ok_or_else(|| FileError::BadMeta { key: "fps".into(), msg: "not a positive number".into() })?;
-        Ok(Self { layout, skeleton, frames: frames.data.clone(), clips, norm: Normalisation::read(&f, d)?, fps })
+        let fps = f.meta("fps")?.parse().map_err(|_| FileError::BadMeta { key: "fps".into(), msg: "not a number".into() })?;
+        let d = Self { layout, skeleton, frames: frames.data.clone(), clips, norm: Normalisation::read(&f, d)?, fps };
+        d.check_values()?;
+        Ok(d)
+    }
+
+    /// An error unless the frame rate is within [`FPS_RANGE`] and every feature is finite and at
+    /// most [`MAX_FEATURE`] in size, naming the clip and frame of the first that is not. The
+    /// importer checks what it is about to write with the same, so that it never writes a file
+    /// this reader refuses.
+    pub fn check_values(&self) -> Result<()> {
+        if !(FPS_RANGE.0..=FPS_RANGE.1).contains(&self.fps) {
+            return Err(FileError::BadMeta {
+                key: "fps".into(),
+                msg: format!("{} is not within {}..={} frames per second", self.fps, FPS_RANGE.0, FPS_RANGE.1),
+            });
+        }
+        let f = self.layout.dim();
+        let Some(i) = self.frames.iter().position(|v| !v.is_finite() || v.abs() > MAX_FEATURE) else { return Ok(()) };
+        let frame = i / f;
+        let clip = self.clips.iter().find(|c| (c.start..c.end).contains(&frame));
+        let name = clip.map_or("(no clip)", |c| c.name.as_str());
+        Err(FileError::Invalid(format!(
+            "clip `{name}` frame {}: feature {} is {}, not a finite number of at most {MAX_FEATURE} (a joint or a root step beyond a kilometre)",
+            frame - clip.map_or(0, |c| c.start),
+            i % f,
+            self.frames[i]
+        )))
     }
 
     pub fn load(path: &std::path::Path) -> std::result::Result<Self, String> {
@@ -291,9 +322,17 @@ mod tests {
         let mut none = d.clone();
         none.clips.clear();
         assert!(Dataset::from_bytes(&none.to_bytes()).expect_err("no clips").to_string().contains("no clips"));
-        for fps in [0.0, -30.0, f32::INFINITY] {
+        for fps in [0.0, -30.0, f32::INFINITY, 1e38, 1e-30] {
             let bad = Dataset { fps, ..d.clone() };
             assert!(Dataset::from_bytes(&bad.to_bytes()).is_err(), "fps {fps}");
+        }
+        // Extreme but finite values (a teleport, a root 3e38 m away) are refused, naming where.
+        for v in [3e38, -2e3] {
+            let mut bad = d.clone();
+            let at = bad.clips[1].start * bad.layout.dim() + bad.layout.dim() + 4;
+            bad.frames[at] = v;
+            let e = Dataset::from_bytes(&bad.to_bytes()).expect_err("an extreme value").to_string();
+            assert!(e.contains("clip `b` frame 1: feature 4"), "{e}");
         }
     }
 

@@ -353,7 +353,11 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         clips.extend(synthesised);
     }
     let clips = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
-    Ok(ImportReport { dataset: Dataset::new(layout, skeleton, clips, 1.0 / frame_time), skipped })
+    let dataset = Dataset::new(layout, skeleton, clips, 1.0 / frame_time);
+    // What the dataset reader would refuse is not written (extreme but finite values, a frame time
+    // outside 1 ms to 1 s); the error names the clip (its file) and frame.
+    dataset.check_values().map_err(|e| anyhow::anyhow!("the import cannot be used: {e} (--scale {} m per BVH unit)", opts.scale))?;
+    Ok(ImportReport { dataset, skipped })
 }
 
 /// Transition clips between the captured `clips` (`crate::transition`), labelled

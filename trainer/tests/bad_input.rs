@@ -125,6 +125,28 @@ fn an_output_over_an_input_is_refused_and_the_input_kept() {
 }
 
 #[test]
+fn an_import_its_reader_would_refuse_is_not_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let walk = circle_walk(40, 100.0);
+    let out = dir.path().join("o.safetensors");
+    let time = walk.lines().find(|l| l.starts_with("Frame Time:")).unwrap().to_string();
+    // A frame time that makes no frame rate, and a root that jumps 1e9 BVH units (1e7 m) in a frame.
+    let fast = walk.replace(&time, "Frame Time: 1e-40");
+    let motion = walk.find("Frame Time:").unwrap();
+    let (head, frames) = walk.split_at(motion);
+    let mut lines: Vec<String> = frames.lines().map(String::from).collect();
+    let first: Vec<&str> = lines[10].split_whitespace().collect();
+    lines[10] = std::iter::once("1e9").chain(first[1..].iter().copied()).collect::<Vec<_>>().join(" ");
+    let teleport = format!("{head}{}\n", lines.join("\n"));
+    for (name, text, needle) in [("fast.bvh", fast, "fps"), ("teleport.bvh", teleport, "clip `teleport` frame")] {
+        let bvh = dir.path().join(name);
+        std::fs::write(&bvh, text).unwrap();
+        refused(&["import", "--data", bvh.to_str().unwrap(), "--out", out.to_str().unwrap()], needle);
+        assert!(!out.exists(), "{name}: written");
+    }
+}
+
+#[test]
 fn special_files_and_symlink_loops_neither_hang_nor_repeat() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
