@@ -1,8 +1,9 @@
 #!/bin/bash
-# The MVAE with the motion range (issue 31): the locomotion import with synthesised transitions, then the paper's
-# full schedule (20/20/140 epochs of 30,000 rollouts of 8 steps, beta 0.5, seed 1), then its evaluation. Outputs in
-# runs/mvae-motion-range/ (the exported decoder goes to assets/ when the policies trained on it ship). Run again after
-# a kill: the import is kept and training resumes from its checkpoint.
+# The MVAE with the motion range (issue 31): the locomotion import with synthesised transitions and turning runs
+# (--transitions --run-turns, docs/mvae-training.md), then the paper's full schedule (20/20/140 epochs of 30,000
+# rollouts of 8 steps, beta 0.5, seed 1), then its evaluation. Outputs in runs/mvae-motion-range/ (the exported
+# decoder goes to assets/ when the policies trained on it ship). Run again after a kill: the import is kept and
+# training resumes from its checkpoint.
 #   DATA   the Bandai-Namco folder (default data/bandai-namco: bash scripts/get-data.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,7 +14,7 @@ OUT=runs/mvae-motion-range
 mkdir -p "$OUT"
 [ -f runs/locomotion.safetensors ] || $T import --data "$DATA" --list data/subsets/locomotion.txt --mirror --out runs/locomotion.safetensors
 [ -f "$OUT/locomotion-transitions.safetensors" ] || $T import --data "$DATA" --list data/subsets/locomotion.txt --mirror \
-  --transitions --out "$OUT/locomotion-transitions.safetensors" | tee "$OUT/import.txt"
+  --transitions --run-turns --out "$OUT/locomotion-transitions.safetensors" | tee "$OUT/import.txt"
 resume=""; [ -f "$OUT/mvae.ckpt.safetensors" ] && resume="--resume"
 $T train-mvae --dataset "$OUT/locomotion-transitions.safetensors" --out "$OUT/mvae.ckpt.safetensors" \
   --export "$OUT/mvae.safetensors" --f16 $resume

@@ -22,7 +22,7 @@ impl LowLevel {
 
     /// `policy` must be a Target policy for `model`.
     pub fn new(policy: Policy, model: &MotionModel) -> Result<Self> {
-        policy.info.check(Target::NAME, model.latent_size(), model)?;
+        policy.info.check(Target::NAME, Target::FEATURES, model.latent_size(), model)?;
         Ok(Self { policy })
     }
 

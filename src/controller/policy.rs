@@ -131,9 +131,9 @@ impl PolicyInfo {
         Ok(info)
     }
 
-    /// An error unless this policy was trained for `task` on `model`, with `action` outputs (the
-    /// latent, or a hierarchical task's targets).
-    pub fn check(&self, task: &str, action: usize, model: &MotionModel) -> Result<()> {
+    /// An error unless this policy was trained for `task` (whose observation adds `features` to the
+    /// pose) on `model`, with `action` outputs (the latent, or a hierarchical task's targets).
+    pub fn check(&self, task: &str, features: usize, action: usize, model: &MotionModel) -> Result<()> {
         if self.task != task {
             return Err(FileError::Invalid(format!("the policy was trained for the {} task, not {task}", self.task)));
         }
@@ -145,6 +145,14 @@ impl PolicyInfo {
         }
         if self.pose != model.frame_size() || self.config.action != action {
             return Err(FileError::Invalid("the policy's pose or action size does not match the model".into()));
+        }
+        if self.config.observation != self.pose + features {
+            return Err(FileError::Invalid(format!(
+                "the policy observes {} numbers; the {task} task gives {} (the pose's {} and {features} of its own)",
+                self.config.observation,
+                self.pose + features,
+                self.pose
+            )));
         }
         Ok(())
     }

@@ -189,7 +189,7 @@ impl PolicyFile {
 
 /// The policy, checked to be one for task `T` on `model` (through `low_level` if there is one).
 pub(crate) fn policy_for<T: Task>(policy: &PolicyFile, model: &MotionModel, low_level: Option<&LowLevel>) -> Result<Rc<Policy>, JsError> {
-    policy.0.info.check(T::NAME, action_size(model, low_level), model).map_err(|e| js_err(format!("policy file: {e}")))?;
+    policy.0.info.check(T::NAME, T::FEATURES, action_size(model, low_level), model).map_err(|e| js_err(format!("policy file: {e}")))?;
     Ok(policy.0.clone())
 }
 

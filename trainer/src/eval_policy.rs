@@ -11,7 +11,7 @@ use mvae::controller::mpc::{best, rollouts, Plan};
 use mvae::controller::policy::Policy;
 use mvae::controller::random_latents;
 use mvae::dataset::Dataset;
-use mvae::env::{action_size, Envs, Step, ACTION_SCALE};
+use mvae::env::{Envs, Step, ACTION_SCALE};
 use mvae::foot_skate::{mean_skate_cm, Feet, FootStep, SKATE_HEIGHT};
 use mvae::model::MotionModel;
 use mvae::task::joystick::SPEED_FRAMES;
@@ -229,13 +229,12 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
         "training": policy.training,
     });
     let task = AnyTask::parse(args.task, &options, &args.low_level, &model)?;
-    let check = |action: usize, frames: usize| -> Result<Value> {
-        policy.info.check(args.task.name(), action, &model).with_context(|| format!("{}", args.policy.display()))?;
-        Ok(json!(frames))
-    };
+    // Before any episode runs: a policy for another task, or of other widths, is an error naming it.
+    let (features, action) = task.observation_and_action(&model);
+    policy.info.check(args.task.name(), features, action, &model).with_context(|| format!("{}", args.policy.display()))?;
     let episodes = args.episodes;
     let (frames, results) = match task {
-        AnyTask::Target(t) => (check(action_size(&model, None), Target::EPISODE_FRAMES)?, target_results(&scene, t, &policy, &args)),
+        AnyTask::Target(t) => (Target::EPISODE_FRAMES, target_results(&scene, t, &policy, &args)),
         AnyTask::TimedTarget(t) => {
             let mut targets = Targets::default();
             let c = run(&scene, t, None, episodes, mean_actions(&policy, episodes), |before, e, s| {
@@ -244,21 +243,18 @@ pub fn run_command(args: EvalPolicyArgs) -> Result<()> {
                 targets.watch(&b, &a, &e.chars.roots, s);
             });
             let result = merge(common_json(&c, mocap_skate), targets.json(episodes));
-            (check(action_size(&model, None), TimedTarget::EPISODE_FRAMES)?, json!({ "policy_result": result }))
+            (TimedTarget::EPISODE_FRAMES, json!({ "policy_result": result }))
         }
         AnyTask::Joystick(t) => {
             let mut j = JoystickMeasures::default();
             let c = run(&scene, t, None, episodes, mean_actions(&policy, episodes), |before, e, s| j.watch(before, e, s));
             let result = merge(common_json(&c, mocap_skate), j.json());
-            (check(action_size(&model, None), Joystick::EPISODE_FRAMES)?, json!({ "policy_result": result }))
+            (Joystick::EPISODE_FRAMES, json!({ "policy_result": result }))
         }
-        AnyTask::Path(t) => (check(action_size(&model, None), PathFollower::EPISODE_FRAMES)?, path_results(&scene, t, &policy, episodes)),
-        AnyTask::Maze(t, low) => {
-            let frames = check(action_size(&model, Some(&low)), Maze::EPISODE_FRAMES)?;
-            (frames, maze_results(&scene, t, low, &policy, &args))
-        }
+        AnyTask::Path(t) => (PathFollower::EPISODE_FRAMES, path_results(&scene, t, &policy, episodes)),
+        AnyTask::Maze(t, low) => (Maze::EPISODE_FRAMES, maze_results(&scene, t, low, &policy, &args)),
     };
-    report["frames_per_episode"] = frames;
+    report["frames_per_episode"] = json!(frames);
     let report = merge(report, results);
     println!("{}", serde_json::to_string_pretty(&report)?);
     if !args.json {

@@ -217,6 +217,17 @@ impl AnyTask {
             }
         })
     }
+
+    /// What a policy for this task observes beside the pose, and how many actions it gives.
+    pub fn observation_and_action(&self, model: &MotionModel) -> (usize, usize) {
+        match self {
+            Self::Target(_) => (Target::FEATURES, action_size(model, None)),
+            Self::TimedTarget(_) => (TimedTarget::FEATURES, action_size(model, None)),
+            Self::Joystick(_) => (Joystick::FEATURES, action_size(model, None)),
+            Self::Path(_) => (PathFollower::FEATURES, action_size(model, None)),
+            Self::Maze(_, low) => (Maze::FEATURES, action_size(model, Some(low))),
+        }
+    }
 }
 
 pub fn run(args: TrainPolicyArgs) -> Result<()> {
@@ -265,13 +276,13 @@ fn start<T: Task>(args: &TrainPolicyArgs, model: &MotionModel, action: usize) ->
     Ok(if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
-        info.check(T::NAME, action, model).context("resuming")?;
+        info.check(T::NAME, T::FEATURES, action, model).context("resuming")?;
         println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
         (p, info, training_record(&bytes)?.get("init").cloned())
     } else if let Some(path) = &args.init {
         let bytes = std::fs::read(path).with_context(|| format!("reading policy {}", path.display()))?;
         let (p, info) = Ppo::from_policy(&bytes, cfg).with_context(|| format!("policy {}", path.display()))?;
-        info.check(T::NAME, action, model).with_context(|| format!("starting from {}", path.display()))?;
+        info.check(T::NAME, T::FEATURES, action, model).with_context(|| format!("starting from {}", path.display()))?;
         let record = training_record(&bytes)?;
         println!("starting from {} ({} frames of training)", path.display(), record["frames"]);
         (p, info, Some(record))

@@ -210,7 +210,7 @@ fn policy_reader_never_panics() {
         |b, r| mutate_bytes(b, r),
         |bytes| {
             let p = Policy::from_bytes(bytes).map_err(|e| e.to_string())?;
-            p.info.check("target", model.latent_size(), &model).map_err(|e| e.to_string())?;
+            p.info.check("target", 2, model.latent_size(), &model).map_err(|e| e.to_string())?;
             let obs = vec![0.1; p.info.config.observation];
             assert!(all_finite(&p.act(&obs, 1).map_err(|e| e.to_string())?));
             Ok(())

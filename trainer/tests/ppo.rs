@@ -147,10 +147,13 @@ fn policy_files_round_trip_and_mismatches_are_errors() {
     let bytes = ppo.policy_bytes(&info, &serde_json::json!({"note": "test"}));
     let p = Policy::from_bytes(&bytes).unwrap();
     assert_eq!(p.info, info);
-    p.info.check("target", model.latent_size(), &model).unwrap();
-    assert!(p.info.check("joystick", model.latent_size(), &model).unwrap_err().to_string().contains("target task"));
+    p.info.check("target", 2, model.latent_size(), &model).unwrap();
+    assert!(p.info.check("joystick", 2, model.latent_size(), &model).unwrap_err().to_string().contains("target task"));
     let other = PolicyInfo { decoder: "0123456789abcdef".into(), ..info.clone() };
-    assert!(other.check("target", model.latent_size(), &model).unwrap_err().to_string().contains("decoder"));
+    assert!(other.check("target", 2, model.latent_size(), &model).unwrap_err().to_string().contains("decoder"));
+    // A file whose observation is not the task's: refused before any step could index past it.
+    let wide = PolicyInfo { config: PolicyConfig { observation: cfg.observation + 1, ..cfg.clone() }, ..info.clone() };
+    assert!(wide.check("target", 2, model.latent_size(), &model).unwrap_err().to_string().contains("observes"));
     let obs = numbers(3 * cfg.observation, 0.7);
     let got = p.act(&obs, 3).unwrap();
     let mut a = trainer::mlp::Activations::default();
