@@ -23,14 +23,15 @@ const ABOVE_DISTANCE: f32 = 66.0;
 
 #[wasm_bindgen]
 pub struct MazeCell {
-    run: PolicyRun<Maze>,
-    rng: SmallRng,
+    /// The view from above or behind the character, and whether the next click drops it there.
+    view: View,
     above: bool,
     dropping: bool,
+    run: PolicyRun<Maze>,
+    rng: SmallRng,
     /// Frames of the current episode; finished episodes' sectors and whether a wall ended them.
     frames: usize,
     episodes: Vec<(usize, bool)>,
-    view: View,
     steps: u64,
 }
 
