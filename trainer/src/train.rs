@@ -242,8 +242,13 @@ impl Trainer {
         if model_cfg.frame_size != dataset.layout.dim() {
             bail!("model frame size {} does not match the dataset's {}", model_cfg.frame_size, dataset.layout.dim());
         }
-        if cfg.batch_size == 0 || cfg.rollout == 0 {
-            bail!("batch size and rollout length must be at least 1");
+        // The flags' bounds, for settings read from a checkpoint too.
+        let max = crate::flags::MAX_COUNT as usize;
+        if !(1..=max).contains(&cfg.batch_size) || !(1..=max).contains(&cfg.rollout) || cfg.rollouts_per_epoch.is_some_and(|n| n > max) {
+            bail!("batch size {}, rollout length {} and rollouts per epoch must be within 1..={max}", cfg.batch_size, cfg.rollout);
+        }
+        if cfg.epochs.iter().any(|&e| e > max) || !(cfg.lr > 0.0 && cfg.lr <= 1.0) || !(cfg.beta >= 0.0 && cfg.beta.is_finite()) {
+            bail!("epochs {:?}, learning rate {} or β {} out of range", cfg.epochs, cfg.lr, cfg.beta);
         }
         if cfg.shards == 0 || cfg.shards > cfg.batch_size {
             bail!("shards must be between 1 and the batch size {}, got {}", cfg.batch_size, cfg.shards);
@@ -466,11 +471,12 @@ impl Trainer {
     pub fn resume(dataset: &Dataset, path: &Path) -> Result<Self> {
         let bytes = std::fs::read(path).with_context(|| format!("reading checkpoint {}", path.display()))?;
         let f = TensorFile::from_bytes(&bytes).with_context(|| format!("checkpoint {}", path.display()))?;
-        let info = ModelInfo::read(&f, &[CHECKPOINT_FORMAT])?;
-        let cfg: TrainConfig = f.meta_json("train")?;
-        let mut t = Self::new(dataset, info.config.clone(), cfg)?;
-        t.epoch = f.meta("epoch")?.parse().context("checkpoint epoch")?;
-        t.opt.step = f.meta("adam_step")?.parse().context("checkpoint adam_step")?;
+        let named = || format!("checkpoint {}", path.display());
+        let info = ModelInfo::read(&f, &[CHECKPOINT_FORMAT]).with_context(named)?;
+        let cfg: TrainConfig = f.meta_json("train").with_context(named)?;
+        let mut t = Self::new(dataset, info.config.clone(), cfg).with_context(named)?;
+        t.epoch = f.meta("epoch").with_context(named)?.parse().with_context(|| format!("{}: epoch", named()))?;
+        t.opt.step = f.meta("adam_step").with_context(named)?.parse().with_context(|| format!("{}: adam_step", named()))?;
         if let Ok(r) = f.meta_json::<TrainingRecord>("training") {
             if r.dataset != t.dataset {
                 bail!("checkpoint {} was trained on another dataset ({:?}), not this one ({:?})", path.display(), r.dataset, t.dataset);
@@ -480,9 +486,9 @@ impl Trainer {
         }
         for e in t.entries.clone() {
             let r = e.range();
-            t.params[r.clone()].copy_from_slice(&f.f32_shaped(&e.name, &e.shape)?.data);
-            t.opt.m[r.clone()].copy_from_slice(&f.f32_shaped(&format!("adam.m.{}", e.name), &e.shape)?.data);
-            t.opt.v[r].copy_from_slice(&f.f32_shaped(&format!("adam.v.{}", e.name), &e.shape)?.data);
+            t.params[r.clone()].copy_from_slice(&f.f32_shaped(&e.name, &e.shape).with_context(named)?.data);
+            t.opt.m[r.clone()].copy_from_slice(&f.f32_shaped(&format!("adam.m.{}", e.name), &e.shape).with_context(named)?.data);
+            t.opt.v[r].copy_from_slice(&f.f32_shaped(&format!("adam.v.{}", e.name), &e.shape).with_context(named)?.data);
         }
         Ok(t)
     }

@@ -276,7 +276,7 @@ fn start<T: Task>(args: &TrainPolicyArgs, model: &MotionModel, action: usize) ->
     Ok(if args.resume {
         let bytes = std::fs::read(&args.files.out).with_context(|| format!("reading checkpoint {}", args.files.out.display()))?;
         let (p, info) = Ppo::resume(&bytes).with_context(|| format!("checkpoint {}", args.files.out.display()))?;
-        info.check(T::NAME, T::FEATURES, action, model).context("resuming")?;
+        info.check(T::NAME, T::FEATURES, action, model).with_context(|| format!("resuming {}", args.files.out.display()))?;
         println!("resuming {} at update {} ({} frames)", args.files.out.display(), p.update + 1, p.frames);
         (p, info, training_record(&bytes)?.get("init").cloned())
     } else if let Some(path) = &args.init {

@@ -291,6 +291,27 @@ fn resume_after_a_kill_matches_an_uninterrupted_run() {
         assert_eq!(na, nb);
         assert_eq!(va, vb, "parameter {na} differs");
     }
+    // A checkpoint whose settings ask for sizes no run has: an error naming it, not an abort.
+    let f = TensorFile::from_bytes(&std::fs::read(&ckpt).unwrap()).unwrap();
+    for (key, value) in [("batch_size", 1u64 << 40), ("rollout", 0)] {
+        let mut w = TensorFileWriter::default();
+        for (n, a) in &f.f32s {
+            w.f32(n, &a.shape, &a.data);
+        }
+        for (n, a) in &f.i64s {
+            w.i64(n, &a.shape, &a.data);
+        }
+        for (k, v) in &f.meta {
+            w.meta(k, v.clone());
+        }
+        let mut train: serde_json::Value = serde_json::from_str(f.meta("train").unwrap()).unwrap();
+        train[key] = value.into();
+        w.meta("train", train.to_string());
+        let bad = dir.path().join("bad.ckpt.safetensors");
+        std::fs::write(&bad, w.to_bytes()).unwrap();
+        let e = format!("{:#}", Trainer::resume(&d, &bad).err().expect("absurd settings"));
+        assert!(e.contains("bad.ckpt.safetensors") && e.contains("within"), "{e}");
+    }
 }
 
 #[test]
