@@ -154,6 +154,26 @@ fn policy_files_round_trip_and_mismatches_are_errors() {
     // A file whose observation is not the task's: refused before any step could index past it.
     let wide = PolicyInfo { config: PolicyConfig { observation: cfg.observation + 1, ..cfg.clone() }, ..info.clone() };
     assert!(wide.check("target", 2, model.latent_size(), &model).unwrap_err().to_string().contains("observes"));
+    // A checkpoint whose settings no run can have (no frames per episode, a discount above 1): an
+    // error before anything is divided or allocated.
+    let ckpt = ppo.checkpoint_bytes(&info, &serde_json::json!({}));
+    let f = TensorFile::from_bytes(&ckpt).unwrap();
+    for (key, value) in
+        [("episode_frames", serde_json::json!(0)), ("gamma", serde_json::json!(2.0)), ("envs", serde_json::json!(1u64 << 40))]
+    {
+        let mut w = mvae::tensor_file::TensorFileWriter::default();
+        for (n, a) in &f.f32s {
+            w.f32(n, &a.shape, &a.data);
+        }
+        for (k, v) in &f.meta {
+            w.meta(k, v.clone());
+        }
+        let mut settings: serde_json::Value = serde_json::from_str(f.meta("ppo").unwrap()).unwrap();
+        settings[key] = value;
+        w.meta("ppo", settings.to_string());
+        let e = Ppo::resume(&w.to_bytes()).err().expect("absurd settings").to_string();
+        assert!(e.contains(key), "{e}");
+    }
     let obs = numbers(3 * cfg.observation, 0.7);
     let got = p.act(&obs, 3).unwrap();
     let mut a = trainer::mlp::Activations::default();
