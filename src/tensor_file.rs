@@ -110,6 +110,22 @@ pub struct TensorFileWriter {
 }
 
 impl TensorFileWriter {
+    /// A writer holding all that `f` holds (f16 tensors as f32), to write it again with some of it
+    /// changed: how the tests make files that are valid but for one field.
+    pub fn copy_of(f: &TensorFile) -> Self {
+        let mut w = Self::default();
+        for (n, a) in &f.f32s {
+            w.f32(n, &a.shape, &a.data);
+        }
+        for (n, a) in &f.i64s {
+            w.i64(n, &a.shape, &a.data);
+        }
+        for (k, v) in &f.meta {
+            w.meta(k, v.clone());
+        }
+        w
+    }
+
     pub fn f32(&mut self, name: &str, shape: &[usize], data: &[f32]) -> &mut Self {
         assert_eq!(shape.iter().product::<usize>(), data.len(), "tensor {name}: shape does not match data");
         let bytes = data.iter().flat_map(|v| v.to_le_bytes()).collect();

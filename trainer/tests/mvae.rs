@@ -294,16 +294,7 @@ fn resume_after_a_kill_matches_an_uninterrupted_run() {
     // A checkpoint whose settings ask for sizes no run has: an error naming it, not an abort.
     let f = TensorFile::from_bytes(&std::fs::read(&ckpt).unwrap()).unwrap();
     for (key, value) in [("batch_size", 1u64 << 40), ("rollout", 0)] {
-        let mut w = TensorFileWriter::default();
-        for (n, a) in &f.f32s {
-            w.f32(n, &a.shape, &a.data);
-        }
-        for (n, a) in &f.i64s {
-            w.i64(n, &a.shape, &a.data);
-        }
-        for (k, v) in &f.meta {
-            w.meta(k, v.clone());
-        }
+        let mut w = TensorFileWriter::copy_of(&f);
         let mut train: serde_json::Value = serde_json::from_str(f.meta("train").unwrap()).unwrap();
         train[key] = value.into();
         w.meta("train", train.to_string());
@@ -333,16 +324,7 @@ fn bad_weight_files_are_errors() {
     }
     // Same tensors, but the file claims a wider hidden layer.
     let f = TensorFile::from_bytes(&bytes).unwrap();
-    let mut w = TensorFileWriter::default();
-    for (n, a) in &f.f32s {
-        w.f32(n, &a.shape, &a.data);
-    }
-    for (n, a) in &f.i64s {
-        w.i64(n, &a.shape, &a.data);
-    }
-    for (k, v) in &f.meta {
-        w.meta(k, v.clone());
-    }
+    let mut w = TensorFileWriter::copy_of(&f);
     w.meta_json("config", &MvaeConfig { hidden_size: 32, ..tiny_config(15) });
     let err = MotionModel::from_bytes(&w.to_bytes()).err().expect("mismatched shapes must fail").to_string();
     assert!(err.contains("decoder weights"), "{err}");

@@ -161,13 +161,7 @@ fn policy_files_round_trip_and_mismatches_are_errors() {
     for (key, value) in
         [("episode_frames", serde_json::json!(0)), ("gamma", serde_json::json!(2.0)), ("envs", serde_json::json!(1u64 << 40))]
     {
-        let mut w = mvae::tensor_file::TensorFileWriter::default();
-        for (n, a) in &f.f32s {
-            w.f32(n, &a.shape, &a.data);
-        }
-        for (k, v) in &f.meta {
-            w.meta(k, v.clone());
-        }
+        let mut w = mvae::tensor_file::TensorFileWriter::copy_of(&f);
         let mut settings: serde_json::Value = serde_json::from_str(f.meta("ppo").unwrap()).unwrap();
         settings[key] = value;
         w.meta("ppo", settings.to_string());
