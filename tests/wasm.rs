@@ -14,7 +14,7 @@ use mvae::model::Condition;
 use mvae::model::MotionModel;
 use mvae::pose::PoseLayout;
 use mvae::task::Target;
-use mvae::tensor_file::TensorFile;
+use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use rand::rngs::SmallRng;
 use rand::SeedableRng;
 use wasm_bindgen_test::*;
@@ -131,6 +131,19 @@ fn bad_weights_are_errors() {
     assert!(MotionModel::from_bytes(&MODEL[..MODEL.len() / 2]).is_err());
     assert!(MotionModel::from_bytes(b"not a model").is_err());
     assert!(MotionModel::from_bytes(CLIPS).is_err(), "a dataset is not a model");
+    // Valid files but for one field, as a visitor's or a broken server's might be: a model with no
+    // experts, clips with a 3e38 m step. The page's readers are the trainer's: refused, saying where.
+    let model = TensorFile::from_bytes(MODEL).unwrap();
+    let mut w = TensorFileWriter::copy_of(&model);
+    let mut config: serde_json::Value = serde_json::from_str(model.meta("config").unwrap()).unwrap();
+    config["num_experts"] = 0.into();
+    w.meta("config", config.to_string());
+    let e = MotionModel::from_bytes(&w.to_bytes()).err().expect("no experts").to_string();
+    assert!(e.contains("num_experts"), "{e}");
+    let mut clips = Dataset::from_bytes(CLIPS).unwrap();
+    clips.frames[0] = 3e38;
+    let e = Dataset::from_bytes(&clips.to_bytes()).expect_err("a 3e38 m step").to_string();
+    assert!(e.contains(&format!("clip `{}` frame 0", clips.clips[0].name)), "{e}");
 }
 
 #[wasm_bindgen_test]
