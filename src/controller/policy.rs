@@ -16,8 +16,10 @@ use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
 pub const FORMAT: &str = "mvae-policy/1";
-/// The most hidden layers a policy file may ask for.
+/// The most hidden layers a policy file may ask for, and the widest layer (the paper: 256; a 4,096²
+/// layer is 64 MB, with Adam's moments 192 MB in training).
 pub const MAX_HIDDEN_LAYERS: usize = 16;
+pub const MAX_WIDTH: usize = 4_096;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PolicyConfig {
@@ -35,10 +37,9 @@ impl PolicyConfig {
         Self { observation, action, hidden: vec![256, 256] }
     }
 
-    /// Widths a net can be built from: none zero, none beyond what fits in memory, at most
+    /// Widths a net can be built from: none zero, none beyond [`MAX_WIDTH`], at most
     /// [`MAX_HIDDEN_LAYERS`] hidden layers (a file asking for more is corrupt or not a policy).
     pub fn check(&self) -> std::result::Result<(), String> {
-        const MAX_WIDTH: usize = 65_536;
         if self.hidden.len() > MAX_HIDDEN_LAYERS {
             return Err(format!("{} hidden layers, more than {MAX_HIDDEN_LAYERS}", self.hidden.len()));
         }

@@ -72,7 +72,7 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
 pub struct BenchTrainArgs {
     #[arg(long)]
     pub dataset: PathBuf,
-    #[arg(long, default_value = "64,256", value_delimiter = ',', value_parser = crate::flags::count())]
+    #[arg(long, default_value = "64,256", value_delimiter = ',', value_parser = crate::flags::count_to(crate::flags::MAX_BATCH))]
     pub batch_sizes: Vec<usize>,
     /// Mini-batches (rollouts of 8 steps) timed per batch size.
     #[arg(long, default_value_t = 20, value_parser = crate::flags::count())]
@@ -110,7 +110,7 @@ pub struct BenchPolicyArgs {
     #[arg(long, default_value_t = 2, value_parser = crate::flags::count())]
     pub updates: usize,
     /// Hidden layers of the actor and critic (the paper: 256,256; the authors' code: 256,256,256).
-    #[arg(long, default_value = "256,256", value_delimiter = ',', value_parser = crate::flags::count())]
+    #[arg(long, default_value = "256,256", value_delimiter = ',', value_parser = crate::flags::count_to(crate::flags::MAX_WIDTH))]
     pub hidden: Vec<usize>,
 }
 

@@ -460,7 +460,7 @@ pub struct EvalMvaeArgs {
     /// Print JSON only.
     #[arg(long)]
     pub json: bool,
-    #[arg(long, default_value_t = 64, value_parser = crate::flags::count())]
+    #[arg(long, default_value_t = 64, value_parser = crate::flags::count_to(crate::flags::MAX_CHARACTERS))]
     pub walks: usize,
     #[arg(long, default_value_t = 10_000, value_parser = crate::flags::count())]
     pub frames: usize,
@@ -479,6 +479,11 @@ pub fn run(args: EvalMvaeArgs) -> Result<()> {
     const MAX_WALK_FRAMES: usize = 50_000_000;
     if walks * frames > MAX_WALK_FRAMES {
         bail!("--walks {walks} × --frames {frames} is more than {MAX_WALK_FRAMES} frames to measure: fewer walks or frames");
+    }
+    if let Some(plot) = &speed_plot {
+        let mut inputs = vec![("--model", model.as_path()), ("--dataset", dataset.as_path())];
+        inputs.extend(against.as_deref().map(|a| ("--against", a)));
+        crate::io::distinct_outputs(&[("--speed-plot", plot)], &inputs)?;
     }
     let data = Dataset::load(&dataset).map_err(anyhow::Error::msg)?;
     let bytes = std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?;

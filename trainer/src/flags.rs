@@ -4,10 +4,22 @@
 
 use clap::builder::RangedU64ValueParser;
 
-/// The largest count any size flag takes (characters, walks, episodes, batch rows, layer widths):
-/// ten times more than any run of the project uses, and small enough that no product of two of
-/// them overflows or asks for more memory than a check can refuse first.
+/// The largest count a size flag takes unless it has a bound of its own below (epochs, frames,
+/// rollouts per epoch, clips): small enough that no product of two counts overflows.
 pub const MAX_COUNT: u64 = 1_000_000;
+/// Characters simulated side by side (`--envs`, `--episodes`, `--walks`): 100 × the paper's 100;
+/// each holds its decoder activations, some 50 KB.
+pub const MAX_CHARACTERS: u64 = 10_000;
+/// MVAE batch rows (`--batch-size`; the paper: 64), each with its activations at every rollout step.
+pub const MAX_BATCH: u64 = 16_384;
+/// Rollout steps per sample (`--rollout`; the paper: 8).
+pub const MAX_ROLLOUT: u64 = 256;
+/// A policy layer's width (`--hidden`), as policy files may have it.
+pub const MAX_WIDTH: u64 = mvae::controller::policy::MAX_WIDTH as u64;
+/// Transition pairs per kind (`--transition-pairs`, default 30; each searches every frame pair of
+/// two clips) and blend frames (`--transition-window`, default 15).
+pub const MAX_TRANSITION_PAIRS: u64 = 300;
+pub const MAX_TRANSITION_WINDOW: u64 = 120;
 
 fn number(s: &str) -> Result<f32, String> {
     let v: f32 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
@@ -40,7 +52,12 @@ pub fn minutes(s: &str) -> Result<f64, String> {
 
 /// A whole number from 1 to [`MAX_COUNT`].
 pub fn count() -> RangedU64ValueParser<usize> {
-    RangedU64ValueParser::<usize>::new().range(1..=MAX_COUNT)
+    count_to(MAX_COUNT)
+}
+
+/// A whole number from 1 to `max`.
+pub fn count_to(max: u64) -> RangedU64ValueParser<usize> {
+    RangedU64ValueParser::<usize>::new().range(1..=max)
 }
 
 /// A whole number from 0 to [`MAX_COUNT`] (where 0 means none, or all: said by the flag).
@@ -77,5 +94,6 @@ mod tests {
             assert!(parse(count(), bad).is_err(), "{bad}");
         }
         assert_eq!(parse(count_or_zero(), "0").unwrap(), 0);
+        assert!(parse(count_to(MAX_WIDTH), "4096").is_ok() && parse(count_to(MAX_WIDTH), "4097").is_err());
     }
 }

@@ -499,10 +499,10 @@ pub struct ImportArgs {
     #[arg(long)]
     pub transitions: bool,
     /// Pairs of clips drawn per kind of transition; each gives one clip per stance foot.
-    #[arg(long, default_value_t = TransitionOptions::default().pairs_per_kind, value_parser = crate::flags::count())]
+    #[arg(long, default_value_t = TransitionOptions::default().pairs_per_kind, value_parser = crate::flags::count_to(crate::flags::MAX_TRANSITION_PAIRS))]
     pub transition_pairs: usize,
     /// Frames over which a transition blends pose and root velocity.
-    #[arg(long, default_value_t = TransitionOptions::default().window, value_parser = crate::flags::count())]
+    #[arg(long, default_value_t = TransitionOptions::default().window, value_parser = crate::flags::count_to(crate::flags::MAX_TRANSITION_WINDOW))]
     pub transition_window: usize,
     /// With --transitions: also bend every run clip into a turn to the left or right at 30–90 °/s
     /// about its stance foot (the runs of the data do not turn).

@@ -64,15 +64,17 @@ impl PpoConfig {
     /// Settings a run can use: counts from 1 (no more than [`crate::flags::MAX_COUNT`]), rates
     /// finite and in range. A checkpoint's settings are checked as the flags are.
     pub fn check(&self) -> Result<(), String> {
+        use crate::flags::{MAX_CHARACTERS, MAX_COUNT, MAX_WIDTH};
         let counts = [
-            ("envs", self.envs),
-            ("episode_frames", self.episode_frames),
-            ("epochs", self.epochs),
-            ("minibatch", self.minibatch),
-            ("groups", self.groups),
+            ("envs", self.envs, MAX_CHARACTERS),
+            ("episode_frames", self.episode_frames, MAX_COUNT),
+            ("epochs", self.epochs, MAX_COUNT),
+            ("minibatch", self.minibatch, MAX_COUNT),
+            ("groups", self.groups, MAX_CHARACTERS),
         ];
-        if let Some((name, v)) = counts.iter().find(|(_, v)| *v == 0 || *v as u64 > crate::flags::MAX_COUNT) {
-            return Err(format!("PPO setting {name} is {v}, not within 1..={}", crate::flags::MAX_COUNT));
+        let hidden = self.hidden.iter().map(|&h| ("hidden", h, MAX_WIDTH));
+        if let Some((name, v, max)) = counts.into_iter().chain(hidden).find(|(_, v, max)| *v == 0 || *v as u64 > *max) {
+            return Err(format!("PPO setting {name} is {v}, not within 1..={max}"));
         }
         if self.envs < self.groups {
             return Err(format!("{} characters cannot be split into {} groups", self.envs, self.groups));

@@ -243,10 +243,19 @@ impl Trainer {
             bail!("model frame size {} does not match the dataset's {}", model_cfg.frame_size, dataset.layout.dim());
         }
         // The flags' bounds, for settings read from a checkpoint too.
-        let max = crate::flags::MAX_COUNT as usize;
-        if !(1..=max).contains(&cfg.batch_size) || !(1..=max).contains(&cfg.rollout) || cfg.rollouts_per_epoch.is_some_and(|n| n > max) {
-            bail!("batch size {}, rollout length {} and rollouts per epoch must be within 1..={max}", cfg.batch_size, cfg.rollout);
+        use crate::flags::{MAX_BATCH, MAX_COUNT, MAX_ROLLOUT};
+        let within = |v: usize, max: u64| (1..=max as usize).contains(&v);
+        if !within(cfg.batch_size, MAX_BATCH)
+            || !within(cfg.rollout, MAX_ROLLOUT)
+            || cfg.rollouts_per_epoch.is_some_and(|n| !within(n, MAX_COUNT))
+        {
+            bail!(
+                "batch size {} (at most {MAX_BATCH}), rollout length {} (at most {MAX_ROLLOUT}) or rollouts per epoch not within range",
+                cfg.batch_size,
+                cfg.rollout
+            );
         }
+        let max = MAX_COUNT as usize;
         if cfg.epochs.iter().any(|&e| e > max) || !(cfg.lr > 0.0 && cfg.lr <= 1.0) || !(cfg.beta >= 0.0 && cfg.beta.is_finite()) {
             bail!("epochs {:?}, learning rate {} or β {} out of range", cfg.epochs, cfg.lr, cfg.beta);
         }
@@ -555,9 +564,9 @@ pub struct TrainMvaeArgs {
     /// Epochs of the supervised, scheduled-sampling and autoregressive phases.
     #[arg(long, default_value = "20,20,140", value_delimiter = ',', value_parser = crate::flags::count_or_zero())]
     pub epochs: Vec<usize>,
-    #[arg(long, default_value_t = 64, value_parser = crate::flags::count())]
+    #[arg(long, default_value_t = 64, value_parser = crate::flags::count_to(crate::flags::MAX_BATCH))]
     pub batch_size: usize,
-    #[arg(long, default_value_t = 8, value_parser = crate::flags::count())]
+    #[arg(long, default_value_t = 8, value_parser = crate::flags::count_to(crate::flags::MAX_ROLLOUT))]
     pub rollout: usize,
     #[arg(long, default_value_t = 1e-4, value_parser = crate::flags::unit)]
     pub lr: f32,

@@ -51,7 +51,7 @@ pub struct TrainPolicyArgs {
     /// drawn from LO,HI (default: 1).
     #[arg(long, value_delimiter = ',', value_parser = crate::flags::positive)]
     pub path_rates: Option<Vec<f32>>,
-    #[arg(long, default_value_t = 100, value_parser = crate::flags::count())]
+    #[arg(long, default_value_t = 100, value_parser = crate::flags::count_to(crate::flags::MAX_CHARACTERS))]
     pub envs: usize,
     #[arg(long, default_value_t = 10, value_parser = crate::flags::count())]
     pub epochs: usize,
@@ -66,7 +66,7 @@ pub struct TrainPolicyArgs {
     #[arg(long, default_value_t = 0.99, value_parser = crate::flags::unit)]
     pub gamma: f32,
     /// Hidden layer widths of the actor and the critic.
-    #[arg(long, default_value = "256,256", value_delimiter = ',', value_parser = crate::flags::count())]
+    #[arg(long, default_value = "256,256", value_delimiter = ',', value_parser = crate::flags::count_to(crate::flags::MAX_WIDTH))]
     pub hidden: Vec<usize>,
     #[arg(long, default_value_t = 16)]
     pub seed: u64,

@@ -119,6 +119,7 @@ fn an_output_over_an_input_is_refused_and_the_input_kept() {
     refused(&["train-mvae", "--dataset", d, "--out", o, "--export", o], "--export");
     refused(&["export-clips", "--dataset", d, "--out", d], "--dataset");
     refused(&["export-model", "--checkpoint", d, "--out", d], "--checkpoint");
+    refused(&["eval-mvae", "--model", d, "--dataset", d, "--speed-plot", d], "--speed-plot");
     refused(&["train-policy", "--task", "target", "--dataset", d, "--mvae", o, "--out", o], "--mvae");
     assert_eq!(std::fs::read(&data).unwrap(), before);
     assert!(std::fs::read(&bvh).unwrap().starts_with(b"HIERARCHY"));
