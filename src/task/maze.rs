@@ -64,6 +64,22 @@ impl Walls {
         self.segments.iter().map(|&[a, b]| segment_distance(p, a, b)).fold(f32::INFINITY, f32::min)
     }
 
+    /// The point nearest `p` (to about 5 cm) that is inside the arena and at least `clearance` from
+    /// every wall, searched out to `clearance` + 3 m; `p` itself when it is one. (The page drops the
+    /// character there when a click lands on a wall.)
+    pub fn nearest_clear(&self, p: Vec2, clearance: f32) -> Option<Vec2> {
+        const STEP: f32 = 0.05;
+        const DIRECTIONS: usize = 72;
+        let clear = |q: Vec2| q.abs().max_element() < self.half_extent - clearance && self.distance(q) >= clearance;
+        let rings = ((clearance + 3.0) / STEP) as usize;
+        (0..=rings).find_map(|k| {
+            let r = k as f32 * STEP;
+            let around = (0..if k == 0 { 1 } else { DIRECTIONS })
+                .map(|d| p + r * Vec2::from_angle(std::f32::consts::TAU * d as f32 / DIRECTIONS as f32));
+            around.filter(|&q| clear(q)).min_by(|a, b| self.distance(*b).total_cmp(&self.distance(*a)))
+        })
+    }
+
     /// Distance along the unit direction `dir` from `origin` to the first wall, at most `max`.
     pub fn ray(&self, origin: Vec2, dir: Vec2, max: f32) -> f32 {
         let mut best = max;
@@ -285,6 +301,23 @@ mod tests {
         assert_eq!(m.step(&a, &c, &pose, &layout, &mut rng), -m.wall_penalty, "touching costs, even in a new sector");
         assert!(m.ended());
         assert_eq!(m.successes(), 3, "its sector still counts as visited");
+    }
+
+    #[test]
+    fn a_point_on_a_wall_moves_to_the_nearest_clear_one() {
+        let w = Walls::paper();
+        // The maze's centre is on a wall, as is every segment's midpoint.
+        for &[a, b] in &w.segments[4..] {
+            let p = (a + b) / 2.0;
+            let q = w.nearest_clear(p, START_CLEARANCE).expect("a clear spot near every wall");
+            assert!(w.distance(q) >= START_CLEARANCE && q.abs().max_element() < w.half_extent, "{q}");
+            assert!(q.distance(p) <= START_CLEARANCE + 0.1, "{p} → {q}: not the nearest");
+        }
+        let open = Vec2::new(5.0, 5.0);
+        if w.distance(open) >= START_CLEARANCE {
+            assert_eq!(w.nearest_clear(open, START_CLEARANCE), Some(open));
+        }
+        assert_eq!(w.nearest_clear(Vec2::splat(100.0), START_CLEARANCE), None, "far outside the maze");
     }
 
     #[test]

@@ -364,6 +364,18 @@ try {
     await canvas.screenshot({ path: `${out}/maze.png` });
     console.log(`  maze: ${s1.sectors} sectors after ${s1.seconds.toFixed(0)} s, dropped ${miss.toFixed(2)} m from the click, ${s1.controlStepsPerSecond.toFixed(1)} control steps/s`);
     assert.ok(miss < 0.2 && !d.dropping && d.seconds < 0.1, `dropped at ${d.position}, ${miss.toFixed(2)} m from the click`);
+    // A click on a wall (the middle of the one from the centre to 40 ft up) drops at the nearest
+    // spot 5 ft (1.52 m) clear of every wall.
+    const onWall = [0, 20 * 0.3048];
+    await page.locator('#maze-drop').click();
+    await page.keyboard.press(' ');
+    const pw = await page.evaluate((p) => Array.from(window.mvae.maze.screen_position(p[0], p[1])), onWall);
+    await page.mouse.click(box.x + pw[0] * k, box.y + pw[1] * k);
+    const dw = await cellStatus('maze');
+    await page.keyboard.press(' ');
+    const off = Math.hypot(dw.position[0] - onWall[0], dw.position[1] - onWall[1]);
+    console.log(`  maze: a click on a wall dropped it ${off.toFixed(2)} m away`);
+    assert.ok(!dw.dropping && off >= 1.5 && off <= 1.8, `a click on a wall: dropping ${dw.dropping}, moved ${off.toFixed(2)} m`);
   });
 
   await check('variations: with p = 0 the characters move as one, with p = 0.2 they spread apart', async () => {

@@ -92,18 +92,20 @@ impl MazeCell {
         self.dropping
     }
 
-    /// Drop the character at the ground point under canvas pixel `(x, y)`, facing as it did,
-    /// if that is inside the maze and as clear of its walls as a new episode's start.
+    /// Drop the character at the ground point under canvas pixel `(x, y)`, facing as it did: there
+    /// if it is as clear of the walls as a new episode's start, else at the nearest such point (a
+    /// click on a wall). A click outside the maze drops nothing and keeps asking.
     pub fn click(&mut self, x: f32, y: f32) -> bool {
         let walls = self.run.envs.tasks[0].walls.clone();
-        match self.view.ground_at(x, y) {
-            Some(p) if self.dropping && p.abs().max_element() < walls.half_extent && walls.distance(p) >= START_CLEARANCE => {
+        let inside = |p: Vec2| p.abs().max_element() < walls.half_extent;
+        match self.view.ground_at(x, y).filter(|&p| self.dropping && inside(p)).and_then(|p| walls.nearest_clear(p, START_CLEARANCE)) {
+            Some(p) => {
                 self.dropping = false;
                 let heading = self.run.root(0).heading;
                 self.place(Root::new(p, heading));
                 true
             }
-            _ => false,
+            None => false,
         }
     }
 
