@@ -4,7 +4,7 @@
 //! it brings the next one for all.
 
 use super::mpc_target::RESPAWN_RANGE;
-use super::policy_run::PolicyRun;
+use super::policy_run::{policy_cell_methods, PolicyRun};
 use crate::character::Root;
 use crate::model::MotionModel;
 use crate::task::Target;
@@ -145,3 +145,4 @@ impl VariationsCell {
 }
 
 cell_view_methods!(VariationsCell);
+policy_cell_methods!(VariationsCell);
