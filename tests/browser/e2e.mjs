@@ -225,10 +225,13 @@ try {
     console.log(`  value maps: ${v.refreshMs.toFixed(1)} ms of critic per refresh (timed map ${v.timed ? 'on' : 'off'})`);
   });
 
-  // Steer with `press` held (or a synthetic gamepad) for 3 s of the character's time (90 steps at
-  // 30 Hz, however fast the page runs): the heading must come within 30° of where that direction
-  // points from the camera within 2 s. How near it stays afterwards (the root's heading sways with
-  // the stride, and this policy holds a heading loosely: docs/policies.md) is printed.
+  // Steer with `press` held (or a synthetic gamepad) for 4 s of the character's time (120 steps at
+  // 30 Hz, however fast the page runs; the Joystick task's window for a new direction): the heading
+  // must come within 30° of where that direction points from the camera within 3 s. The policy's
+  // mean over the evaluation's new directions is 1.44 s, but one turn from the state the test
+  // happens to start in took 1.3–2.8 s in three runs of this test. How near it stays afterwards (the
+  // root's heading sways with the stride, and this policy holds a heading loosely: docs/policies.md)
+  // is printed.
   async function steer(press, stick, speed) {
     const canvas = page.locator('#joystick-canvas');
     await canvas.scrollIntoViewIfNeeded();
@@ -243,7 +246,7 @@ try {
     const s0 = (await cellStatus('joystick')).steps;
     await press(true);
     const samples = [];
-    for (let t = 0; t < 3; ) {
+    for (let t = 0; t < 4; ) {
       await page.waitForTimeout(100);
       const s = await cellStatus('joystick');
       t = (s.steps - s0) / 30;
@@ -265,7 +268,7 @@ try {
     const r = await steer((down) => (down ? page.keyboard.down('d') : page.keyboard.up('d')), [1, 0], speed);
     await page.locator('#joystick-canvas').screenshot({ path: `${out}/joystick.png` });
     console.log(`  joystick keys: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s, speed ${r.speed.toFixed(2)} of ${speed} m/s`);
-    assert.ok(r.settled <= 2, JSON.stringify(r));
+    assert.ok(r.settled <= 3, JSON.stringify(r));
     assert.ok(Math.abs(r.asked - speed) < 1e-3, `asked ${r.asked} for the slider's ${speed}`);
   });
 
@@ -277,7 +280,7 @@ try {
     const r = await steer((down) => pad(down ? -0.7 : null), [0, 1], 1.5);
     console.log(`  joystick gamepad: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s`);
     assert.equal(r.gamepad, 'synthetic pad');
-    assert.ok(r.settled <= 2, JSON.stringify(r));
+    assert.ok(r.settled <= 3, JSON.stringify(r));
   });
 
   await check('Joystick: a touch drag on the canvas is a virtual stick', async () => {
@@ -295,7 +298,7 @@ try {
       } else await touch('pointerup', 80, 0);
     }, [1, 0], 1.5);
     console.log(`  joystick touch: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s`);
-    assert.ok(r.settled <= 2, JSON.stringify(r));
+    assert.ok(r.settled <= 3, JSON.stringify(r));
   });
 
   await check('Path follower: a path drawn with the mouse is followed within 1 m on average', async () => {
