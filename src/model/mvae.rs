@@ -30,19 +30,17 @@ impl MvaeConfig {
     /// Sizes a decoder can be built from: none zero, none beyond what fits in memory several
     /// times over (a file asking for more is corrupt or not a model).
     pub fn check(&self) -> std::result::Result<(), String> {
-        const MAX_WIDTH: usize = 65_536;
-        const MAX_EXPERTS: usize = 256;
-        let sizes = [
-            ("frame_size", self.frame_size, MAX_WIDTH),
-            ("latent_size", self.latent_size, MAX_WIDTH),
-            ("hidden_size", self.hidden_size, MAX_WIDTH),
-            ("gate_hidden_size", self.gate_hidden_size, MAX_WIDTH),
-            ("num_experts", self.num_experts, MAX_EXPERTS),
-        ];
-        match sizes.iter().find(|(_, v, max)| *v == 0 || v > max) {
-            Some((name, v, max)) => Err(format!("{name} is {v}, not within 1..={max}")),
-            None => Ok(()),
+        const MAX_WIDTH: u64 = 65_536;
+        const MAX_EXPERTS: u64 = 256;
+        // Every field is a size: each as the file has it, by its name.
+        let fields = serde_json::to_value(self).map_err(|e| e.to_string())?;
+        for (name, v) in fields.as_object().into_iter().flatten() {
+            let max = if name == "num_experts" { MAX_EXPERTS } else { MAX_WIDTH };
+            if !v.as_u64().is_some_and(|n| (1..=max).contains(&n)) {
+                return Err(format!("{name} is {v}, not within 1..={max}"));
+            }
         }
+        Ok(())
     }
 }
 
