@@ -143,16 +143,18 @@ pub struct Transition {
     pub to_frame: usize,
     /// The foot joint in stance (the lower one) at the first blended frame.
     pub stance_foot: usize,
-    /// The match's cost (squared metres summed over joints, see [`VELOCITY_FRAMES`]).
+    /// The match's cost (squared metres summed over joints, see [`VELOCITY_FRAMES`]); 0 for a bend.
     pub cost: f32,
+    /// A bent run's full turn rate (°/s, [`run_turns`]); `None` for a blend.
+    pub turn_deg_per_s: Option<f32>,
     pub frames: Vec<WorldFrame>,
 }
 
 impl Transition {
     pub fn name(&self) -> String {
-        match self.kind {
-            Kind::RunTurnLeft | Kind::RunTurnRight => format!("transition_{}_{}_{:.0}dps", self.kind.name(), self.from, self.cost),
-            _ => format!("transition_{}_{}_to_{}_foot{}", self.kind.name(), self.from, self.to, self.stance_foot),
+        match self.turn_deg_per_s {
+            Some(deg) => format!("transition_{}_{}_{deg:.0}dps", self.kind.name(), self.from),
+            None => format!("transition_{}_{}_to_{}_foot{}", self.kind.name(), self.from, self.to, self.stance_foot),
         }
     }
 }
@@ -201,7 +203,7 @@ pub fn bend(frames: &[WorldFrame], feet: [usize; 2], rate: f32, margin: usize) -
 
 /// Every run clip bent once ([`bend`]), to the left or the right at random, at a rate drawn from
 /// [`TURN_RATES_DEG_PER_S`]; clips too short for the ramps and margins are skipped. The turn rate
-/// (°/s) stands in the transition's `cost`.
+/// is kept in `turn_deg_per_s`.
 pub fn run_turns(clips: &[SourceClip], feet: [usize; 2], fps: f32, opts: &TransitionOptions) -> Vec<Transition> {
     // Seeded as the kind after the blends would be.
     let mut rng = SmallRng::seed_from_u64(opts.seed ^ (Kind::ALL.len() as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
@@ -220,7 +222,8 @@ pub fn run_turns(clips: &[SourceClip], feet: [usize; 2], fps: f32, opts: &Transi
                 from_frame: 0,
                 to_frame: 0,
                 stance_foot: feet[0],
-                cost: deg,
+                cost: 0.0,
+                turn_deg_per_s: Some(deg),
                 frames: bend(c.frames, feet, rate, opts.margin),
             }
         })
@@ -456,6 +459,7 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
                     to_frame: b,
                     stance_foot: feet[f],
                     cost,
+                    turn_deg_per_s: None,
                     frames,
                 });
             }
@@ -521,7 +525,7 @@ mod tests {
         ];
         let made = run_turns(&runs, [1, 0], 30.0, &TransitionOptions::default());
         assert_eq!(made.len(), 1);
-        assert!((TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1).contains(&made[0].cost));
+        assert!((TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1).contains(&made[0].turn_deg_per_s.unwrap()));
         assert!(made[0].name().starts_with("transition_run-turn-"));
     }
 
