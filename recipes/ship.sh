@@ -10,9 +10,14 @@ T=${T:-target/release/trainer}
 DATASET=runs/locomotion.safetensors
 MVAE=runs/mvae-motion-range
 POLICIES="target target-noenergy timed-target joystick path maze"
-for f in "$MVAE/mvae.safetensors" "$MVAE/mvae.ckpt.csv" "$DATASET"; do
+for f in "$MVAE/mvae.safetensors" "$MVAE/mvae.ckpt.csv"; do
   [ -f "$f" ] || { echo "missing $f (recipes/mvae.sh)" >&2; exit 1; }
 done
+# The captured clips imported again by this binary (the same frames, in seconds), so the page's clips carry the
+# BVH rig that export writes in.
+DATA=${DATA:-data/bandai-namco}
+[ -e "$DATA" ] || bash scripts/get-data.sh
+$T import --data "$DATA" --list data/subsets/locomotion.txt --mirror --out "$DATASET" > /dev/null
 task_of() { case $1 in target-noenergy) echo target ;; *) echo "$1" ;; esac; }
 # Every policy must load against the decoder about to ship: eval-policy refuses one made for another.
 for p in $POLICIES; do

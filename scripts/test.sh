@@ -13,6 +13,8 @@ cargo clippy --workspace --all-targets -- -D warnings
 cargo clippy --target wasm32-unknown-unknown --all-targets -- -D warnings
 echo "== cargo test --workspace"
 cargo test --workspace
+echo "== BVH export read by an independent reader (bvhio)"
+bash scripts/check-bvh-export.sh
 echo "== wasm-pack test --node"
 wasm-pack test --node --release
 echo "== wasm-pack test --node, relaxed-simd build (the module of the page and its MPC workers where the browser has relaxed SIMD)"

@@ -284,7 +284,7 @@ mod tests {
 
     fn tiny() -> Dataset {
         let layout = PoseLayout::new(1);
-        let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
+        let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0], rig: None };
         let clip = |name: &str| Clip {
             name: name.into(),
             start: 0,

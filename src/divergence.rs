@@ -61,7 +61,7 @@ mod tests {
     #[test]
     fn divergence_names_its_reason() {
         let layout = PoseLayout::new(2);
-        let sk = Skeleton { names: vec!["Hips".into(), "Head".into()], parents: vec![-1, 0], bone_lengths: vec![0.0, 0.5] };
+        let sk = Skeleton { names: vec!["Hips".into(), "Head".into()], parents: vec![-1, 0], bone_lengths: vec![0.0, 0.5], rig: None };
         let mut pose = vec![0.0; layout.dim()];
         pose[layout.positions().start + 4] = 0.5; // head 0.5 m above the hips
         assert_eq!(divergence(&sk, &layout, &pose), None);
@@ -79,7 +79,7 @@ mod tests {
     #[test]
     fn a_lost_root_diverges_and_restarts_at_the_origin() {
         let layout = PoseLayout::new(1);
-        let sk = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
+        let sk = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0], rig: None };
         let pose = vec![0.0; layout.dim()];
         let here = Root::new(glam::Vec2::new(1.0, 2.0), 0.5);
         assert!(!character_diverged(&sk, &layout, &pose, &here));

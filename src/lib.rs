@@ -6,6 +6,7 @@
 //! into a world trajectory. [`dataset`] is the file format the trainer writes and the page reads.
 //! Everything here builds for native (the trainer) and wasm32 (the playground page).
 
+pub mod bvh;
 pub mod character;
 pub mod controller;
 pub mod dataset;
@@ -16,6 +17,7 @@ pub mod foot_skate;
 pub mod matmul;
 pub mod model;
 pub mod pose;
+pub mod recording;
 pub mod render;
 pub mod skeleton;
 pub mod speed;

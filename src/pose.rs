@@ -115,6 +115,9 @@ pub fn heading_of(dir: Vec3) -> f32 {
 pub struct WorldFrame {
     pub positions: Vec<Vec3>,
     pub rotations: Vec<Mat3>,
+    /// The root (on the ground) and heading when the file carries them in a joint of their own
+    /// (root motion, as exported files do); `None`: the root joint's ground projection.
+    pub root: Option<(Vec3, f32)>,
 }
 
 /// Which joint carries the root and which of its local axes are forward and up.
@@ -129,6 +132,9 @@ pub struct RootAxes {
 
 /// Root position on the ground and heading of one world frame.
 pub fn root_of(frame: &WorldFrame, axes: &RootAxes) -> (Vec3, f32) {
+    if let Some(root) = frame.root {
+        return root;
+    }
     let hips = frame.positions[axes.root_joint];
     let f = frame.rotations[axes.root_joint] * axes.forward;
     (Vec3::new(hips.x, 0.0, hips.z), heading_of(f))
@@ -164,4 +170,29 @@ pub fn features(frames: &[WorldFrame], axes: &RootAxes) -> Vec<Vec<f32>> {
             p
         })
         .collect()
+}
+
+/// The rotation a joint's orientation feature stands for: `a` and `b` are its images of the local
+/// `forward` and `up` axes, made orthonormal by Gram–Schmidt (`a` kept, as in Zhou et al.'s 6-D
+/// rotations), so an output of the decoder that is not quite orthonormal gives the nearest one.
+pub fn rotation_from_columns(a: Vec3, b: Vec3, axes: &RootAxes) -> Mat3 {
+    let a = a.normalize_or(Vec3::Z);
+    let b = (b - a * a.dot(b)).normalize_or(a.any_orthonormal_vector());
+    let world = Mat3::from_cols(a, b, a.cross(b));
+    let local = Mat3::from_cols(axes.forward, axes.up, axes.forward.cross(axes.up));
+    world * local.transpose()
+}
+
+/// The world frame of `pose` (feature units) for a root at `origin` (on the ground) with heading
+/// `heading`, which it carries as its root: the inverse of [`features`] for positions and
+/// orientations.
+pub fn world_frame(layout: &PoseLayout, axes: &RootAxes, pose: &[f32], origin: Vec3, heading: f32) -> WorldFrame {
+    let to_world = Mat3::from_rotation_y(heading);
+    let o = layout.orientations().start;
+    let column = |j: usize, k: usize| Vec3::from_slice(&pose[o + 6 * j + 3 * k..]);
+    WorldFrame {
+        positions: (0..layout.joints).map(|j| origin + to_world * layout.position(pose, j)).collect(),
+        rotations: (0..layout.joints).map(|j| to_world * rotation_from_columns(column(j, 0), column(j, 1), axes)).collect(),
+        root: Some((origin, heading)),
+    }
 }

@@ -185,6 +185,7 @@ mod tests {
             names: vec!["Hips".into(), "Leg_L".into(), "Leg_R".into()],
             parents: vec![-1, 0, 0],
             bone_lengths: vec![0.0, 1.0, 1.0],
+            rig: None,
         };
         let cam = Camera { yaw: 0.0, pitch: 0.0, ..Camera::default() }; // looking along -Z
         let joints = [Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.3, 0.0, 2.0), Vec3::new(-0.3, 0.0, -2.0)];

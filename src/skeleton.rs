@@ -1,5 +1,7 @@
-//! The skeleton: joint names, parent indices and bone lengths (metres).
+//! The skeleton: joint names, parent indices and bone lengths (metres), and the BVH rig they came
+//! from when there is one.
 
+use crate::bvh::Rig;
 use crate::tensor_file::{FileError, Result, TensorFile, TensorFileWriter};
 use serde::{Deserialize, Serialize};
 
@@ -10,6 +12,9 @@ pub struct Skeleton {
     pub parents: Vec<i32>,
     /// Distance from each joint to its parent in metres (0 for the root).
     pub bone_lengths: Vec<f32>,
+    /// The BVH hierarchy of the import, for writing motion back as BVH; `None` in files written
+    /// before export existed.
+    pub rig: Option<Rig>,
 }
 
 /// Which side of the body a joint is on, read from its name (`_L`/`_R`, `Left`/`Right`).
@@ -85,6 +90,9 @@ impl Skeleton {
         w.i64("parents", &[parents.len()], &parents)
             .f32("bone_lengths", &[self.bone_lengths.len()], &self.bone_lengths)
             .meta_json("joint_names", &self.names);
+        if let Some(rig) = &self.rig {
+            w.meta_json("bvh_rig", rig);
+        }
     }
 
     pub fn read(f: &TensorFile) -> Result<Self> {
@@ -99,7 +107,14 @@ impl Skeleton {
             return Err(FileError::Invalid("each joint's parent must come before it".into()));
         }
         let bone_lengths = f.f32_shaped("bone_lengths", &[j])?.data.clone();
-        Ok(Self { names, parents, bone_lengths })
+        let rig: Option<Rig> = if f.meta("bvh_rig").is_ok() { Some(f.meta_json("bvh_rig")?) } else { None };
+        if let Some(rig) = &rig {
+            let rig_names: Vec<&str> = rig.joints.iter().skip(rig.first).map(|j| j.name.as_str()).collect();
+            if rig.first > rig.joints.len() || rig_names != names.iter().map(String::as_str).collect::<Vec<_>>() || rig.root_joint >= j {
+                return Err(FileError::BadMeta { key: "bvh_rig".into(), msg: "its pose joints are not the skeleton's".into() });
+            }
+        }
+        Ok(Self { names, parents, bone_lengths, rig })
     }
 }
 

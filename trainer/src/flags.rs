@@ -20,6 +20,10 @@ pub const MAX_WIDTH: u64 = mvae::controller::policy::MAX_WIDTH as u64;
 /// two clips) and blend frames (`--transition-window`, default 15).
 pub const MAX_TRANSITION_PAIRS: u64 = 300;
 pub const MAX_TRANSITION_WINDOW: u64 = 120;
+/// Frames of one `generate` take (an hour at 30 fps), and of all its takes together (each frame
+/// is kept until the files are written, about 1 KB with 21 joints).
+pub const MAX_GENERATED_FRAMES: u64 = 108_000;
+pub const MAX_GENERATED_TOTAL: u64 = 1_000_000;
 
 fn number(s: &str) -> Result<f32, String> {
     let v: f32 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;

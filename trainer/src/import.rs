@@ -1,11 +1,11 @@
 //! `trainer import`: BVH files → one pose dataset file (docs/formats.md).
 
-use crate::bvh::{Bvh, BvhError};
 use crate::io::write_atomic;
 use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
+use mvae::bvh::{Bvh, BvhError, Rig};
 use mvae::dataset::{Clip, Dataset};
 use mvae::foot_skate::{clips_skate_cm, foot_joints, Feet, SKATE_HEIGHT};
 use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
@@ -114,6 +114,17 @@ impl Found {
     }
 }
 
+/// A BVH file read and parsed; errors name the file.
+pub fn load_bvh(path: &Path) -> Result<Bvh, BvhError> {
+    let err = |msg: String| BvhError { file: path.display().to_string(), line: 0, msg };
+    // A FIFO or a device would block the read or never end.
+    if !path.is_file() {
+        return Err(err("not a regular file".into()));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+    Bvh::parse(&text, &path.display().to_string())
+}
+
 /// Content/style labels from the `.json` sidecar and `cfg/{content,style}_label.txt` beside it.
 fn labels(bvh: &Path) -> (Option<String>, Option<String>) {
     let Ok(text) = std::fs::read_to_string(bvh.with_extension("json")) else { return (None, None) };
@@ -209,6 +220,7 @@ impl Mirror {
         WorldFrame {
             positions: self.mates.iter().map(|&m| WORLD_MIRROR * f.positions[m]).collect(),
             rotations: self.mates.iter().zip(&self.local).map(|(&m, ml)| WORLD_MIRROR * f.rotations[m] * *ml).collect(),
+            root: f.root.map(|(p, h)| (WORLD_MIRROR * p, -h)),
         }
     }
 }
@@ -252,7 +264,7 @@ fn parse_files(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Resul
     let mut skipped = Vec::new();
     for path in files {
         bar.set_message(path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default());
-        let result = Bvh::load(path).and_then(|b| match parsed.first() {
+        let result = load_bvh(path).and_then(|b| match parsed.first() {
             Some((rp, rb)) => check_same_hierarchy(rb, rp, &b, path).map(|_| b),
             None => Ok(b),
         });
@@ -284,8 +296,11 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
     let reference = reference.clone();
     let frame_time = reference.frame_time;
 
-    // Skip a dummy root that never moves in any file: it carries no motion and would be a constant joint.
-    let drop_root = reference.joints.len() > 1 && parsed.iter().all(|(_, b)| b.joint_is_static(0));
+    // Skip a dummy root that never moves in any file: it carries no motion and would be a constant
+    // joint. One that stays on the ground turning about the vertical in every file (root motion, as
+    // `trainer generate` writes) is skipped too, and is the character's root.
+    let root_motion = parsed.iter().all(|(_, b)| b.carries_root_motion(opts.scale));
+    let drop_root = reference.joints.len() > 1 && (root_motion || parsed.iter().all(|(_, b)| b.joint_is_static(0)));
     let first = usize::from(drop_root);
     let names: Vec<String> = reference.joints[first..].iter().map(|j| j.name.clone()).collect();
     let parents: Vec<i32> =
@@ -294,16 +309,23 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         Some(n) => names.iter().position(|x| x == n).with_context(|| format!("root joint `{n}` not in {names:?}"))?,
         None => 0,
     };
-    let axes = RootAxes { root_joint, forward: opts.forward, up: opts.up };
+    // Offsets and channels of the first file (with position channels on every joint, as in
+    // Bandai-Namco's files, the offsets are only the rest pose other tools show).
+    let rig = Rig {
+        joints: reference.joints.clone(),
+        first,
+        scale: opts.scale,
+        root_joint,
+        forward: opts.forward.into(),
+        up: opts.up.into(),
+        root_motion,
+    };
+    let axes = rig.axes();
 
     let sources: Vec<Source> = parsed
         .iter()
         .map(|(path, b)| {
-            let frames = b
-                .forward_kinematics(opts.scale)
-                .into_iter()
-                .map(|f| WorldFrame { positions: f.positions[first..].to_vec(), rotations: f.rotations[first..].to_vec() })
-                .collect();
+            let frames = b.world_frames(&rig);
             let (content, style) = labels(path);
             Source { path: path.clone(), frames, content, style }
         })
@@ -311,7 +333,7 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
     let f0 = &sources[0].frames[0];
     let bone_lengths =
         parents.iter().enumerate().map(|(j, &p)| if p < 0 { 0.0 } else { (f0.positions[j] - f0.positions[p as usize]).length() }).collect();
-    let skeleton = Skeleton { names: names.clone(), parents: parents.clone(), bone_lengths };
+    let skeleton = Skeleton { names: names.clone(), parents: parents.clone(), bone_lengths, rig: Some(rig) };
     let mirror = opts.mirror.then(|| Mirror::new(&names, &parents, &sources[0].frames));
 
     let layout = PoseLayout::new(names.len());

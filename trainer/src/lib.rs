@@ -16,11 +16,11 @@ macro_rules! join_parts {
 pub mod adam;
 pub mod backprop;
 pub mod bench;
-pub mod bvh;
 pub mod eval;
 pub mod eval_policy;
 pub mod export;
 pub mod flags;
+pub mod generate;
 pub mod import;
 pub mod io;
 pub mod mlp;

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use trainer::{bench, eval, eval_policy, export, import, train, train_policy};
+use trainer::{bench, eval, eval_policy, export, generate, import, train, train_policy};
 
 #[derive(Parser)]
 #[command(name = "trainer", about = "Motion VAE trainer: import BVH, train and evaluate models for the playground")]
@@ -23,6 +23,8 @@ enum Command {
     EvalPolicy(eval_policy::EvalPolicyArgs),
     /// Evaluate a model with random walks against the mocap (foot skate, bone error, divergence, ...).
     EvalMvae(eval::EvalMvaeArgs),
+    /// Generate motion with the decoder under a controller (random walk or a task policy) and write it as BVH.
+    Generate(generate::GenerateArgs),
     /// Write the page's decoder file from a training checkpoint.
     ExportModel(export::ExportModelArgs),
     /// Write a few clips of a dataset for the page (start poses, playback, reference trajectories).
@@ -42,6 +44,7 @@ fn main() -> Result<()> {
         Command::TrainPolicy(a) => train_policy::run(a),
         Command::EvalPolicy(a) => eval_policy::run_command(a),
         Command::EvalMvae(a) => eval::run(a),
+        Command::Generate(a) => generate::run(a),
         Command::ExportModel(a) => export::model(a),
         Command::ExportClips(a) => export::clips(a),
         Command::BenchDecoder(a) => bench::decoder(a),

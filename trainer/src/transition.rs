@@ -196,6 +196,8 @@ pub fn bend(frames: &[WorldFrame], feet: [usize; 2], rate: f32, margin: usize) -
         out.push(WorldFrame {
             positions: f.positions.iter().map(|p| rot * *p + shift).collect(),
             rotations: f.rotations.iter().map(|g| rot * *g).collect(),
+            // Synthesised frames take their root from the root joint, as captured ones do.
+            root: None,
         });
     }
     out
@@ -345,7 +347,7 @@ fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: us
                 to_world * Mat3::from_quat(qa.slerp(qb, w))
             })
             .collect();
-        out.push(WorldFrame { positions, rotations });
+        out.push(WorldFrame { positions, rotations, root: None });
     }
     out
 }
@@ -485,7 +487,7 @@ mod tests {
                 let r = Mat3::from_rotation_y(h);
                 let phase = std::f32::consts::TAU * t as f32 / period;
                 let foot = Vec3::new(0.1, 0.05 + 0.05 * phase.cos(), 0.2 * phase.sin());
-                let frame = WorldFrame { positions: vec![p + Vec3::Y, p + r * foot], rotations: vec![r, r] };
+                let frame = WorldFrame { positions: vec![p + Vec3::Y, p + r * foot], rotations: vec![r, r], root: None };
                 p += r * Vec3::new(0.0, 0.0, speed);
                 h += turn;
                 frame
@@ -537,7 +539,7 @@ mod tests {
         for k in 1..=20 {
             p += Vec3::new(0.0, 0.0, 0.08 - 0.002 * k as f32);
             let r = Mat3::IDENTITY;
-            frames.push(WorldFrame { positions: vec![p + Vec3::Y, p], rotations: vec![r, r] });
+            frames.push(WorldFrame { positions: vec![p + Vec3::Y, p], rotations: vec![r, r], root: None });
         }
         let axes = RootAxes { root_joint: 0, forward: Vec3::Z, up: Vec3::X };
         let kept = run_length_without_tail(&frames, &axes);

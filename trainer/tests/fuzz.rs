@@ -6,6 +6,7 @@
 mod common;
 
 use common::circle_walk;
+use mvae::bvh::Bvh;
 use mvae::controller::policy::{Policy, PolicyConfig, PolicyInfo};
 use mvae::dataset::Dataset;
 use mvae::model::motion_model::MotionModel;
@@ -13,7 +14,6 @@ use mvae::model::MvaeConfig;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use trainer::bvh::Bvh;
 use trainer::import::{import, ImportOptions};
 use trainer::ppo::{Ppo, PpoConfig};
 use trainer::train::{TrainConfig, Trainer};
@@ -127,7 +127,7 @@ fn bvh_parser_never_panics_and_accepts_only_finite_motion() {
         |text| {
             let b = Bvh::parse(text, "fuzz.bvh").map_err(|e| e.to_string())?;
             assert!(all_finite(&b.motion) && b.frame_time.is_finite() && b.frame_time > 0.0, "non-finite numbers in an accepted file");
-            assert!(b.joints.iter().all(|j| j.offset.is_finite()));
+            assert!(b.joints.iter().all(|j| j.offset.iter().all(|v| v.is_finite())));
             assert_eq!(b.motion.len(), b.num_frames() * b.num_channels);
             Ok(())
         },

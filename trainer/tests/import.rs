@@ -1,10 +1,10 @@
 //! BVH import on fixtures written here: FK, features, mirroring, root integration, malformed input.
 
 use glam::{Vec2, Vec3};
+use mvae::bvh::Bvh;
 use mvae::character::Root;
 use mvae::pose::{features, root_of, PoseLayout, RootAxes};
 use std::path::PathBuf;
-use trainer::bvh::Bvh;
 use trainer::import::{import, ImportOptions, Mirror};
 
 mod common;
@@ -89,7 +89,7 @@ fn mirroring_twice_is_identity_and_mirrors_the_turn() {
             assert!((o.determinant() - 1.0).abs() < 1e-4);
             let p = p as usize;
             let bone = once[0].rotations[p].transpose() * (once[0].positions[j] - once[0].positions[p]);
-            assert!((bone.length() - (bvh.joints[j].offset.length() * 0.01)).abs() < 1e-4);
+            assert!((bone.length() - (Vec3::from(bvh.joints[j].offset).length() * 0.01)).abs() < 1e-4);
         }
     }
 }
@@ -212,7 +212,7 @@ fn a_model_and_a_dataset_of_different_skeletons_are_an_error_naming_both() {
     assert!(trainer::io::load_model_and_data(&model, &same).is_ok());
     let one_joint = mvae::dataset::Dataset::new(
         PoseLayout::new(1),
-        mvae::skeleton::Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] },
+        mvae::skeleton::Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0], rig: None },
         vec![(data.clips[0].clone(), vec![vec![0.0; PoseLayout::new(1).dim()]; 3])],
         30.0,
     );

@@ -17,7 +17,7 @@ fn tiny_config(frame_size: usize) -> MvaeConfig {
 /// Two clips of a smooth periodic "pose" with one joint (F = 15).
 fn synthetic() -> Dataset {
     let layout = PoseLayout::new(1);
-    let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0] };
+    let skeleton = Skeleton { names: vec!["Hips".into()], parents: vec![-1], bone_lengths: vec![0.0], rig: None };
     let clip = |name: &str, phase: f32| {
         let rows =
             (0..120).map(|t| (0..layout.dim()).map(|k| ((t as f32 * 0.2 + phase) * (1.0 + k as f32 * 0.1)).sin()).collect()).collect();
