@@ -38,6 +38,8 @@ for f in / mvae.js mvae_bg.wasm relaxed/mvae.js relaxed/mvae_bg.wasm app.js page
   printf '  %-26s %9d bytes\n' "/${f#/}" "$bytes"
 done
 echo "serve on a fresh copy: ok"
-node tests/browser/e2e.mjs "$url/"
+# The page's BVH downloads are read back by the trainer built from this tree.
+cargo build --quiet -p trainer
+MVAE_TRAINER="$root/target/debug/trainer" node tests/browser/e2e.mjs "$url/"
 # The reliability soak, short: every cell running for a minute, memory flat, nothing reported.
 node tests/browser/soak.mjs "$url/" 60

@@ -7,6 +7,7 @@
 //! joint's OFFSET. Every error names the file and line.
 
 use crate::pose::{heading_of, RootAxes, WorldFrame};
+use crate::skeleton::find_joint;
 use glam::{EulerRot, Mat3, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -412,6 +413,55 @@ impl Rig {
             }
         }
         Ok(Bvh { joints: self.joints.clone(), frame_time, motion, num_channels })
+    }
+}
+
+/// Hips heights (metres) a readable file stands at in its first frame: outside them its units are
+/// not the rig's.
+const STANDING_HEIGHT: (f32, f32) = (0.3, 3.0);
+
+impl Rig {
+    /// The pose joints' world frames of a file that may be on another skeleton, at `fps`: each pose
+    /// joint found by name ([`find_joint`]: the same name, case, or a common alias), lengths in
+    /// this rig's units, frames picked nearest in time when the file's rate differs. The root is
+    /// the file's root motion joint if it has one, else the root joint's ground projection.
+    /// Orientations are the file's joints' own, which on another skeleton's axes do not mean what
+    /// the model's do: for playback, not for the model.
+    pub fn pose_frames(&self, file: &Bvh, fps: f32) -> Result<Vec<WorldFrame>, String> {
+        let names: Vec<&str> = file.joints.iter().map(|j| j.name.as_str()).collect();
+        let pose_names = self.joints[self.first..].iter().map(|j| j.name.as_str());
+        let found: Vec<(&str, Option<usize>)> = pose_names.map(|n| (n, find_joint(&names, n))).collect();
+        let missing: Vec<&str> = found.iter().filter(|(_, i)| i.is_none()).map(|(n, _)| *n).collect();
+        if !missing.is_empty() {
+            return Err(format!(
+                "the file has no joint for {} of the model's {} joints ({}); joints are matched by name, case or a common alias (docs/formats.md)",
+                missing.len(),
+                found.len(),
+                missing.join(", ")
+            ));
+        }
+        let index: Vec<usize> = found.iter().filter_map(|(_, i)| *i).collect();
+        let root_motion = !index.contains(&0) && file.carries_root_motion(self.scale);
+        let forward = Vec3::from(self.forward);
+        let all = file.forward_kinematics(self.scale);
+        let hips = all[0].positions[index[self.root_joint]].y;
+        if !(STANDING_HEIGHT.0..=STANDING_HEIGHT.1).contains(&hips) {
+            return Err(format!(
+                "its root joint stands {hips:.2} m high in the first frame, taking its lengths in {} m units as the model's data: a file in other units cannot be played",
+                self.scale
+            ));
+        }
+        let frames = ((all.len() - 1) as f32 * file.frame_time * fps).floor() as usize + 1;
+        Ok((0..frames)
+            .map(|k| {
+                let f = &all[((k as f32 / fps / file.frame_time).round() as usize).min(all.len() - 1)];
+                WorldFrame {
+                    positions: index.iter().map(|&i| f.positions[i]).collect(),
+                    rotations: index.iter().map(|&i| f.rotations[i]).collect(),
+                    root: root_motion.then(|| (f.positions[0] * Vec3::new(1.0, 0.0, 1.0), heading_of(f.rotations[0] * forward))),
+                }
+            })
+            .collect())
     }
 }
 

@@ -8,51 +8,73 @@
 use crate::bvh::{Rig, RigError};
 use crate::character::Root;
 use crate::pose::{world_frame, PoseLayout, WorldFrame};
-use glam::Vec3;
-use std::collections::VecDeque;
+use glam::{Vec2, Vec3};
 
 #[derive(Clone, Debug)]
 pub struct Recording {
-    frames: VecDeque<(Root, Vec<f32>)>,
-    /// The most frames kept: older ones are dropped first.
+    /// Each frame's root (x, z, heading) then its pose, in a ring allocated whole at the start, so
+    /// that a page recording all the time does not grow.
+    data: Vec<f32>,
+    dim: usize,
+    /// The most frames kept: older ones are overwritten first.
     capacity: usize,
+    first: usize,
+    len: usize,
 }
 
 impl Recording {
-    pub fn new(capacity: usize) -> Self {
-        Self { frames: VecDeque::new(), capacity: capacity.max(1) }
+    /// Room for `capacity` frames of poses of `dim` numbers.
+    pub fn new(capacity: usize, dim: usize) -> Self {
+        let capacity = capacity.max(1);
+        Self { data: vec![0.0; capacity * (3 + dim)], dim, capacity, first: 0, len: 0 }
     }
 
     pub fn len(&self) -> usize {
-        self.frames.len()
+        self.len
     }
 
     pub fn is_empty(&self) -> bool {
-        self.frames.is_empty()
+        self.len == 0
     }
 
     pub fn clear(&mut self) {
-        self.frames.clear();
+        self.len = 0;
     }
 
     pub fn push(&mut self, root: Root, pose: &[f32]) {
-        if self.frames.len() == self.capacity {
-            self.frames.pop_front();
-        }
-        self.frames.push_back((root, pose.to_vec()));
+        assert_eq!(pose.len(), self.dim, "a pose of the recording's size");
+        let slot = if self.len == self.capacity {
+            let s = self.first;
+            self.first = (self.first + 1) % self.capacity;
+            s
+        } else {
+            self.len += 1;
+            (self.first + self.len - 1) % self.capacity
+        };
+        let row = &mut self.data[slot * (3 + self.dim)..(slot + 1) * (3 + self.dim)];
+        row[..3].copy_from_slice(&[root.position.x, root.position.y, root.heading]);
+        row[3..].copy_from_slice(pose);
+    }
+
+    /// The frames kept, oldest first: root and pose.
+    pub fn frames(&self) -> impl Iterator<Item = (Root, &[f32])> {
+        (0..self.len).map(move |k| {
+            let slot = (self.first + k) % self.capacity;
+            let row = &self.data[slot * (3 + self.dim)..(slot + 1) * (3 + self.dim)];
+            (Root::new(Vec2::new(row[0], row[1]), row[2]), &row[3..])
+        })
     }
 
     /// The poses kept, oldest first.
     pub fn poses(&self) -> impl Iterator<Item = &[f32]> {
-        self.frames.iter().map(|(_, p)| p.as_slice())
+        self.frames().map(|(_, p)| p)
     }
 
     /// The world frames of the last `frames` frames (all, if fewer are kept).
     pub fn world_frames(&self, layout: &PoseLayout, rig: &Rig, frames: usize) -> Vec<WorldFrame> {
         let axes = rig.axes();
-        let skip = self.frames.len().saturating_sub(frames);
-        self.frames
-            .iter()
+        let skip = self.len.saturating_sub(frames);
+        self.frames()
             .skip(skip)
             .map(|(root, pose)| world_frame(layout, &axes, pose, Vec3::new(root.position.x, 0.0, root.position.y), root.heading))
             .collect()
@@ -67,14 +89,17 @@ impl Recording {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Vec2;
 
     #[test]
     fn keeps_the_last_frames_up_to_its_capacity() {
-        let mut r = Recording::new(3);
+        let mut r = Recording::new(3, 1);
         for k in 0..5 {
-            r.push(Root::new(Vec2::ZERO, 0.0), &[k as f32]);
+            r.push(Root::new(Vec2::new(k as f32, 0.0), 0.1 * k as f32), &[k as f32]);
         }
         assert_eq!(r.poses().map(|p| p[0]).collect::<Vec<_>>(), vec![2.0, 3.0, 4.0]);
+        assert_eq!(r.frames().map(|(root, _)| root.position.x).collect::<Vec<_>>(), vec![2.0, 3.0, 4.0]);
+        r.clear();
+        r.push(Root::default(), &[9.0]);
+        assert_eq!(r.poses().map(|p| p[0]).collect::<Vec<_>>(), vec![9.0]);
     }
 }

@@ -71,6 +71,35 @@ pub fn mirrored_name(name: &str) -> String {
     name.to_string()
 }
 
+/// Other names the same joint goes by in common rigs (Mixamo, CMU, Unreal), for files on another
+/// skeleton: each name of the training data's left side with its alternatives; the right side
+/// follows by [`mirrored_name`]. docs/formats.md lists them.
+pub const JOINT_ALIASES: [(&str, &[&str]); 9] = [
+    ("Chest", &["Spine1", "Spine2", "spine_02", "Chest"]),
+    ("Shoulder_L", &["LeftShoulder", "LeftCollar", "clavicle_l"]),
+    ("UpperArm_L", &["LeftArm", "LeftUpArm", "upperarm_l"]),
+    ("LowerArm_L", &["LeftForeArm", "LeftLowArm", "lowerarm_l"]),
+    ("Hand_L", &["LeftHand", "hand_l"]),
+    ("UpperLeg_L", &["LeftUpLeg", "LeftThigh", "thigh_l"]),
+    ("LowerLeg_L", &["LeftLeg", "LeftLowLeg", "LeftShin", "calf_l"]),
+    ("Foot_L", &["LeftFoot", "foot_l"]),
+    ("Toes_L", &["LeftToeBase", "LeftToe", "ball_l"]),
+];
+
+/// The index in `names` of the joint called `wanted`: the same name, else the same ignoring
+/// case, else one of its [`JOINT_ALIASES`] (ignoring case).
+pub fn find_joint(names: &[&str], wanted: &str) -> Option<usize> {
+    let same = |a: &str| names.iter().position(|n| n.eq_ignore_ascii_case(a));
+    if let Some(i) = names.iter().position(|n| *n == wanted).or_else(|| same(wanted)) {
+        return Some(i);
+    }
+    let (left, mirrored) = match JOINT_ALIASES.iter().find(|(n, _)| *n == wanted) {
+        Some(a) => (a, false),
+        None => (JOINT_ALIASES.iter().find(|(n, _)| mirrored_name(n) == wanted)?, true),
+    };
+    left.1.iter().map(|a| if mirrored { mirrored_name(a) } else { a.to_string() }).find_map(|a| same(&a))
+}
+
 /// Mate index for every joint; a joint whose mirrored name does not exist is its own mate.
 pub fn mates_of(names: &[String]) -> Vec<usize> {
     names
@@ -130,5 +159,18 @@ mod tests {
         assert_eq!(side_of("Toes_R"), Side::Right);
         assert_eq!(side_of("LeftFoot"), Side::Left);
         assert_eq!(side_of("Head"), Side::Centre);
+    }
+
+    #[test]
+    fn joints_are_found_by_name_case_or_alias() {
+        let mixamo = ["Hips", "spine", "Spine1", "LeftUpLeg", "RightUpLeg", "RightToeBase", "calf_r"];
+        assert_eq!(find_joint(&mixamo, "Hips"), Some(0));
+        assert_eq!(find_joint(&mixamo, "Spine"), Some(1), "case");
+        assert_eq!(find_joint(&mixamo, "Chest"), Some(2));
+        assert_eq!(find_joint(&mixamo, "UpperLeg_L"), Some(3));
+        assert_eq!(find_joint(&mixamo, "UpperLeg_R"), Some(4), "the right side by mirroring the left's aliases");
+        assert_eq!(find_joint(&mixamo, "Toes_R"), Some(5));
+        assert_eq!(find_joint(&mixamo, "LowerLeg_R"), Some(6), "Unreal's calf_r");
+        assert_eq!(find_joint(&mixamo, "Head"), None);
     }
 }

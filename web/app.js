@@ -35,7 +35,7 @@ async function start(wasm) {
     state.loaded.push('assets/clips.safetensors');
     $('model-info').textContent = `model: ${model.describe()} · ${state.module.kernel} build`;
     const page = { wasm, model, clips, clipNames: clips.names(), modelBytes, clipBytes };
-    setupWalk(page);
+    const walk = setupWalk(page);
     await setupMpc(page);
     // 3.–8. Learned control: the policies run on this thread (a step is two small networks and
     // one decoder call at batch 1).
@@ -48,7 +48,7 @@ async function start(wasm) {
     if (p.joystick) setupJoystick(page, p.joystick);
     if (p.path) setupPath(page, p.path);
     if (p.maze && p.target) setupMaze(page, p.maze, p.target);
-    setupPlayback(page);
+    setupPlayback(page, walk);
     slider('speed', (v) => (state.speed = v), {}, (v) => `${v}×`);
     setStatus('ready');
     startLoop();

@@ -115,7 +115,7 @@ export function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows =
   const ctx = context2d(canvas);
   // stepMs / drawMs: main-thread time spent on the cell (tests/bench/page.mjs reports it per second).
   const cell = { sim, canvas, ctx, acc: 0, steps: 0, stepMs: 0, drawMs: 0 };
-  cell.status = () => ({ steps: cell.steps, stepMs: cell.stepMs, drawMs: cell.drawMs, ...extraStatus() });
+  cell.status = () => ({ steps: cell.steps, stepMs: cell.stepMs, drawMs: cell.drawMs, failed: !!cell.failed, ...extraStatus() });
   let drag = null;
   cell.hovered = false;
   canvas.addEventListener('pointerenter', () => (cell.hovered = true));
@@ -174,9 +174,44 @@ export function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows =
     cell.dirty = true;
   });
   [canvas, ...alsoShows].forEach((el) => observer.observe(el));
+  if (typeof sim.bvh === 'function') addBvhDownload(name, canvas, sim);
   state.cells[name] = cell;
   state.focus ??= name;
   return cell;
+}
+
+/**
+ * A cell's "download BVH" control: its character's last 10, 30 or 60 s as a BVH file in the
+ * training data's skeleton (`sim.bvh(seconds)`, the same writer as `trainer generate`), named
+ * after the cell and the time.
+ */
+function addBvhDownload(name, canvas, sim) {
+  const controls = canvas.closest('section')?.querySelector('.controls');
+  if (!controls) return;
+  const seconds = document.createElement('select');
+  seconds.id = `${name}-bvh-seconds`;
+  seconds.title = 'how much of the motion to download';
+  [10, 30, 60].forEach((s) => seconds.add(new Option(`last ${s} s`, s)));
+  const button = document.createElement('button');
+  button.id = `${name}-bvh`;
+  button.textContent = 'download BVH';
+  button.addEventListener('click', () => {
+    try {
+      const text = sim.bvh(Number(seconds.value));
+      const stamp = new Date().toISOString().slice(0, 19).replaceAll(':', '-');
+      const link = document.createElement('a');
+      link.href = URL.createObjectURL(new Blob([text], { type: 'application/octet-stream' }));
+      link.download = `mvae-${name}-${stamp}.bvh`;
+      link.click();
+      setTimeout(() => URL.revokeObjectURL(link.href), 10000);
+    } catch (err) {
+      window.mvaeReportError(`download BVH (${name}): ${err.message ?? err}`);
+    }
+  });
+  const group = document.createElement('span');
+  group.className = 'bvh-download';
+  group.append(seconds, button);
+  controls.append(group);
 }
 
 function stepCell(cell) {

@@ -23,6 +23,7 @@ use crate::dataset::Dataset;
 use crate::env::action_size;
 use crate::foot_skate::Feet;
 use crate::model::MotionModel;
+use crate::recording::Recording;
 use crate::task::Task;
 use std::rc::Rc;
 use wasm_bindgen::prelude::*;
@@ -204,6 +205,22 @@ pub(crate) fn model_and_clips(model: &Model, clips: &Clips) -> Result<(Rc<Motion
 /// The pose the controlled characters start from: a third into the first clip, mid-motion.
 pub(crate) fn start_pose(clips: &Dataset) -> &[f32] {
     clips.frame(clips.clips[0].mid_motion())
+}
+
+/// Seconds of motion a cell keeps for its "download BVH" button (the page offers 10 to 60).
+pub(crate) const TAKE_SECONDS: f32 = 60.0;
+
+/// An empty take for a character's "download BVH" button (about 1.9 MB with 21 joints, allocated
+/// here: one per cell's character, not per character of a crowd).
+pub(crate) fn new_take(clips: &Dataset) -> Recording {
+    Recording::new((TAKE_SECONDS * clips.fps).round() as usize, clips.layout.dim())
+}
+
+/// The last `seconds` of `take` as a BVH file in the rig the clips were imported with.
+pub(crate) fn take_bvh(take: &Recording, model: &MotionModel, clips: &Dataset, seconds: f32) -> Result<String, JsError> {
+    let rig = clips.skeleton.rig.as_ref().ok_or_else(|| JsError::new("the clips file has no BVH rig (it predates BVH export)"))?;
+    let frames = (seconds.clamp(0.0, TAKE_SECONDS) * clips.fps).round() as usize;
+    take.to_bvh_text(&model.info.layout, rig, clips.fps, frames).map_err(js_err)
 }
 
 /// Milliseconds from the page's clock.

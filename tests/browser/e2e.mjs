@@ -3,7 +3,8 @@
 // Usage: node tests/browser/e2e.mjs http://127.0.0.1:PORT/ (E2E_ONLY=regex runs the checks whose
 // names match, while working on them).
 import { launchChromium } from './chromium.mjs';
-import { mkdirSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync } from 'node:fs';
+import { execFileSync } from 'node:child_process';
 import assert from 'node:assert/strict';
 
 const url = process.argv[2];
@@ -410,6 +411,67 @@ try {
 
   // Fresh pages from here on (a new page sends the main one to the background, where it stops animating):
   // degraded browsers, each showing its reason instead of a page stuck loading, and the WebGPU planner.
+  await check('BVH: a cell\'s download is a file the trainer imports; a dropped BVH plays; a malformed one shows its error and nothing stops', async () => {
+    // The trainer built from this tree (scripts/browser-test.sh builds it) reads what the page writes.
+    const trainer = process.env.MVAE_TRAINER ?? 'target/debug/trainer';
+    const download = async (cell) => {
+      await page.locator(`#${cell}-bvh-seconds`).selectOption('10');
+      const [d] = await Promise.all([page.waitForEvent('download'), page.locator(`#${cell}-bvh`).click()]);
+      assert.match(d.suggestedFilename(), new RegExp(`^mvae-${cell}-.*\\.bvh$`));
+      const file = `${out}/${cell}-download.bvh`;
+      await d.saveAs(file);
+      const summary = execFileSync(trainer, ['import', '--data', file, '--out', `${out}/${cell}-download.safetensors`]).toString();
+      const frames = Number(/frames (\d+)/.exec(summary)?.[1]);
+      return { file, frames };
+    };
+    await page.locator('#walk-canvas').scrollIntoViewIfNeeded();
+    await page.waitForFunction(() => window.mvae.status().cells.walk.steps > 400, null, { timeout: 60000 });
+    const walk = await download('walk');
+    console.log(`  the random walk's last 10 s: ${walk.frames} frames read back by trainer import`);
+    assert.ok(walk.frames >= 290 && walk.frames <= 300, `${walk.frames} frames in a 10 s download`);
+    await page.locator('#playback-canvas').scrollIntoViewIfNeeded();
+    // The shipped data: the playing clip downloaded, then picked as a file and played.
+    const clip = await download('playback');
+    await page.locator('#playback-file').setInputFiles(clip.file);
+    await page.waitForFunction(() => window.mvae.status().cells.playback.clip === 'playback-download.bvh', null, { timeout: 10000 });
+    const playing = async () => {
+      const a = await page.evaluate(() => window.mvae.status().cells.playback.frames);
+      await page.waitForTimeout(500);
+      return (await page.evaluate(() => window.mvae.status().cells.playback.frames)) > a;
+    };
+    assert.ok(await playing(), 'the picked file plays');
+    const readout = () => page.evaluate(() => window.mvae.status().cells.playback.readout);
+    console.log(`  picked: ${await readout()}`);
+    // A capture file of the data itself, where this machine has the data (scripts/get-data.sh).
+    const captured = 'data/bandai-namco/dataset-2/dataset-2_walk_normal_001.bvh';
+    const drop = (name, text) => page.evaluate(([name, text]) => {
+      const dt = new DataTransfer();
+      dt.items.add(new File([text], name));
+      document.getElementById('playback-canvas').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+    }, [name, text]);
+    if (existsSync(captured)) {
+      await drop('walk_normal_001.bvh', readFileSync(captured, 'utf8'));
+      await page.waitForFunction(() => window.mvae.status().cells.playback.clip === 'walk_normal_001.bvh', null, { timeout: 20000 });
+      assert.ok(await playing(), 'the dropped capture plays');
+      console.log(`  dropped: ${await readout()}`);
+    } else console.log(`  (no ${captured} here: the dropped capture is not tried)`);
+    // A malformed file: the reader's error with file and line in the cell, and the clip plays on.
+    const clipBefore = await page.evaluate(() => window.mvae.status().cells.playback.clip);
+    await drop('broken.bvh', 'HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n}\n');
+    await page.waitForFunction(() => window.mvae.status().cells.playback.readout.includes('broken.bvh'), null, { timeout: 10000 });
+    const err = await readout();
+    console.log(`  malformed: ${err}`);
+    assert.match(err, /broken\.bvh:4:/, 'file and line');
+    assert.equal(await page.evaluate(() => window.mvae.status().cells.playback.clip), clipBefore);
+    assert.ok(await playing(), 'the clip before it plays on');
+    const s = await page.evaluate(() => window.mvae.status());
+    assert.equal(s.lastError, null);
+    assert.deepEqual(Object.entries(s.cells).filter(([, c]) => c.failed).map(([k]) => k), [], 'no cell stopped');
+    // The random walk can start from the frame shown.
+    await page.locator('#playback-to-walk').click();
+    await page.waitForFunction(() => document.getElementById('walk-readout').textContent.includes('started from a frame of'), null, { timeout: 5000 });
+  });
+
   await check('without WebAssembly SIMD the page says so instead of loading forever', async () => {
     const p = await browser.newPage();
     await p.addInitScript(() => {

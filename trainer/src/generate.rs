@@ -106,7 +106,7 @@ pub fn generate(
     seed: u64,
     bar: &ProgressBar,
 ) -> Result<Vec<Recording>> {
-    let mut takes = Takes { recordings: vec![Recording::new(frames + 1); characters], live: vec![true; characters] };
+    let mut takes = Takes { recordings: vec![Recording::new(frames + 1, model.frame_size()); characters], live: vec![true; characters] };
     let Some((task, policy)) = task else {
         let mut rng = SmallRng::seed_from_u64(seed);
         let starts: Vec<&[f32]> = (0..characters).map(|_| data.frame(rng.random_range(0..data.num_frames()))).collect();

@@ -106,7 +106,7 @@ fn task_policies_round_trip() {
 fn a_written_file_reads_back_to_the_same_channels() {
     let data = Dataset::from_bytes(&asset("clips.safetensors")).unwrap();
     let rig = data.skeleton.rig.clone().unwrap();
-    let mut take = Recording::new(40);
+    let mut take = Recording::new(40, data.layout.dim());
     for t in 0..40 {
         take.push(Default::default(), data.frame(t));
     }

@@ -24,11 +24,22 @@ export function setupWalk({ wasm, model, clips, clipNames }) {
   const plot = context2d($('walk-plot'));
   const speeds = context2d($('walk-speeds'));
   const gating = context2d($('gating-canvas'));
-  const walkResets = readout($('walk-readout'), () => (walk.resets() ? `${walk.resets()} character(s) reset after a diverged pose` : ''));
+  // Where the walks start when it is not a shipped clip (cell 10's "start the random walk" button).
+  let startedFrom = '';
+  const walkResets = readout($('walk-readout'), () => [startedFrom, walk.resets() ? `${walk.resets()} character(s) reset after a diverged pose` : '']
+    .filter(Boolean).join(' · '));
+  for (const el of [walkClip, $('walk-at'), $('walk-restart')]) el.addEventListener(el.tagName === 'BUTTON' ? 'click' : 'change', () => (startedFrom = ''));
   walkCell.afterDraw = (shown) => {
     walkResets();
     if (shown(plot.canvas)) walk.draw_trajectories(plot, plot.canvas.width, plot.canvas.height);
     if (shown(speeds.canvas)) walk.draw_speed_mix(speeds, speeds.canvas.width, speeds.canvas.height);
     if (shown(gating.canvas)) walk.draw_gating(gating, gating.canvas.width, gating.canvas.height);
+  };
+  return {
+    /** Start the walks from `pose` (feature units), a frame of `name`. */
+    startFrom(pose, name) {
+      walk.set_start_pose(pose);
+      startedFrom = `started from a frame of ${name}`;
+    },
   };
 }

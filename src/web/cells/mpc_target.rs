@@ -14,10 +14,11 @@ use crate::dataset::Dataset;
 use crate::divergence::{character_diverged, restart_root};
 use crate::model::{MotionModel, Precision};
 use crate::pose::PoseLayout;
+use crate::recording::Recording;
 use crate::task::Target;
 use crate::web::meter::StepRate;
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, js_err, model_and_clips, now_ms, start_pose, Clips, Model};
+use crate::web::{draw, js_err, model_and_clips, new_take, now_ms, start_pose, take_bvh, Clips, Model};
 use glam::Vec2;
 use js_sys::{Array, Float32Array};
 use rand::rngs::SmallRng;
@@ -58,6 +59,8 @@ pub struct MpcTargetCell {
     /// Characters reset because their pose diverged ([`crate::divergence`]).
     resets: u32,
     view: View,
+    /// The character's last seconds, for BVH download.
+    take: Recording,
 }
 
 fn precision(int16: bool) -> Precision {
@@ -145,6 +148,7 @@ impl MpcTargetCell {
         let (model, clips) = model_and_clips(model, clips)?;
         let mut c = MpcTargetCell {
             chars: Characters::new(&model, &[start_pose(&clips)], vec![Root::default()]),
+            take: new_take(&clips),
             model,
             clips,
             task: Target { target: FIRST_TARGET, respawn_range: RESPAWN_RANGE, ..Target::default() },
@@ -174,6 +178,13 @@ impl MpcTargetCell {
     fn restart_at(&mut self, root: Root) {
         let pose = start_pose(&self.clips);
         self.chars = Characters::new(&self.model, &[pose], vec![root]);
+        // The take restarts with the next control step's pose.
+        self.take.clear();
+    }
+
+    /// The character's last `seconds` as a BVH file.
+    pub fn bvh(&self, seconds: f32) -> Result<String, JsError> {
+        take_bvh(&self.take, &self.model, &self.clips, seconds)
     }
 
     pub fn set_samples(&mut self, n: usize) {
@@ -303,6 +314,7 @@ impl MpcTargetCell {
 
     /// Bookkeeping after the character moved: trail, step rate, the rollouts to draw.
     fn record_step(&mut self, shares: Vec<Rollouts>) {
+        self.take.push(self.chars.roots[0], self.chars.pose(0));
         self.trail.push_back(self.chars.roots[0].position);
         if self.trail.len() > TRAIL {
             self.trail.pop_front();

@@ -7,10 +7,11 @@ use crate::controller::policy::Policy;
 use crate::env::{Envs, Step};
 use crate::foot_skate::{Feet, SKATE_HEIGHT};
 use crate::model::MotionModel;
+use crate::recording::Recording;
 use crate::render::Projector;
 use crate::task::{energy, Task};
 use crate::web::meter::{Rolling, StepRate};
-use crate::web::{draw, js_err, now_ms, policy_for, start_pose, Clips, PolicyFile};
+use crate::web::{draw, js_err, new_take, now_ms, policy_for, start_pose, take_bvh, Clips, PolicyFile};
 use glam::{Vec2, Vec3};
 use std::collections::VecDeque;
 use std::rc::Rc;
@@ -35,6 +36,8 @@ pub struct PolicyRun<T: Task> {
     /// Probability of a random action per character and step (the paper's variations).
     pub p_random: f32,
     pub rate: StepRate,
+    /// Character 0's last seconds, for BVH download; an episode's end starts a new take.
+    take: Recording,
 }
 
 impl<T: Task> PolicyRun<T> {
@@ -54,7 +57,6 @@ impl<T: Task> PolicyRun<T> {
         let mut r = Self {
             feet: clips.feet.clone(),
             model,
-            clips,
             envs,
             policy,
             joints: Vec::new(),
@@ -63,6 +65,8 @@ impl<T: Task> PolicyRun<T> {
             skate: Vec::new(),
             p_random: 0.0,
             rate: StepRate::default(),
+            take: new_take(&clips.data),
+            clips,
         };
         r.restart_meters();
         Ok(r)
@@ -88,6 +92,8 @@ impl<T: Task> PolicyRun<T> {
         self.trails = (0..n).map(|i| VecDeque::from([self.envs.chars.roots[i].position])).collect();
         self.energy = vec![Rolling::new(METER_FRAMES); n];
         self.skate = vec![Rolling::new(METER_FRAMES); n];
+        self.take.clear();
+        self.take.push(self.envs.chars.roots[0], self.envs.chars.pose(0));
     }
 
     fn world_joints(&self, i: usize) -> Vec<Vec3> {
@@ -107,6 +113,12 @@ impl<T: Task> PolicyRun<T> {
                 let steps: Vec<f32> = self.feet.steps(&self.joints[i], &joints).map(|f| 100.0 * f.skate(SKATE_HEIGHT)).collect();
                 self.skate[i].push(steps.iter().sum::<f32>() / steps.len().max(1) as f32);
                 self.energy[i].push(energy(self.envs.chars.pose(i), &self.model.info.layout));
+            }
+            if i == 0 {
+                if s.terminal[0] {
+                    self.take.clear();
+                }
+                self.take.push(self.envs.chars.roots[0], self.envs.chars.pose(0));
             }
             trail.push_back(self.envs.chars.roots[i].position);
             if trail.len() > TRAIL {
@@ -130,6 +142,11 @@ impl<T: Task> PolicyRun<T> {
 
     pub fn root(&self, i: usize) -> Root {
         self.envs.chars.roots[i]
+    }
+
+    /// Character 0's last `seconds` as a BVH file.
+    pub fn bvh(&self, seconds: f32) -> Result<String, JsError> {
+        take_bvh(&self.take, &self.model, &self.clips.data, seconds)
     }
 
     /// Shadows, then trails and characters in palette colours from `colour`.
@@ -159,6 +176,11 @@ macro_rules! policy_cell_methods {
             /// Characters reset after a diverged pose.
             pub fn diverged(&self) -> usize {
                 self.run.envs.diverged
+            }
+
+            /// Character 0's last `seconds` as a BVH file.
+            pub fn bvh(&self, seconds: f32) -> Result<String, wasm_bindgen::JsError> {
+                self.run.bvh(seconds)
             }
 
             /// Character 0's ground position (x, z).

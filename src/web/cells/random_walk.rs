@@ -6,9 +6,10 @@ use crate::character::Root;
 use crate::controller::Characters;
 use crate::dataset::Dataset;
 use crate::model::MotionModel;
+use crate::recording::Recording;
 use crate::speed::{self, root_speed, SpeedHistogram};
 use crate::web::view::{cell_view_methods, View};
-use crate::web::{draw, model_and_clips, Clips, Model};
+use crate::web::{draw, model_and_clips, new_take, take_bvh, Clips, Model};
 use glam::Vec2;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
@@ -36,7 +37,8 @@ pub struct RandomWalkCell {
     chars: Characters,
     rng: SmallRng,
     count: usize,
-    start: usize,
+    /// The pose every walk starts from (feature units).
+    start: Vec<f32>,
     trails: Vec<VecDeque<Vec2>>,
     mocap: Vec<Vec2>,
     gates: Vec<VecDeque<Vec<f32>>>,
@@ -48,6 +50,8 @@ pub struct RandomWalkCell {
     steps: u64,
     /// Characters reset because their pose diverged ([`crate::divergence`]).
     resets: u32,
+    /// The selected character's last seconds, for BVH download (a new selection starts a new take).
+    take: Recording,
 }
 
 #[wasm_bindgen]
@@ -59,11 +63,10 @@ impl RandomWalkCell {
         let mocap_speeds = SpeedHistogram::of((0..clips.num_frames()).map(|i| root_speed(clips.frame(i), clips.fps)));
         let mut c = RandomWalkCell {
             model,
-            clips,
             chars,
             rng: SmallRng::seed_from_u64(seed as u64),
             count: COUNT,
-            start: 0,
+            start: Vec::new(),
             trails: Vec::new(),
             mocap: Vec::new(),
             gates: Vec::new(),
@@ -73,6 +76,8 @@ impl RandomWalkCell {
             view: View::default(),
             steps: 0,
             resets: 0,
+            take: new_take(&clips),
+            clips,
         };
         c.set_start(0, START_AT);
         Ok(c)
@@ -84,16 +89,29 @@ impl RandomWalkCell {
         let c = if clip < 0 { self.rng.random_range(0..clips.len()) } else { (clip as usize).min(clips.len() - 1) };
         let at = if clip < 0 { self.rng.random::<f32>() } else { at.clamp(0.0, 1.0) };
         let c = &clips[c];
-        self.start = c.start + ((c.len() - 1) as f32 * at) as usize;
+        let start = c.start + ((c.len() - 1) as f32 * at) as usize;
+        self.start = self.clips.frame(start).to_vec();
         // The mocap's own trajectory from the start frame, as in the paper's figure.
         let mut root = Root::default();
         self.mocap = std::iter::once(root.position)
-            .chain((self.start + 1..c.end.min(self.start + 1 + TRAIL)).map(|i| {
+            .chain((start + 1..c.end.min(start + 1 + TRAIL)).map(|i| {
                 root.integrate(self.clips.frame(i));
                 root.position
             }))
             .collect();
         self.reset()
+    }
+
+    /// Start from `pose` (feature units, e.g. a frame of a dropped BVH file), with no mocap
+    /// trajectory to compare with.
+    pub fn set_start_pose(&mut self, pose: &[f32]) -> Result<(), JsError> {
+        if pose.len() != self.model.frame_size() || !pose.iter().all(|v| v.is_finite()) {
+            return Err(JsError::new("a start pose must be a finite pose of the model's size"));
+        }
+        self.start = pose.to_vec();
+        self.mocap = vec![Vec2::ZERO];
+        self.reset();
+        Ok(())
     }
 
     pub fn set_count(&mut self, n: usize) {
@@ -115,12 +133,13 @@ impl RandomWalkCell {
     }
 
     pub fn reset(&mut self) {
-        let pose = self.clips.frame(self.start);
+        let pose = self.start.as_slice();
         self.chars = Characters::new(&self.model, &vec![pose; self.count], vec![Root::default(); self.count]);
         self.trails = vec![VecDeque::from([Vec2::ZERO]); self.count];
         self.gates = vec![VecDeque::new(); self.count];
         self.walk_speeds = SpeedHistogram::default();
         self.selected = self.selected.min(self.count - 1);
+        self.restart_take();
         self.steps = 0;
     }
 
@@ -130,15 +149,32 @@ impl RandomWalkCell {
 
     pub fn select(&mut self, i: usize) {
         self.selected = i.min(self.count - 1);
+        self.restart_take();
+    }
+
+    fn restart_take(&mut self) {
+        self.take.clear();
+        self.take.push(self.chars.roots[self.selected], self.chars.pose(self.selected));
+    }
+
+    /// The selected character's last `seconds` as a BVH file.
+    pub fn bvh(&self, seconds: f32) -> Result<String, JsError> {
+        take_bvh(&self.take, &self.model, &self.clips, seconds)
     }
 
     pub fn step(&mut self) {
         self.chars.random_walk_step(&self.model, &mut self.rng);
         let e = self.model.info.config.num_experts;
         for i in 0..self.count {
-            if self.chars.restart_if_diverged(&self.model, i, self.clips.frame(self.start)) {
+            if self.chars.restart_if_diverged(&self.model, i, &self.start) {
                 self.trails[i] = VecDeque::from([self.chars.roots[i].position]);
+                if i == self.selected {
+                    self.take.clear();
+                }
                 self.resets += 1;
+            }
+            if i == self.selected {
+                self.take.push(self.chars.roots[i], self.chars.pose(i));
             }
             let t = &mut self.trails[i];
             t.push_back(self.chars.roots[i].position);

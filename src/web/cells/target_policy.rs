@@ -203,6 +203,11 @@ impl TargetPolicyCell {
         self.first_shown().run.rate.per_second()
     }
 
+    /// The first shown character's last `seconds` as a BVH file.
+    pub fn bvh(&self, seconds: f32) -> Result<String, JsError> {
+        self.first_shown().run.bvh(seconds)
+    }
+
     /// The first shown character's pose (feature units), for the value-function cell.
     pub fn pose(&self) -> Vec<f32> {
         self.first_shown().run.envs.chars.pose(0).to_vec()
