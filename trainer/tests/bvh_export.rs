@@ -116,3 +116,41 @@ fn a_written_file_reads_back_to_the_same_channels() {
     assert_eq!(b.to_text(), text, "written numbers read back to the same f32");
     assert_eq!(b.joints.iter().map(|j| &j.name).collect::<Vec<_>>(), rig.joints.iter().map(|j| &j.name).collect::<Vec<_>>());
 }
+
+#[test]
+fn a_file_on_another_skeleton_plays_by_joint_names_or_says_what_is_missing() {
+    let data = Dataset::from_bytes(&asset("clips.safetensors")).unwrap();
+    let rig = data.skeleton.rig.clone().unwrap();
+    let mut take = Recording::new(61, data.layout.dim());
+    let mut root = mvae::character::Root::default();
+    for t in 0..61 {
+        root.integrate(data.frame(t));
+        take.push(root, data.frame(t));
+    }
+    let ours = take.world_frames(&data.layout, &rig, 61);
+    // Mixamo's names for the limbs and a rate of 60 frames per second (each frame twice).
+    let text = take.to_bvh_text(&data.layout, &rig, data.fps, 61).unwrap();
+    let renamed = [("UpperLeg_L", "LeftUpLeg"), ("LowerLeg_R", "RightLeg"), ("Toes_L", "LeftToeBase"), ("Chest", "Spine1")]
+        .iter()
+        .fold(text, |t, (a, b)| t.replace(&format!(" {a}\n"), &format!(" {b}\n")));
+    let (head, motion) = renamed.split_once("MOTION\n").unwrap();
+    let lines: Vec<&str> = motion.lines().skip(2).collect();
+    let doubled: String = lines.iter().flat_map(|l| [*l, *l]).map(|l| format!("{l}\n")).collect();
+    let other = format!("{head}MOTION\nFrames: {}\nFrame Time: {}\n{doubled}", 2 * lines.len(), 0.5 / data.fps);
+    let file = Bvh::parse(&other, "mixamo.bvh").unwrap();
+    assert!(file.joints.iter().any(|j| j.name == "LeftUpLeg"));
+    let frames = rig.pose_frames(&file, data.fps).unwrap();
+    assert_eq!(frames.len(), 61, "resampled to the data's rate");
+    for (a, b) in frames.iter().zip(&ours) {
+        for (p, q) in a.positions.iter().zip(&b.positions) {
+            assert!((*p - *q).length() < 1e-4, "{p} {q}");
+        }
+    }
+    let no_head = Bvh::parse(&renamed_joint(&other, "Head", "Skull"), "nohead.bvh").unwrap();
+    let e = rig.pose_frames(&no_head, data.fps).unwrap_err();
+    assert!(e.contains("Head") && e.contains("1 of the model's 21 joints"), "{e}");
+}
+
+fn renamed_joint(text: &str, from: &str, to: &str) -> String {
+    text.replace(&format!("JOINT {from}\n"), &format!("JOINT {to}\n"))
+}
