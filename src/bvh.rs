@@ -419,6 +419,8 @@ impl Rig {
 /// Hips heights (metres) a readable file stands at in its first frame: outside them its units are
 /// not the rig's.
 const STANDING_HEIGHT: (f32, f32) = (0.3, 3.0);
+/// Frame times a file may have (1000 to 1 frames per second), as the dataset's reader allows.
+const FRAME_TIME: (f32, f32) = (1e-3, 1.0);
 
 impl Rig {
     /// The pose joints' world frames of a file that may be on another skeleton, at `fps`: each pose
@@ -439,6 +441,9 @@ impl Rig {
                 found.len(),
                 missing.join(", ")
             ));
+        }
+        if !(FRAME_TIME.0..=FRAME_TIME.1).contains(&file.frame_time) {
+            return Err(format!("a frame time of {} s is outside {} to {} s", file.frame_time, FRAME_TIME.0, FRAME_TIME.1));
         }
         let index: Vec<usize> = found.iter().filter_map(|(_, i)| *i).collect();
         let root_motion = !index.contains(&0) && file.carries_root_motion(self.scale);

@@ -6,7 +6,8 @@ mod common;
 
 use common::*;
 use js_sys::{Array, Float32Array};
-use mvae::web::{mpc_rollouts, Clips, JoystickCell, Model, MpcTargetCell, PolicyFile, RandomWalkCell, TargetPolicyCell};
+use mvae::web::{mpc_rollouts, ClipPlayer, Clips, JoystickCell, Model, MpcTargetCell, PolicyFile, RandomWalkCell, TargetPolicyCell};
+use wasm_bindgen::JsError;
 use wasm_bindgen_test::*;
 
 fn load() -> (Model, Clips) {
@@ -179,4 +180,42 @@ fn rollouts_decoded_elsewhere_score_as_the_planners_own() {
     assert!(spread > 1e-3, "every rollout scored the same");
     assert!(mvae::web::mpc_score_rollouts(&model, &request, &inputs, &velocities[1..], n, h).is_err(), "velocities short by one");
     assert!(mvae::web::mpc_score_rollouts(&model, &request, &inputs[1..], &velocities, n, h).is_err(), "inputs short by one");
+}
+
+/// The playback cell's drop-in reader: what the page downloads plays back; a malformed, extreme or
+/// foreign file is an error naming the file (and the line, where the reader found it), and the
+/// clip that was playing stays.
+#[wasm_bindgen_test]
+fn the_playback_cell_plays_a_downloaded_take_and_refuses_bad_files_by_name() {
+    let (model, clips) = load();
+    let mut player = ClipPlayer::new(&model, &clips, 1).unwrap();
+    let mut walk = RandomWalkCell::new(&model, &clips, 1).unwrap();
+    for _ in 0..90 {
+        walk.step();
+    }
+    let take = walk.bvh(10.0).unwrap();
+    let said = player.load_bvh(&take, "walk.bvh").unwrap();
+    assert!(said.starts_with("walk.bvh: 90 frames"), "{said}");
+    assert_eq!(player.clip_name(), "walk.bvh");
+    // The root 1e30 cm away in the first frame: finite, and nothing the model can start from.
+    let motion = take.find("Frame Time:").map(|i| i + take[i..].find('\n').unwrap() + 1).unwrap();
+    let far = format!("{}1e30 {}", &take[..motion], take[motion..].split_once(' ').unwrap().1);
+    let message = |e: JsError| format!("{:?}", wasm_bindgen::JsValue::from(e));
+    let bad = [
+        ("truncated.bvh", take[..take.len() / 2].to_string(), "truncated.bvh:"),
+        ("offset.bvh", take.replacen("OFFSET 0 0 0", "OFFSET 0 0 zero", 1), "offset.bvh:4:"),
+        ("fast.bvh", take.replacen("Frame Time: 0.03", "Frame Time: 0.00000003", 1), "frame time"),
+        ("long.bvh", take.replacen("Frame Time: 0.03", "Frame Time: 1000.03", 1), "10 minutes"),
+        ("far.bvh", far, "cannot take"),
+        ("skull.bvh", take.replace("JOINT Head\n", "JOINT Skull\n"), "Head"),
+        ("empty.bvh", String::new(), "empty.bvh:"),
+    ];
+    for (name, text, expect) in bad {
+        let e = message(player.load_bvh(&text, name).expect_err(name));
+        assert!(e.contains(name) && e.contains(expect), "{name}: {e}");
+        assert_eq!(player.clip_name(), "walk.bvh", "{name}: the clip playing stays");
+        player.step();
+    }
+    walk.set_start_pose(&player.pose()).unwrap();
+    assert!(walk.set_start_pose(&[f32::NAN; 3]).is_err());
 }

@@ -77,8 +77,9 @@ impl ClipPlayer {
         let data = self.data.clone();
         let rig = data.skeleton.rig.as_ref().ok_or_else(|| JsError::new("the clips file has no BVH rig to match a file with"))?;
         let bvh = Bvh::parse(text, file).map_err(js_err)?;
-        if bvh.num_frames() > MAX_DROPPED_FRAMES * 4 {
-            return Err(js_err(format!("{file}: {} frames is more than this page plays (10 minutes)", bvh.num_frames())));
+        let seconds = bvh.num_frames() as f32 * bvh.frame_time;
+        if bvh.num_frames() > MAX_DROPPED_FRAMES * 4 || seconds > MAX_DROPPED_FRAMES as f32 / data.fps {
+            return Err(js_err(format!("{file}: {} frames ({seconds:.0} s) is more than this page plays (10 minutes)", bvh.num_frames())));
         }
         let world = rig.pose_frames(&bvh, data.fps).map_err(|e| js_err(format!("{file}: {e}")))?;
         let poses = features(&world[..world.len().min(MAX_DROPPED_FRAMES + 1)], &rig.axes());
