@@ -190,6 +190,7 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
     workerKernelFallback: planner.pool?.kernelFallback ?? null,
   }));
   cell.onClick = (x, y) => changed(() => mpc.click(x, y))();
+  $('mpc-follow').addEventListener('change', (e) => mpc.set_follow(e.target.checked));
   window.mvae.mpc = mpc; // for tests and the console
   cell.afterDraw = readout($('mpc-readout'), () =>
     `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +

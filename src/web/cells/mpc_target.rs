@@ -43,6 +43,11 @@ const FIRST_TARGET: Vec2 = Vec2::new(4.0, 6.0);
 /// (36 × 24 m) would often put them out of sight. The policy cells do the same.
 pub(crate) const RESPAWN_RANGE: f32 = 8.0;
 
+/// How far towards the target (m) the camera looks from the character.
+const FOLLOW_LEAD: f32 = 1.5;
+/// The sampled rollouts' colour (the browser test looks for it).
+const ROLLOUT_COLOUR: &str = "rgba(44,160,44,0.75)";
+
 #[wasm_bindgen]
 pub struct MpcTargetCell {
     model: Rc<MotionModel>,
@@ -326,12 +331,14 @@ impl MpcTargetCell {
 
     pub fn draw(&mut self, ctx: &CanvasRenderingContext2d, width: f32, height: f32) {
         let root = self.chars.roots[0];
-        let proj = self.view.begin(ctx, width, height, (root.position + self.task.target) * 0.5);
+        // The camera leads towards the target but keeps the character in the picture.
+        let lead = (self.task.target - root.position).clamp_length_max(FOLLOW_LEAD);
+        let proj = self.view.begin(ctx, width, height, root.position + lead);
         draw::ground_marker(ctx, &proj, self.task.target, self.task.reach_radius, "rgba(214,39,40,0.35)");
         draw::ground_marker(ctx, &proj, self.task.target, 0.08, "#d62728");
-        // The sampled root rollouts, faintly.
+        // The sampled root rollouts: H frames ahead each, so short (a few centimetres per frame).
         let paths = self.last.iter().flat_map(|r| r.paths.chunks_exact(r.horizon + 1));
-        draw::ground_paths(ctx, &proj, paths, "rgba(44,160,44,0.3)", 1.0);
+        draw::ground_paths(ctx, &proj, paths, ROLLOUT_COLOUR, 2.0);
         let trail: Vec<Vec2> = self.trail.iter().copied().collect();
         draw::ground_path(ctx, &proj, &trail, "rgba(0,0,0,0.3)", 1.5);
         let joints = root.world_joints(&self.model.info.layout, self.chars.pose(0));
