@@ -259,7 +259,7 @@ pub fn top_down(ctx: &Ctx, w: f64, h: f64, series: &[(&[Vec2], &str)]) {
 
 /// Time series plot: `series[k]` is one line (values in 0..1), newest last; 1 px lines as in
 /// [`top_down`].
-pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&str], label: &str) {
+pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&str], names: &[String], label: &str) {
     ctx.set_fill_style_str("#fff");
     ctx.fill_rect(0.0, 0.0, w, h);
     ctx.set_stroke_style_str("rgba(0,0,0,0.1)");
@@ -287,6 +287,18 @@ pub fn time_series(ctx: &Ctx, w: f64, h: f64, series: &[Vec<f32>], colours: &[&s
     let _ = ctx.fill_text("1", 12.0, 16.0);
     let _ = ctx.fill_text("0", 12.0, h - 16.0);
     let _ = ctx.fill_text(label, 36.0, h - 4.0);
+    // The legend along the top right: a swatch and a name per series.
+    let mut x = w - 8.0;
+    for (k, name) in names.iter().enumerate().rev() {
+        let colour = colours[k % colours.len()];
+        // About 7 px a character at 12 px (no text metrics in this build of web-sys).
+        let width = 7.0 * name.len() as f64;
+        x -= width + 22.0;
+        ctx.set_fill_style_str(colour);
+        ctx.fill_rect(x, 6.0, 12.0, 12.0);
+        ctx.set_fill_style_str("#444");
+        let _ = ctx.fill_text(name, x + 16.0, 16.0);
+    }
 }
 
 /// Distributions over bins `bin` wide from 0 (the last open-ended), as outlined bars on one axis

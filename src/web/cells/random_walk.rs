@@ -250,6 +250,7 @@ impl RandomWalkCell {
             height,
             &series,
             &GATE_COLOURS,
+            &(1..=e).map(|k| format!("expert {k}")).collect::<Vec<_>>(),
             &format!("expert weights, character {}, last 5 s", self.selected + 1),
         );
     }
