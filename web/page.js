@@ -114,8 +114,14 @@ function throttle(ms, fn) {
 export function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows = []) {
   const ctx = context2d(canvas);
   // stepMs / drawMs: main-thread time spent on the cell (tests/bench/page.mjs reports it per second).
-  const cell = { sim, canvas, ctx, acc: 0, steps: 0, stepMs: 0, drawMs: 0 };
-  cell.status = () => ({ steps: cell.steps, stepMs: cell.stepMs, drawMs: cell.drawMs, failed: !!cell.failed, ...extraStatus() });
+  const cell = { sim, canvas, ctx, acc: 0, steps: 0, stepMs: 0, drawMs: 0, rate: [], slowMotion: null };
+  cell.status = () => ({ steps: cell.steps, stepMs: cell.stepMs, drawMs: cell.drawMs, failed: !!cell.failed, slowMotion: cell.slowMotion, ...extraStatus() });
+  // The "slow motion" badge over the canvas, shown while the cell simulates below real time.
+  const wrap = document.createElement('div');
+  wrap.className = 'canvas-wrap';
+  canvas.replaceWith(wrap);
+  cell.badge = Object.assign(document.createElement('div'), { className: 'slow-badge', hidden: true });
+  wrap.append(canvas, cell.badge);
   let drag = null;
   cell.hovered = false;
   canvas.addEventListener('pointerenter', () => (cell.hovered = true));
@@ -241,10 +247,38 @@ export function startLoop() {
   requestAnimationFrame(frame);
 }
 
+/**
+ * A running cell's simulated steps per second over the last RATE_WINDOW_S (`cell.stepsDone`
+ * counts them where they are not the page's own steps, as the MPC's control steps), against the
+ * 30 Hz asked: below SLOW_MOTION of it the badge says how slow.
+ */
+const RATE_WINDOW_S = 2;
+const SLOW_MOTION = 0.9;
+function watchRate(cell, now) {
+  const steps = cell.stepsDone?.() ?? cell.steps;
+  if (state.paused || !cell.visible) {
+    cell.rate = [];
+  } else {
+    if (steps < (cell.rate.at(-1)?.[1] ?? 0)) cell.rate = []; // a reset
+    cell.rate.push([now, steps]);
+    while (now - cell.rate[0][0] > RATE_WINDOW_S * 1000) cell.rate.shift();
+  }
+  const [t0, s0] = cell.rate[0] ?? [now, steps];
+  const span = (now - t0) / 1000;
+  const factor = span > 0.75 * RATE_WINDOW_S ? (steps - s0) / span / (SIM_HZ * state.speed) : 1;
+  cell.slowMotion = factor < SLOW_MOTION ? Number(factor.toFixed(2)) : null;
+  const text = cell.slowMotion === null ? '' : `slow motion × ${cell.slowMotion.toFixed(2)}: this machine cannot keep up`;
+  if (cell.badge.textContent !== text) {
+    cell.badge.textContent = text;
+    cell.badge.hidden = !text;
+  }
+}
+
 function frame(now) {
   const dt = Math.min(MAX_FRAME_S, (now - last) / 1000);
   last = now;
   for (const cell of Object.values(state.cells)) {
+    watchRate(cell, now);
     if (!cell.visible) continue;
     const t0 = performance.now();
     if (!state.paused) {

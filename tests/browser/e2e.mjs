@@ -4,7 +4,7 @@
 // names match, while working on them).
 import { launchChromium } from './chromium.mjs';
 import { existsSync, mkdirSync, readFileSync } from 'node:fs';
-import { execFileSync } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import assert from 'node:assert/strict';
 
 const url = process.argv[2];
@@ -475,6 +475,38 @@ try {
 
   // Fresh pages from here on (a new page sends the main one to the background, where it stops animating):
   // degraded browsers, each showing its reason instead of a page stuck loading, and the WebGPU planner.
+  await check('with both cores kept busy, every cell keeps 27 of 30 steps/s or shows its slow-motion badge; the MPC keeps 27 by adapting N', async () => {
+    const busy = [0, 1].map(() => spawn('sh', ['-c', 'exec yes > /dev/null'], { stdio: 'ignore' }));
+    try {
+      const rateOf = async (name, seconds) => {
+        const key = name === 'mpc' ? 'controlSteps' : 'steps';
+        const a = await cellStatus(name);
+        const t0 = Date.now();
+        await page.waitForTimeout(seconds * 1000);
+        const b = await cellStatus(name);
+        return { rate: (b[key] - a[key]) / ((Date.now() - t0) / 1000), badge: b.slowMotion, status: b };
+      };
+      await page.locator('#mpc-canvas').scrollIntoViewIfNeeded();
+      await page.waitForTimeout(14000); // the planner adapts every 2 s
+      const mpc = await rateOf('mpc', 4);
+      const text = await page.locator('#mpc-readout').textContent();
+      console.log(`  busy cores: the MPC ${mpc.rate.toFixed(1)} control steps/s with N = ${mpc.status.samples} of ${mpc.status.chosenSamples} (${text.split(' · ')[1]})`);
+      assert.ok(mpc.rate >= 27, `the MPC planned ${mpc.rate.toFixed(1)} steps/s with N = ${mpc.status.samples}`);
+      assert.match(text, new RegExp(`N = ${mpc.status.samples}\\b`), 'the readout shows the N it uses');
+      for (const [name, id] of [['walk', 'walk-canvas'], ['target', 'target-canvas'], ['variations', 'variations-canvas'], ['joystick', 'joystick-canvas'],
+        ['path', 'path-canvas'], ['maze', 'maze-canvas'], ['playback', 'playback-canvas']]) {
+        await page.locator('#' + id).scrollIntoViewIfNeeded();
+        await page.waitForTimeout(2500);
+        const r = await rateOf(name, 2);
+        console.log(`  busy cores: ${name} ${r.rate.toFixed(1)} steps/s, badge ${r.badge === null ? 'off' : `× ${r.badge}`}`);
+        assert.ok(r.rate >= 27 || r.badge !== null, `${name}: ${r.rate.toFixed(1)} steps/s and no slow-motion badge`);
+        if (r.badge !== null) assert.ok(await page.locator(`#${id} + .slow-badge`).isVisible(), `${name}: the badge is on the canvas`);
+      }
+    } finally {
+      busy.forEach((p) => p.kill());
+    }
+  });
+
   await check('BVH: a cell\'s download is a file the trainer imports; a dropped BVH plays; a malformed one shows its error and nothing stops', async () => {
     // The trainer built from this tree (scripts/browser-test.sh builds it) reads what the page writes.
     const trainer = process.env.MVAE_TRAINER ?? 'target/debug/trainer';

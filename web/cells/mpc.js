@@ -150,6 +150,13 @@ async function plannerOptions(selectEl) {
   return { maxWorkers, gpuKind };
 }
 
+// The MPC's own real-time keeping: checked this often, below ADAPT_LOW control steps/s it plans
+// with fewer samples, at ADAPT_HIGH or more it takes 10 back, never below ADAPT_MIN_N.
+const ADAPT_EVERY_MS = 2000;
+const ADAPT_LOW = 27.5;
+const ADAPT_HIGH = 29.5;
+const ADAPT_MIN_N = 40;
+
 export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
   const mpc = new wasm.MpcTargetCell(model, clips, SEEDS.mpc);
   const selectEl = $('mpc-workers');
@@ -161,7 +168,25 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
     apply(v);
     planner.sync();
   };
-  slider('mpc-n', changed((n) => mpc.set_samples(n)), { value: mpc.samples(), max: wasm.MpcTargetCell.max_samples() });
+  // N is the visitor's; with "adapt" on, the planner uses fewer samples (down to ADAPT_MIN_N) while
+  // it cannot plan 30 steps a second, and goes back up to N when it can.
+  let chosenN = mpc.samples();
+  slider('mpc-n', changed((n) => {
+    chosenN = n;
+    mpc.set_samples(n);
+  }), { value: mpc.samples(), max: wasm.MpcTargetCell.max_samples() });
+  setInterval(() => {
+    const rate = mpc.steps_per_second();
+    const n = mpc.samples();
+    if (!$('mpc-adapt').checked || state.paused || !cell.visible || rate === 0) {
+      if (!$('mpc-adapt').checked && n !== chosenN) changed((v) => mpc.set_samples(v))(chosenN);
+      return;
+    }
+    let next = n;
+    if (rate < ADAPT_LOW) next = Math.max(ADAPT_MIN_N, Math.min(n - 10, 10 * Math.floor((n * rate) / 30 / 10)));
+    else if (rate >= ADAPT_HIGH && n < chosenN) next = Math.min(chosenN, n + 10);
+    if (next !== n) changed((v) => mpc.set_samples(v))(next);
+  }, ADAPT_EVERY_MS);
   slider('mpc-h', changed((h) => mpc.set_horizon(h)), { value: mpc.horizon(), max: wasm.MpcTargetCell.max_horizon() });
   $('mpc-int16').checked = mpc.int16();
   $('mpc-int16').addEventListener('change', (e) => changed((on) => mpc.set_int16(on))(e.target.checked));
@@ -171,8 +196,11 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
     orbit: (dx, dy) => mpc.orbit(dx, dy),
     zoom: (s) => mpc.zoom(s),
     reset: changed(() => mpc.reset()),
+    bvh: (seconds) => mpc.bvh(seconds),
   };
   const cell = addCell('mpc', $('mpc-canvas'), sim, () => ({
+    chosenSamples: chosenN,
+    adapt: $('mpc-adapt').checked,
     controlSteps: mpc.steps(),
     controlStepsPerSecond: mpc.steps_per_second(),
     leaderWorkerMemoryBytes: planner.pool ? planner.leaderMemoryBytes : null,
@@ -189,10 +217,12 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
     workerKernel: planner.pool?.kernel ?? null,
     workerKernelFallback: planner.pool?.kernelFallback ?? null,
   }));
+  cell.stepsDone = () => mpc.steps(); // its simulated steps are the control steps, planned by the workers
   cell.onClick = (x, y) => changed(() => mpc.click(x, y))();
   $('mpc-follow').addEventListener('change', (e) => mpc.set_follow(e.target.checked));
   window.mvae.mpc = mpc; // for tests and the console
   cell.afterDraw = readout($('mpc-readout'), () =>
-    `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s · targets reached ${mpc.reached()}` +
+    `distance ${mpc.distance().toFixed(2)} m · ${mpc.steps_per_second().toFixed(1)} control steps/s with N = ${mpc.samples()}` +
+    (mpc.samples() < chosenN ? ` (of ${chosenN}: adapted to keep real time)` : '') + ` · targets reached ${mpc.reached()}` +
     (mpc.resets() ? ` · ${mpc.resets()} reset(s) after a diverged pose` : '') + ` · ${planner.describe()}`);
 }
