@@ -51,6 +51,7 @@ window.mvae = {
 
 export function setStatus(text) {
   $('status').textContent = text;
+  if (text === 'ready' && $('load-progress')) $('load-progress').hidden = true;
 }
 
 /** Fetch a file with a progress readout; errors name the file. */
@@ -66,7 +67,14 @@ export async function fetchBytes(url) {
     if (done) break;
     chunks.push(value);
     got += value.length;
-    setStatus(`loading ${url}: ${total ? Math.round((100 * got) / total) + '%' : (got / 1024).toFixed(0) + ' KiB'}`);
+    const mb = (b) => (b / 1e6).toFixed(1);
+    setStatus(`loading ${url}: ${total ? `${mb(got)} of ${mb(total)} MB` : `${mb(got)} MB`}`);
+    const bar = $('load-progress');
+    if (bar) {
+      bar.hidden = false;
+      bar.max = total || got;
+      bar.value = got;
+    }
   }
   const out = new Uint8Array(got);
   let o = 0;

@@ -568,6 +568,18 @@ try {
     await page.waitForFunction(() => document.getElementById('walk-readout').textContent.includes('started from a frame of'), null, { timeout: 5000 });
   });
 
+  await check('on a slow connection a loading bar shows the bytes of the files as they arrive', async () => {
+    const p = await browser.newPage();
+    const cdp = await p.context().newCDPSession(p);
+    await cdp.send('Network.enable');
+    await cdp.send('Network.emulateNetworkConditions', { offline: false, latency: 20, downloadThroughput: 2e6, uploadThroughput: 1e6 });
+    await p.goto(url);
+    await p.waitForFunction(() => /loading assets\/\S+: [\d.]+ of [\d.]+ MB/.test(document.getElementById('status').textContent)
+      && !document.getElementById('load-progress').hidden && document.getElementById('load-progress').value > 0, null, { timeout: 60000, polling: 50 });
+    console.log(`  loading: "${await p.locator('#status').textContent()}"`);
+    await p.close();
+  });
+
   await check('without WebAssembly SIMD the page says so instead of loading forever', async () => {
     const p = await browser.newPage();
     await p.addInitScript(() => {
