@@ -188,6 +188,8 @@ export function addCell(name, canvas, sim, extraStatus = () => ({}), alsoShows =
     cell.dirty = true;
   });
   [canvas, ...alsoShows].forEach((el) => observer.observe(el));
+  /** Another element drawn from this simulation, which keeps it running while on screen. */
+  cell.alsoShows = (el) => observer.observe(el);
   if (typeof sim.bvh === 'function') addBvhDownload(name, canvas, sim);
   state.cells[name] = cell;
   state.focus ??= name;

@@ -276,15 +276,25 @@ try {
     assert.ok(s.reached > before.reached, `not reached within 15 s (distance ${s.distance.toFixed(2)} m)`);
   });
 
-  await check('value maps follow the Target character and read out under the pointer', async () => {
+  await check('value maps follow the Target character with its cell off screen, and read out under the pointer or a tap', async () => {
     const canvas = page.locator('#value-canvas');
-    await canvas.scrollIntoViewIfNeeded();
+    await canvas.evaluate((el) => el.scrollIntoView({ block: 'start' }));
+    const targetOff = await page.evaluate(() => document.getElementById('target-canvas').getBoundingClientRect().bottom <= 0);
+    assert.ok(targetOff, 'the Target canvas is off screen');
     const r0 = await page.evaluate(() => window.mvae.valueStatus().refreshes);
     await page.waitForFunction((r) => window.mvae.valueStatus().refreshes >= r + 2, r0, { timeout: 10000 });
     const box = await canvas.boundingBox();
     await page.mouse.move(box.x + box.width * 0.2, box.y + box.height * 0.3);
     const text = await page.locator('#value-readout').textContent();
     assert.match(text, /value -?\d/, `hover readout: "${text}"`);
+    await page.evaluate(() => (document.getElementById('value-readout').textContent = ''));
+    await canvas.evaluate((c) => {
+      const r = c.getBoundingClientRect();
+      c.dispatchEvent(new PointerEvent('pointerdown', { pointerType: 'touch', pointerId: 3, bubbles: true, clientX: r.left + r.width * 0.7, clientY: r.top + r.height * 0.5 }));
+      c.dispatchEvent(new PointerEvent('pointerup', { pointerType: 'touch', pointerId: 3, bubbles: true, clientX: r.left + r.width * 0.7, clientY: r.top + r.height * 0.5 }));
+    });
+    const tapped = await page.locator('#value-readout').textContent();
+    assert.match(tapped, /value -?\d/, `tap readout: "${tapped}"`);
     await canvas.screenshot({ path: `${out}/value.png` });
     const v = await page.evaluate(() => window.mvae.valueStatus());
     console.log(`  value maps: ${v.refreshMs.toFixed(1)} ms of critic per refresh (timed map ${v.timed ? 'on' : 'off'})`);

@@ -24,7 +24,8 @@ export function setupValue({ wasm, model }, { target, targetCell }, targetPolicy
     }
   }).observe(valueCanvas);
   // The maps follow the character of cell 3 while the value canvas is on screen, a slice of
-  // grid points per frame.
+  // grid points per frame: cell 3 runs while either canvas is on screen.
+  targetCell.alsoShows(valueCanvas);
   const drawTarget = targetCell.afterDraw;
   targetCell.afterDraw = (shown) => {
     drawTarget(shown);
@@ -37,12 +38,15 @@ export function setupValue({ wasm, model }, { target, targetCell }, targetPolicy
     }
   };
   const hoverText = $('value-readout');
-  valueCanvas.addEventListener('pointermove', (e) => {
+  // Hover with a mouse; a tap (touch) reads the value where it lands.
+  const readAt = (e) => {
     const r = valueCanvas.getBoundingClientRect();
     const [x, y] = [((e.clientX - r.left) * valueCanvas.width) / r.width, ((e.clientY - r.top) * valueCanvas.height) / r.height];
     hoverText.textContent = value.hover(x, y, valueCanvas.width, valueCanvas.height) || '\u00a0';
     drawValue();
-  });
+  };
+  valueCanvas.addEventListener('pointermove', readAt);
+  valueCanvas.addEventListener('pointerdown', readAt);
   window.mvae.valueStatus = () => ({ refreshes: value.refreshes(), refreshMs: value.refresh_ms(), timed: !!timedPolicy });
 
 }
