@@ -92,11 +92,39 @@ export async function fetchBytes(url) {
  * draws it shows its CSS background, as a transparent one would.
  */
 export function context2d(canvas) {
+  fitToScreen(canvas);
   const ctx = canvas.getContext('2d', { alpha: false });
   ctx.fillStyle = getComputedStyle(canvas).backgroundColor;
   ctx.fillRect(0, 0, canvas.width, canvas.height);
   return ctx;
 }
+
+/**
+ * Where a canvas shows narrower than it is drawn (a phone), it is drawn at the size it shows, so
+ * that its 12 px text stays 12 CSS px, and taller than its desktop shape (PHONE_TALLER) where it is
+ * under PHONE_WIDTH of it. Never wider than designed (the 1:1 copy on a desktop).
+ */
+const PHONE_WIDTH = 0.6;
+const PHONE_TALLER = 1.5;
+const fitted = new Set();
+function fitToScreen(canvas) {
+  fitted.add(canvas);
+  canvas.dataset.width ??= canvas.width;
+  canvas.dataset.height ??= canvas.height;
+  const [w0, h0] = [Number(canvas.dataset.width), Number(canvas.dataset.height)];
+  const w = Math.min(w0, Math.round(canvas.clientWidth || w0));
+  const h = Math.round(((h0 * w) / w0) * (w < PHONE_WIDTH * w0 ? PHONE_TALLER : 1));
+  if (canvas.width === w && canvas.height === h) return;
+  canvas.width = w;
+  canvas.height = h;
+  const ctx = canvas.getContext('2d', { alpha: false });
+  ctx.fillStyle = getComputedStyle(canvas).backgroundColor;
+  ctx.fillRect(0, 0, w, h);
+}
+window.addEventListener('resize', () => {
+  fitted.forEach(fitToScreen);
+  Object.values(state.cells).forEach((c) => (c.dirty = true));
+});
 
 /** `fn` at most every `ms`, the latest call always run (late if need be). */
 function throttle(ms, fn) {

@@ -590,6 +590,44 @@ try {
     await p.close();
   });
 
+  await check('phone (390 × 844, touch): the first canvas on the first screen, canvas text at least 11 px, a vertical drag on a canvas scrolls unless the cell uses drags', async () => {
+    const phone = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true, deviceScaleFactor: 2 });
+    const p = await phone.newPage();
+    await p.goto(url);
+    await p.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
+    const top = await p.evaluate(() => document.getElementById('walk-canvas').getBoundingClientRect().top);
+    assert.ok(top < 844 - 100, `the first canvas starts at ${top} px`);
+    // Every canvas draws its 12 px text at no less than 11 CSS px.
+    const small = await p.evaluate(() => [...document.querySelectorAll('canvas')]
+      .map((c) => ({ id: c.id, px: (12 * c.getBoundingClientRect().width) / c.width })).filter((c) => c.px < 11));
+    assert.deepEqual(small, [], 'canvases whose text is under 11 CSS px');
+    const cdp = await phone.newCDPSession(p);
+    const dragOn = async (selector) => {
+      const el = p.locator(selector).first();
+      await el.scrollIntoViewIfNeeded();
+      const r = await el.boundingBox();
+      const y0 = await p.evaluate(() => window.scrollY);
+      // A finger down, 200 px up in 20 moves, and up.
+      const [x, y] = [Math.round(r.x + r.width / 2), Math.round(r.y + r.height * 0.5)];
+      await cdp.send('Input.dispatchTouchEvent', { type: 'touchStart', touchPoints: [{ x, y }] });
+      for (let k = 1; k <= 20; k++) {
+        await cdp.send('Input.dispatchTouchEvent', { type: 'touchMove', touchPoints: [{ x, y: y - 10 * k }] });
+        await p.waitForTimeout(16);
+      }
+      await cdp.send('Input.dispatchTouchEvent', { type: 'touchEnd', touchPoints: [] });
+      await p.waitForTimeout(300);
+      return (await p.evaluate(() => window.scrollY)) - y0;
+    };
+    console.log(`  phone: a drag on text scrolled ${await dragOn('#cell-walk > p')} px`);
+    const walk = await dragOn('#walk-canvas');
+    const stick = await dragOn('#joystick-canvas');
+    console.log(`  phone: first canvas at ${top.toFixed(0)} px; a 200 px drag scrolled ${walk} px on the walk canvas, ${stick} px on the Joystick's (its touch stick)`);
+    assert.ok(walk >= 100, `a drag on the walk canvas scrolled ${walk} px`);
+    assert.ok(stick <= 10, `a drag on the Joystick's stick scrolled ${stick} px`);
+    await p.screenshot({ path: `${out}/phone.png` });
+    await phone.close();
+  });
+
   await check('without WebAssembly SIMD the page says so instead of loading forever', async () => {
     const p = await browser.newPage();
     await p.addInitScript(() => {

@@ -11,6 +11,7 @@ export function setupPath({ wasm, model, clips }, policy) {
   const followBox = $('path-follow');
   drawBox.addEventListener('change', () => {
     path.set_drawing(drawBox.checked);
+    $('path-canvas').classList.toggle('drawing', drawBox.checked); // a touch drag draws instead of scrolling
     followBox.checked = !drawBox.checked;
     path.set_follow(followBox.checked);
   });
