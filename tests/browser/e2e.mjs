@@ -46,6 +46,17 @@ try {
     assert.equal(status.lastError, null);
   });
 
+  await check('each cell leads with plain words: its first paragraph names no model internals, and the details stay folded', async () => {
+    const jargon = /\b(latent|PPO|critic|rollouts?|MPC|prior|decoder|N\(0, I\)|policy|experts? weights?)\b/i;
+    const leads = await page.evaluate(() => [...document.querySelectorAll('section.cell')].map((c) => ({
+      id: c.id, lead: c.querySelector('h2 + p')?.textContent.replace(/\s+/g, ' ').trim() ?? '', folded: [...c.querySelectorAll('details')].every((d) => !d.open),
+    })));
+    const bad = leads.filter((l) => !l.lead || jargon.test(l.lead) || !l.folded);
+    assert.deepEqual(bad, [], 'cells whose first paragraph uses model terms (or is missing)');
+    const feet = await page.evaluate(() => [...document.querySelectorAll('section.cell')].map((c) => c.innerText).join(' ').match(/[\d.]+ ?ft\b(?! \()/g) ?? []);
+    assert.deepEqual(feet.filter((f) => !f), [], 'feet outside parentheses');
+  });
+
   await check('playback canvas animates', async () => {
     const canvas = page.locator('#playback-canvas');
     const a = await canvas.screenshot({ path: `${out}/playback-1.png` });
@@ -132,8 +143,14 @@ try {
     const canvas = page.locator('#mpc-canvas');
     await canvas.scrollIntoViewIfNeeded();
     const box = await canvas.boundingBox();
+    // From the reset pose (a drag, not a click, gives the cell the keys), zoomed out so that 6 m
+    // is in view from the follow camera.
     await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
-    for (let i = 0; i < 6; i++) await page.mouse.wheel(0, 100); // 6 m in view from the follow camera
+    await page.mouse.down();
+    await page.mouse.move(box.x + box.width / 2 + 30, box.y + box.height / 2, { steps: 3 });
+    await page.mouse.up();
+    await page.keyboard.press('r');
+    for (let i = 0; i < 6; i++) await page.mouse.wheel(0, 100);
     // Every animation frame: the character's ground point on the canvas, and the greenest pixels.
     await page.evaluate(() => {
       const c = document.getElementById('mpc-canvas');

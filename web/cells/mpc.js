@@ -183,7 +183,7 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
       return;
     }
     let next = n;
-    if (rate < ADAPT_LOW) next = Math.max(ADAPT_MIN_N, Math.min(n - 10, 10 * Math.floor((n * rate) / 30 / 10)));
+    if (rate < ADAPT_LOW) next = Math.min(n, Math.max(ADAPT_MIN_N, Math.min(n - 10, 10 * Math.floor((n * rate) / 30 / 10))));
     else if (rate >= ADAPT_HIGH && n < chosenN) next = Math.min(chosenN, n + 10);
     if (next !== n) changed((v) => mpc.set_samples(v))(next);
   }, ADAPT_EVERY_MS);

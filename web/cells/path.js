@@ -53,7 +53,7 @@ export function setupPath({ wasm, model, clips }, policy) {
     const r = values();
     return (penNote ? `${penNote} · ` : '') +
       `${fmt(r.pathDistance, 2)} m from the path (last 5 s), ${fmt(r.meanPathDistance, 2)} m since the start · ` +
-      `${fmt(r.targetDistance, 2)} m behind the target, within 2 ft of it ${fmt(100 * (r.withinReach ?? 0), 0)}% of the time · ` +
+      `${fmt(r.targetDistance, 2)} m behind the target, within 0.6 m (the paper's 2 ft) of it ${fmt(100 * (r.withinReach ?? 0), 0)}% of the time · ` +
       `target at ${r.pathSpeed.toFixed(2)} m/s, a lap in ${(r.pathSeconds / r.rate).toFixed(0)} s · ` +
       `E ${fmt(r.energy, 3)} · foot skate ${fmt(r.skateOverMocap, 2)}× the mocap's · ${path.steps_per_second().toFixed(1)} control steps/s` +
       (r.diverged ? ` · ${r.diverged} reset(s) after a diverged pose` : '');

@@ -154,7 +154,10 @@ impl ValueFunctionCell {
         match self.hover {
             Some((0, c, r)) if !self.map.is_empty() => {
                 let t = map_target(c, r);
-                format!("target {:.1} m left, {:.1} m ahead: value {:.1}", t.x, t.y, self.map[r * CELLS + c])
+                // "1.2 m to the right", not "-1.2 m left".
+                let side = if t.x >= 0.0 { "left" } else { "right" };
+                let along = if t.y >= 0.0 { "ahead" } else { "behind" };
+                format!("target {:.1} m to the {side}, {:.1} m {along}: value {:.1}", t.x.abs(), t.y.abs(), self.map[r * CELLS + c])
             }
             Some((1, c, r)) if !self.timed_map.is_empty() => {
                 let (d, t) = timed_point(c, r, self.max_time);
