@@ -53,8 +53,10 @@ try {
     })));
     const bad = leads.filter((l) => !l.lead || jargon.test(l.lead) || !l.folded);
     assert.deepEqual(bad, [], 'cells whose first paragraph uses model terms (or is missing)');
-    const feet = await page.evaluate(() => [...document.querySelectorAll('section.cell')].map((c) => c.innerText).join(' ').match(/[\d.]+ ?ft\b(?! \()/g) ?? []);
-    assert.deepEqual(feet.filter((f) => !f), [], 'feet outside parentheses');
+    // Feet only in parentheses (where the paper's numbers are quoted).
+    const text = await page.evaluate(() => [...document.querySelectorAll('section.cell')].map((c) => c.textContent).join(' '));
+    const outside = text.replace(/\([^()]*\)/g, '').match(/[^.]{0,30}\bft\b/g) ?? [];
+    assert.deepEqual(outside, [], 'feet outside parentheses');
   });
 
   await check('playback canvas animates', async () => {
