@@ -45,6 +45,20 @@ pub struct ValueFunctionCell {
 }
 
 /// The two panels side by side, square, with room for their colour bars and labels.
+/// Tick labels of a map: `x` under its left edge, middle and right edge, `y` beside its top,
+/// middle and bottom (right of the map).
+fn ticks(ctx: &CanvasRenderingContext2d, r: Rect, x: [String; 3], y: [String; 3]) {
+    let (left, top, w, h) = r;
+    let width = |t: &str| 6.5 * t.chars().count() as f64;
+    for (k, t) in x.iter().enumerate() {
+        let at = left + w * k as f64 / 2.0 - width(t) * k as f64 / 2.0;
+        draw::label(ctx, at, top + h + 14.0, t);
+    }
+    for (k, t) in y.iter().enumerate() {
+        draw::label(ctx, left + w + 4.0, top + 10.0 + (h - 12.0) * k as f64 / 2.0, t);
+    }
+}
+
 fn panels(w: f64, h: f64) -> [Rect; 2] {
     let side = (h - 50.0).min(w / 2.0 - 90.0);
     [(30.0, 24.0, side, side), (w / 2.0 + 30.0, 24.0, side, side)]
@@ -196,6 +210,8 @@ impl ValueFunctionCell {
                 a.1 - 8.0,
                 &format!("Target critic: target within ±{HALF:.0} m (±{:.0} ft), character facing up", HALF / crate::task::FOOT),
             );
+            let m = |v: f32, side: &str| format!("{v:.0} m {side}");
+            ticks(ctx, a, [m(HALF, "left"), "0".into(), m(HALF, "right")], [m(HALF, "ahead"), "0".into(), m(HALF, "behind")]);
         }
         if self.timed.is_none() {
             draw::label(ctx, b.0, b.1 + 20.0, "the timed Target policy is not loaded");
@@ -206,6 +222,13 @@ impl ValueFunctionCell {
                 b.0,
                 b.1 - 8.0,
                 &format!("timed Target critic: distance 0–{MAX_DISTANCE:.0} m → , time left 0–{:.0} s ↑", self.max_time),
+            );
+            let (d, t) = (MAX_DISTANCE, self.max_time);
+            ticks(
+                ctx,
+                b,
+                ["0 m".into(), format!("{:.0} m", d / 2.0), format!("{d:.0} m")],
+                [format!("{t:.0} s"), format!("{:.0} s", t / 2.0), "0 s".into()],
             );
         }
     }
