@@ -229,7 +229,8 @@ try {
   await check('WebGPU rollouts (software adapter) score as the wasm f32 rollouts of the same latents do', async () => {
     const r = await page.evaluate(async () => {
       const { GpuDecoder } = await import('./gpu.js');
-      const wasm = window.wasmBindings;
+      const wasm = await import('./mvae.js');
+      await wasm.default();
       const bytes = async (f) => new Uint8Array(await (await fetch(`assets/${f}.safetensors`)).arrayBuffer());
       const model = new wasm.Model(await bytes('mvae'));
       const gpu = await GpuDecoder.create(model.decoder_layers());
