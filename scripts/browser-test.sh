@@ -40,6 +40,6 @@ done
 echo "serve on a fresh copy: ok"
 # The page's BVH downloads are read back by the trainer built from this tree.
 cargo build --quiet -p trainer
-MVAE_TRAINER="$root/target/debug/trainer" node tests/browser/e2e.mjs "$url/"
+MVAE_TRAINER="${CARGO_TARGET_DIR:-$root/target}/debug/trainer" node tests/browser/e2e.mjs "$url/"
 # The reliability soak, short: every cell running for a minute, memory flat, nothing reported.
 node tests/browser/soak.mjs "$url/" 60

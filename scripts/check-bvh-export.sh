@@ -19,9 +19,10 @@ fi
 python=$venv/bin/python
 [ -x "$python" ] || { python=python3; reader=(--own-reader); }
 cargo build --quiet -p trainer
+trainer=${CARGO_TARGET_DIR:-target}/debug/trainer
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 for c in random-walk target timed-target joystick path maze; do
-  target/debug/trainer generate --controller "$c" --frames 1000 --seed 3 --out "$out/$c.bvh" --features "$out/$c.safetensors" > /dev/null
+  "$trainer" generate --controller "$c" --frames 1000 --seed 3 --out "$out/$c.bvh" --features "$out/$c.safetensors" > /dev/null
   "$python" scripts/check_bvh_export.py "$out/$c.bvh" "$out/$c.safetensors" "${reader[@]}"
 done
