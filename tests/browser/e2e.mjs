@@ -229,8 +229,7 @@ try {
   await check('WebGPU rollouts (software adapter) score as the wasm f32 rollouts of the same latents do', async () => {
     const r = await page.evaluate(async () => {
       const { GpuDecoder } = await import('./gpu.js');
-      const wasm = await import('./mvae.js');
-      await wasm.default();
+      const wasm = window.wasmBindings;
       const bytes = async (f) => new Uint8Array(await (await fetch(`assets/${f}.safetensors`)).arrayBuffer());
       const model = new wasm.Model(await bytes('mvae'));
       const gpu = await GpuDecoder.create(model.decoder_layers());
