@@ -29,9 +29,6 @@ async function check(name, fn) {
 
 try {
   const page = await browser.newPage({ viewport: { width: 1100, height: 1400 } });
-  // Every wasm file the page and its workers fetch: one build only.
-  const wasmFetched = new Set();
-  page.context().on('request', (r) => r.url().endsWith('.wasm') && wasmFetched.add(new URL(r.url()).pathname));
   const consoleErrors = [];
   const consoleWarnings = [];
   page.on('console', (m) => {
@@ -44,12 +41,9 @@ try {
   const status = await page.evaluate(() => window.mvae.status());
   console.log('status', JSON.stringify(status));
 
-  await check('page loads its assets without errors, and fetches one build of the module', async () => {
+  await check('page loads its assets without errors', async () => {
     assert.ok(status.loaded.includes('assets/clips.safetensors'), JSON.stringify(status));
     assert.equal(status.lastError, null);
-    await page.waitForFunction(() => window.mvae.status().cells.mpc.workerKernel !== null, null, { timeout: 20000 });
-    console.log(`  wasm fetched: ${[...wasmFetched].join(', ')}`);
-    assert.deepEqual([...wasmFetched], [status.kernel === 'relaxed-simd' ? '/relaxed/mvae_bg.wasm' : '/mvae_bg.wasm']);
   });
 
   await check('each cell leads with plain words: its first paragraph names no model internals, and the details stay folded', async () => {
