@@ -152,6 +152,8 @@ try {
     await page.mouse.move(box.x + box.width / 2 + 30, box.y + box.height / 2, { steps: 3 });
     await page.mouse.up();
     await page.keyboard.press('r');
+    // The paper's N: with fewer samples (the adaptive N on a busy machine) there are fewer rollouts to see.
+    await page.locator('#mpc-adapt').uncheck();
     for (let i = 0; i < 6; i++) await page.mouse.wheel(0, 100);
     // Every animation frame: the character's ground point on the canvas, and the greenest pixels.
     await page.evaluate(() => {
@@ -203,6 +205,7 @@ try {
     const s = await page.evaluate(() => window.mvae.status().cells.mpc);
     console.log(`  mpc: a target 6 m ahead reached in ${times.map((t) => t.toFixed(1)).join(', ')} s at ${s.controlStepsPerSecond.toFixed(1)} steps/s; ` +
       `character outside the canvas in ${w.outside} of ${w.frames} frames; up to ${w.green} rollout-green pixels`);
+    await page.locator('#mpc-adapt').check();
     assert.equal(w.outside, 0, 'the character left the picture');
     assert.ok(w.green >= 20, `only ${w.green} pixels of the rollouts' green`);
   });
