@@ -6,7 +6,7 @@
 //! `Rz · Rx · Ry`), acting on column vectors. A position channel replaces that axis of the
 //! joint's OFFSET. Every error names the file and line.
 
-use crate::pose::{heading_of, RootAxes, WorldFrame};
+use crate::pose::{ground_root, RootAxes, WorldFrame};
 use crate::skeleton::find_joint;
 use glam::{EulerRot, Mat3, Quat, Vec3};
 use serde::{Deserialize, Serialize};
@@ -310,7 +310,7 @@ impl Bvh {
             .map(|f| {
                 let root = rig.root_motion.then(|| {
                     let d = rig.first - 1;
-                    (f.positions[d] * Vec3::new(1.0, 0.0, 1.0), heading_of(f.rotations[d] * forward))
+                    ground_root(f.positions[d], f.rotations[d], forward)
                 });
                 WorldFrame { positions: f.positions[rig.first..].to_vec(), rotations: f.rotations[rig.first..].to_vec(), root }
             })
@@ -463,7 +463,7 @@ impl Rig {
                 WorldFrame {
                     positions: index.iter().map(|&i| f.positions[i]).collect(),
                     rotations: index.iter().map(|&i| f.rotations[i]).collect(),
-                    root: root_motion.then(|| (f.positions[0] * Vec3::new(1.0, 0.0, 1.0), heading_of(f.rotations[0] * forward))),
+                    root: root_motion.then(|| ground_root(f.positions[0], f.rotations[0], forward)),
                 }
             })
             .collect())

@@ -135,9 +135,13 @@ pub fn root_of(frame: &WorldFrame, axes: &RootAxes) -> (Vec3, f32) {
     if let Some(root) = frame.root {
         return root;
     }
-    let hips = frame.positions[axes.root_joint];
-    let f = frame.rotations[axes.root_joint] * axes.forward;
-    (Vec3::new(hips.x, 0.0, hips.z), heading_of(f))
+    ground_root(frame.positions[axes.root_joint], frame.rotations[axes.root_joint], axes.forward)
+}
+
+/// The root a joint at `position` with world rotation `rotation` gives: its ground projection,
+/// and the heading of its local `forward` axis.
+pub fn ground_root(position: Vec3, rotation: Mat3, forward: Vec3) -> (Vec3, f32) {
+    (Vec3::new(position.x, 0.0, position.z), heading_of(rotation * forward))
 }
 
 /// Pose features for frames `1..n` of a clip (frame 0 has no previous frame to take velocities from).
