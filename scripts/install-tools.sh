@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Idempotent installer for every tool the project needs. Skips what is present.
 # Usage: scripts/install-tools.sh [wasm] [browser]
-#   wasm    : wasm32 target, wasm-bindgen-cli, wasm-pack, trunk, binaryen (wasm-opt)
+#   wasm    : wasm32 target, wasm-bindgen-cli (with its test runner), trunk, binaryen (wasm-opt)
 #   browser : Debian chromium + npm playwright-core (for the browser test)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,19 +35,24 @@ if [ "$want_wasm" = 1 ]; then
     log "adding rust target wasm32-unknown-unknown"
     rustup target add wasm32-unknown-unknown
   fi
+  # Both tools are built from source (crates.io is what these machines reach), which is most of a
+  # fresh machine's test time. They never download (trunk runs offline), so neither needs TLS:
+  # without their default features they skip the rustls crypto back end (aws-lc-sys, a C build
+  # of its own). They only drive other programs, so opt-level 1 without LTO serves as well as the
+  # release profile and compiles in about half the time.
+  tool_profile=(CARGO_PROFILE_RELEASE_OPT_LEVEL=1 CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16
+    CARGO_PROFILE_RELEASE_DEBUG=false)
   # wasm-bindgen-cli must match the wasm-bindgen crate exactly; --locked fails (a locked dep is gone).
-  if ! wasm-bindgen --version 2>/dev/null | grep -q "$WASM_BINDGEN_VERSION"; then
+  # It brings wasm-bindgen-test-runner, which runs the wasm tests under node.
+  if ! wasm-bindgen --version 2>/dev/null | grep -q "$WASM_BINDGEN_VERSION" \
+      || ! wasm-bindgen-test-runner --version 2>/dev/null | grep -q "$WASM_BINDGEN_VERSION"; then
     log "installing wasm-bindgen-cli $WASM_BINDGEN_VERSION"
-    cargo install wasm-bindgen-cli --version "$WASM_BINDGEN_VERSION" --force
-  fi
-  if ! command -v wasm-pack >/dev/null; then
-    log "installing wasm-pack"
-    cargo install wasm-pack
+    env "${tool_profile[@]}" cargo install wasm-bindgen-cli --version "$WASM_BINDGEN_VERSION" --no-default-features --force
   fi
   # trunk 0.22 needs a newer rustc than these machines have.
   if ! trunk --version 2>/dev/null | grep -q ' 0\.21\.'; then
     log "installing trunk $TRUNK_VERSION"
-    cargo install --locked trunk --version "$TRUNK_VERSION" --force
+    env "${tool_profile[@]}" cargo install --locked trunk --version "$TRUNK_VERSION" --no-default-features --force
   fi
   # trunk (offline) takes wasm-opt from PATH only, and Debian's binaryen (v108) emits broken
   # modules: the npm build of binaryen 123 goes to ~/.cargo/bin beside trunk, so a plain

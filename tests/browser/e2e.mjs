@@ -197,6 +197,9 @@ try {
         });
       times.push((Date.now() - t0) / 1000);
     }
+    // The rollouts are seen at the cell's own zoom, as a visitor first sees them.
+    for (let i = 0; i < 6; i++) await page.mouse.wheel(0, -100);
+    await page.waitForTimeout(1500);
     const w = await page.evaluate(() => {
       window.mpcWatch.stop = true;
       const { frames, outside, green } = window.mpcWatch;
@@ -265,6 +268,8 @@ try {
     const box = await canvas.boundingBox();
     await page.mouse.move(box.x + box.width / 2, box.y + 20);
     for (let i = 0; i < 4; i++) await page.mouse.wheel(0, 100); // zoom out: 5 m around the character in view
+    // Space pauses the page only where no control has the focus (the MPC check left it on a box).
+    await page.evaluate(() => document.activeElement?.blur());
     await page.keyboard.press(' ');
     await page.waitForTimeout(200);
     const aim = await page.evaluate(() => {

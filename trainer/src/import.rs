@@ -409,9 +409,7 @@ fn transitions(
             q(0.9)
         );
     }
-    if opts.run_turns {
-        made.extend(run_turns(&sources, feet, fps, opts));
-    }
+    made.extend(run_turns(&sources, feet, fps, opts));
     Ok(made
         .into_iter()
         .map(|t| {
@@ -526,10 +524,12 @@ pub struct ImportArgs {
     /// Frames over which a transition blends pose and root velocity.
     #[arg(long, default_value_t = TransitionOptions::default().window, value_parser = crate::flags::count_to(crate::flags::MAX_TRANSITION_WINDOW))]
     pub transition_window: usize,
-    /// With --transitions: also bend every run clip into a turn to the left or right at 30–90 °/s
-    /// about its stance foot (the runs of the data do not turn).
-    #[arg(long, requires = "transitions")]
-    pub run_turns: bool,
+    /// With --transitions: also bend run clips into a turn to the left or right at 30–90 °/s about
+    /// their stance foot (the runs of the data do not turn): every one, or the share given
+    /// (`--run-turns 0.5`: half of them, chosen at random).
+    #[arg(long, requires = "transitions", num_args = 0..=1, default_missing_value = "1", value_name = "SHARE",
+          value_parser = crate::flags::unit)]
+    pub run_turns: Option<f32>,
 }
 
 /// `trainer import`: read the files, write the dataset, print its summary.
@@ -559,7 +559,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
     let transitions = transitions.then_some(TransitionOptions {
         pairs_per_kind: transition_pairs,
         window: transition_window,
-        run_turns,
+        run_turn_share: run_turns.unwrap_or(0.0),
         ..Default::default()
     });
     let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale, transitions };

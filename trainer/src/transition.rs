@@ -15,6 +15,7 @@
 use glam::{Mat3, Quat, Vec3};
 use mvae::pose::{root_of, wrap_angle, RootAxes, WorldFrame};
 use rand::rngs::SmallRng;
+use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 
 /// Velocities weigh in the match as the displacement they make in this many frames (1/6 s at
@@ -38,13 +39,13 @@ pub struct TransitionOptions {
     /// so that rollouts start before the blend and end after it).
     pub margin: usize,
     pub seed: u64,
-    /// Also bend every run clip into a turn ([`run_turns`]).
-    pub run_turns: bool,
+    /// The share of the run clips also bent into a turn ([`run_turns`]): 0 none, 1 every one.
+    pub run_turn_share: f32,
 }
 
 impl Default for TransitionOptions {
     fn default() -> Self {
-        Self { pairs_per_kind: 30, window: 15, margin: 10, seed: 1, run_turns: false }
+        Self { pairs_per_kind: 30, window: 15, margin: 10, seed: 1, run_turn_share: 0.0 }
     }
 }
 
@@ -203,19 +204,27 @@ pub fn bend(frames: &[WorldFrame], feet: [usize; 2], rate: f32, margin: usize) -
     out
 }
 
-/// Every run clip bent once ([`bend`]), to the left or the right at random, at a rate drawn from
-/// [`TURN_RATES_DEG_PER_S`]; clips too short for the ramps and margins are skipped. The turn rate
-/// is kept in `turn_deg_per_s`.
+/// Run clips bent once ([`bend`]), to the left or the right at random, at a rate drawn from
+/// [`TURN_RATES_DEG_PER_S`]: `run_turn_share` of them, chosen at random (every one at 1); clips
+/// too short for the ramps and margins are skipped. The turn rate is kept in `turn_deg_per_s`.
 pub fn run_turns(clips: &[SourceClip], feet: [usize; 2], fps: f32, opts: &TransitionOptions) -> Vec<Transition> {
-    // Seeded as the kind after the blends would be.
+    // Seeded as the kind after the blends would be; each clip's turn is drawn whether or not it is
+    // bent, so a share of 1 and a smaller one bend the clips they share alike.
     let mut rng = SmallRng::seed_from_u64(opts.seed ^ (Kind::ALL.len() as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let min_len = 2 * (opts.margin + TURN_RAMP) + 1;
-    clips
+    let runs: Vec<(&SourceClip, bool, f32)> = clips
         .iter()
         .filter(|c| gait_of(c.content) == Some(Class::Run) && c.frames.len() >= min_len)
-        .map(|c| {
-            let left = rng.random_bool(0.5);
-            let deg = rng.random_range(TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1);
+        .map(|c| (c, rng.random_bool(0.5), rng.random_range(TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1)))
+        .collect();
+    let mut chosen: Vec<usize> = (0..runs.len()).collect();
+    chosen.shuffle(&mut SmallRng::seed_from_u64(opts.seed.wrapping_add(0xB5E7)));
+    chosen.truncate((opts.run_turn_share.clamp(0.0, 1.0) * runs.len() as f32).round() as usize);
+    chosen.sort_unstable();
+    chosen
+        .into_iter()
+        .map(|i| {
+            let (c, left, deg) = runs[i];
             let rate = if left { deg } else { -deg }.to_radians() / fps;
             Transition {
                 kind: if left { Kind::RunTurnLeft } else { Kind::RunTurnRight },
@@ -525,10 +534,25 @@ mod tests {
             SourceClip { name: "r", content: Some("run"), frames: &frames },
             SourceClip { name: "s", content: Some("run"), frames: &frames[..40] },
         ];
-        let made = run_turns(&runs, [1, 0], 30.0, &TransitionOptions::default());
+        let every = TransitionOptions { run_turn_share: 1.0, ..Default::default() };
+        let made = run_turns(&runs, [1, 0], 30.0, &every);
         assert_eq!(made.len(), 1);
         assert!((TURN_RATES_DEG_PER_S.0..=TURN_RATES_DEG_PER_S.1).contains(&made[0].turn_deg_per_s.unwrap()));
         assert!(made[0].name().starts_with("transition_run-turn-"));
+    }
+
+    #[test]
+    fn a_share_of_the_runs_is_bent_as_every_run_would_be() {
+        let frames = clip(90, 0.08, 20.0, 0.0);
+        let names = ["a", "b", "c", "d", "e", "f"];
+        let runs: Vec<SourceClip> = names.iter().map(|n| SourceClip { name: n, content: Some("run"), frames: &frames }).collect();
+        let share = |s: f32| run_turns(&runs, [1, 0], 30.0, &TransitionOptions { run_turn_share: s, ..Default::default() });
+        let (every, half) = (share(1.0), share(0.5));
+        assert_eq!((every.len(), half.len(), share(0.0).len()), (6, 3, 0));
+        for t in &half {
+            let same = every.iter().find(|e| e.from == t.from).unwrap();
+            assert_eq!((same.kind, same.turn_deg_per_s), (t.kind, t.turn_deg_per_s));
+        }
     }
 
     #[test]

@@ -261,7 +261,7 @@ fn transitions_join_walks_to_runs_and_name_their_sources() {
 
     // With run turns: each run clip (the mirror too) bent once, its one source named, turning the
     // way its name says in the middle and straight at its ends.
-    let bent = ImportOptions { transitions: Some(TransitionOptions { run_turns: true, ..t }), ..opts.clone() };
+    let bent = ImportOptions { transitions: Some(TransitionOptions { run_turn_share: 1.0, ..t }), ..opts.clone() };
     let d = import(&files, &bent, false).unwrap().dataset;
     let turns: Vec<_> = d.clips.iter().filter(|c| c.name.contains("run-turn-")).collect();
     assert_eq!(turns.len(), 2, "{:?}", turns.iter().map(|c| &c.name).collect::<Vec<_>>());

@@ -336,14 +336,15 @@ impl MpcTargetCell {
         let proj = self.view.begin(ctx, width, height, root.position + lead);
         draw::ground_marker(ctx, &proj, self.task.target, self.task.reach_radius, "rgba(214,39,40,0.35)");
         draw::ground_marker(ctx, &proj, self.task.target, 0.08, "#d62728");
-        // The sampled root rollouts: H frames ahead each, so short (a few centimetres per frame).
-        let paths = self.last.iter().flat_map(|r| r.paths.chunks_exact(r.horizon + 1));
-        draw::ground_paths(ctx, &proj, paths, ROLLOUT_COLOUR, 2.0);
         let trail: Vec<Vec2> = self.trail.iter().copied().collect();
         draw::ground_path(ctx, &proj, &trail, "rgba(0,0,0,0.3)", 1.5);
         let joints = root.world_joints(&self.model.info.layout, self.chars.pose(0));
         draw::shadow(ctx, &proj, &joints);
         draw::skeleton(ctx, &proj, &self.model.info.skeleton, &joints, 0);
+        // The sampled root rollouts, over the character: they start under its feet and reach only
+        // H frames ahead (a few centimetres per frame), so the legs would hide most of them.
+        let paths = self.last.iter().flat_map(|r| r.paths.chunks_exact(r.horizon + 1));
+        draw::ground_paths(ctx, &proj, paths, ROLLOUT_COLOUR, 2.0);
     }
 }
 
