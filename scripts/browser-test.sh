@@ -19,8 +19,10 @@ git ls-files -z --cached --others --exclude-standard | xargs -0 tar -c -f - | ta
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 log="$root/test-output/serve.log"
 mkdir -p "$root/test-output"
-# Its own process group, so stopping it stops trunk and its build.
-(cd "$clone" && CARGO_TARGET_DIR="$root/target" exec setsid bash scripts/serve.sh --port "$port") >"$log" 2>&1 &
+# Its own process group, so stopping it stops trunk and its build. The page is built as a plain
+# `trunk serve` builds it, never through the test command's clippy-driver (which compiles with
+# MIR optimisations off).
+(cd "$clone" && CARGO_TARGET_DIR="$root/target" exec setsid env -u RUSTC_WORKSPACE_WRAPPER -u CLIPPY_ARGS bash scripts/serve.sh --port "$port") >"$log" 2>&1 &
 server=$!
 url="http://127.0.0.1:$port"
 echo "serving a fresh copy of the tree at $url (log: $log)"

@@ -18,19 +18,23 @@ bash scripts/install-tools.sh wasm browser
 export PATH="$HOME/.cargo/bin:$PATH"
 step "cargo fmt --check"
 cargo fmt --all --check
-step "cargo clippy, native and wasm32 (warnings are errors)"
-cargo clippy --workspace --all-targets -- -D warnings
-cargo clippy --target wasm32-unknown-unknown --all-targets -- -D warnings
-step "cargo test --workspace"
+# Clippy lints every build below, warnings as errors: the workspace's own crates compile through
+# clippy-driver, as `cargo clippy -- -D warnings` has them checked, so each is built once with its
+# lints instead of once more by a check build of its own (two of them, native and wasm32, took 8
+# of CI's minutes). CLIPPY_ARGS is how cargo-clippy hands its `-- ARGS` to the driver.
+export RUSTC_WORKSPACE_WRAPPER=clippy-driver
+export CLIPPY_ARGS=-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__
+step "cargo test --workspace (every target linted by clippy)"
 cargo test --workspace
 step "BVH export read by an independent reader (bvhio)"
 bash scripts/check-bvh-export.sh
-# The wasm tests (tests/web.rs) under node, as wasm-bindgen-test's runner runs them.
+# The wasm tests (tests/wasm.rs, tests/web.rs) under node, as wasm-bindgen-test's runner runs
+# them. Only those two targets: the others hold native #[test]s, which the runner does not run.
 wasm_test() {
   CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner WASM_BINDGEN_TEST_ONLY_NODE=1 \
-    cargo test -p mvae --target wasm32-unknown-unknown --release "$@"
+    cargo test -p mvae --target wasm32-unknown-unknown --release --test wasm --test web "$@"
 }
-step "wasm tests under node, simd128 build"
+step "wasm tests under node, simd128 build (linted by clippy)"
 wasm_test
 step "wasm tests under node, relaxed-simd build (the module of the page and its MPC workers where the browser has relaxed SIMD)"
 (source scripts/lib/relaxed.sh && NODE_ARGS=--experimental-wasm-relaxed-simd wasm_test --config "$relaxed_config")

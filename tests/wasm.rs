@@ -1,4 +1,4 @@
-//! Core code running as wasm (under node via `wasm-pack test --node`).
+//! Core code running as wasm (under node, by wasm-bindgen-test-runner: scripts/test.sh).
 #![cfg(target_arch = "wasm32")]
 
 mod common;

@@ -62,13 +62,16 @@ if (!hasSimd()) {
   setStatus('this browser cannot run the page: it needs WebAssembly SIMD (Chrome or Edge 91+, Firefox 89+, Safari 16.4+)');
   state.unsupported = true;
 } else {
-  // trunk's loader brings the simd128 module; the relaxed one, where it runs, is imported beside it.
-  const trunkModule = () => new Promise((resolve) => {
-    if (window.wasmBindings) resolve(window.wasmBindings);
-    else window.addEventListener('TrunkApplicationStarted', () => resolve(window.wasmBindings));
-  });
-  loadModule(trunkModule).then((loaded) => {
+  // Only the build this browser runs is fetched (trunk builds both and loads neither).
+  const simd128 = async () => {
+    const wasm = await import('./mvae.js');
+    await wasm.default();
+    return wasm;
+  };
+  loadModule(simd128).then((loaded) => {
     state.module = loaded;
+    // The bindings the page runs, for the console and the browser test.
+    window.wasmBindings = loaded.wasm;
     start(loaded.wasm);
   });
 }

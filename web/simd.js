@@ -23,7 +23,7 @@ export const hasRelaxedSimd = () => validates([0x00, ...v128(0), ...v128(0), ...
 
 /**
  * The initialised module to run, its kernel, and why relaxed SIMD was not used where the browser
- * has it. `simd128` gives the simd128 module initialised (the page's is trunk's, already loading).
+ * has it. `simd128` gives the simd128 module initialised; it is only called when that is the build.
  */
 export async function loadModule(simd128) {
   let fallback = null;

@@ -29,6 +29,9 @@ async function check(name, fn) {
 
 try {
   const page = await browser.newPage({ viewport: { width: 1100, height: 1400 } });
+  // Every wasm file the page and its workers fetch: one build only.
+  const wasmFetched = new Set();
+  page.context().on('request', (r) => r.url().endsWith('.wasm') && wasmFetched.add(new URL(r.url()).pathname));
   const consoleErrors = [];
   const consoleWarnings = [];
   page.on('console', (m) => {
@@ -36,14 +39,23 @@ try {
     if (m.type() === 'warning') consoleWarnings.push(m.text());
   });
   page.on('pageerror', (e) => consoleErrors.push(e.message));
+  // Two animation frames and a little more: the page has drawn (and so placed its cameras) after
+  // whatever came before, however slow its frames are. Aim with a cell's camera only after this.
+  const drawn = async () => {
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await page.waitForTimeout(100);
+  };
   await page.goto(url);
   await page.waitForFunction(() => document.getElementById('status')?.textContent === 'ready', null, { timeout: 60000 });
   const status = await page.evaluate(() => window.mvae.status());
   console.log('status', JSON.stringify(status));
 
-  await check('page loads its assets without errors', async () => {
+  await check('page loads its assets without errors, and fetches one build of the module', async () => {
     assert.ok(status.loaded.includes('assets/clips.safetensors'), JSON.stringify(status));
     assert.equal(status.lastError, null);
+    await page.waitForFunction(() => window.mvae.status().cells.mpc.workerKernel !== null, null, { timeout: 20000 });
+    console.log(`  wasm fetched: ${[...wasmFetched].join(', ')}`);
+    assert.deepEqual([...wasmFetched], [status.kernel === 'relaxed-simd' ? '/relaxed/mvae_bg.wasm' : '/mvae_bg.wasm']);
   });
 
   await check('each cell leads with plain words: its first paragraph names no model internals, and the details stay folded', async () => {
@@ -100,7 +112,7 @@ try {
     await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
     await page.keyboard.press(' '); // pause while aiming
     await page.keyboard.press('r');
-    await page.waitForTimeout(200); // one frame: the follow camera moves to the reset character
+    await drawn(); // the follow camera moves to the reset character
     const before = await page.evaluate(() => window.mvae.status().cells.mpc);
     const aim = await page.evaluate(() => {
       const [x, z, h] = window.mvae.mpc.root();
@@ -271,7 +283,7 @@ try {
     // Space pauses the page only where no control has the focus (the MPC check left it on a box).
     await page.evaluate(() => document.activeElement?.blur());
     await page.keyboard.press(' ');
-    await page.waitForTimeout(200);
+    await drawn();
     const aim = await page.evaluate(() => {
       const t = window.mvae.target;
       const [x, z, h] = Array.from(t.root_of(t.shown_policies()[0]));
@@ -455,7 +467,7 @@ try {
     const p = [-70 * 0.3048, -70 * 0.3048];
     await page.locator('#maze-drop').click();
     await page.keyboard.press(' ');
-    await page.waitForTimeout(200);
+    await drawn();
     const px = await page.evaluate((p) => Array.from(window.mvae.maze.screen_position(p[0], p[1])), p);
     const [w, h] = await canvas.evaluate((c) => [c.width, c.height]);
     assert.ok(px.length === 2 && px[0] > 0 && px[0] < w && px[1] > 0 && px[1] < h, `the drop point is not on the canvas: ${px}`);
