@@ -38,8 +38,8 @@ if [ "$want_wasm" = 1 ]; then
   # Both tools are built from source (crates.io is what these machines reach), which is most of a
   # fresh machine's test time. They never download (trunk runs offline), so neither needs TLS:
   # without their default features they skip the rustls crypto back end (aws-lc-sys, a C build
-  # of its own). They only drive other programs, so opt-level 1 without LTO serves as well as the
-  # release profile and compiles in about half the time.
+  # of its own). They only drive other programs, so opt-level 1 without LTO serves, and compiles
+  # faster than the release profile (DEVELOPERS.md has the times).
   tool_profile=(CARGO_PROFILE_RELEASE_OPT_LEVEL=1 CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16
     CARGO_PROFILE_RELEASE_DEBUG=false)
   # wasm-bindgen-cli must match the wasm-bindgen crate exactly; --locked fails (a locked dep is gone).

@@ -9,7 +9,8 @@
 // page → leader        tick   one per simulation step (at most `maxOwed` owed: a descheduled
 //                             worker catches up)
 // page → leader        sync   the page's state after a reset, a new target or new settings (a plan
-//                             in flight from an older state is planned again)
+//                             in flight from an older state is planned again; with `dropOwed`, sent
+//                             by a paused page, it and the steps still owed are dropped)
 // leader → follower    share  a share of the rollouts (`n` of `h` steps, the page's `request`),
 //                             answered `{id, out, ms}` or `{id, error}`
 // leader → page        step   after each control step: the new state and the shares planned
@@ -19,7 +20,7 @@
 export const init = ({ role, modelBytes, clipBytes, ports, port, maxOwed, gpu }) => ({ type: 'init', role, modelBytes, clipBytes, ports, port, maxOwed, gpu });
 export const ready = (kernel, fallback) => ({ type: 'ready', kernel, fallback });
 export const tick = () => ({ type: 'tick' });
-export const sync = ({ epoch, state, reached, resets, samples, horizon, int16 }) => ({ type: 'sync', epoch, state, reached, resets, samples, horizon, int16 });
+export const sync = ({ epoch, state, reached, resets, samples, horizon, int16, dropOwed }) => ({ type: 'sync', epoch, state, reached, resets, samples, horizon, int16, dropOwed });
 export const share = ({ id, request, n, h, int16, seed }) => ({ id, request, n, h, int16, seed });
 export const shareDone = (id, out, ms) => ({ id, out, ms });
 export const shareFailed = (id, error) => ({ id, error });

@@ -89,9 +89,10 @@ function lead(cell, ports, maxOwed) {
       done.forEach((d, i) => (speeds[i] = (1 - SPEED_SMOOTHING) * speeds[i] + (SPEED_SMOOTHING * counts[i]) / Math.max(d.ms, 0.1)));
       const shares = done.map((d) => d.out);
       if (stale) {
-        // Planned from a state the page has since replaced: plan again from the new one.
+        // Planned from a state the page has since replaced: plan it again from the new one,
+        // unless the sync dropped what was owed.
+        if (stale === 'replan') owed += 1;
         stale = false;
-        owed += 1;
       } else {
         cell.apply_rollouts(shares);
         const state = cell.plan_request();
@@ -108,9 +109,12 @@ function lead(cell, ports, maxOwed) {
       owed = Math.min(owed + 1, maxOwed);
       if (!busy) controlStep();
     } else if (m.type === 'sync') {
-      // The page reset or moved the target or the settings: continue from its state.
+      // The page reset or moved the target or the settings: continue from its state. On a paused
+      // page the steps still owed are dropped: planned now, they would move the character while
+      // it is paused (after a reset or a click, say).
       epoch = m.epoch;
-      stale = busy;
+      if (m.dropOwed) owed = 0;
+      stale = busy && (m.dropOwed ? 'drop' : 'replan');
       cell.set_samples(m.samples);
       cell.set_horizon(m.horizon);
       cell.set_int16(m.int16);

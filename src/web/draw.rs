@@ -87,6 +87,19 @@ pub fn ground_paths<'a>(ctx: &Ctx, proj: &Projector, paths: impl IntoIterator<It
     ctx.stroke();
 }
 
+/// Dots of `radius` px on the ground points `pts` (world x, z).
+pub fn ground_dots(ctx: &Ctx, proj: &Projector, pts: impl IntoIterator<Item = Vec2>, colour: &str, radius: f64) {
+    ctx.set_fill_style_str(colour);
+    ctx.begin_path();
+    for p in pts {
+        if let Some(q) = proj.project(Vec3::new(p.x, 0.002, p.y)) {
+            ctx.move_to(q.x as f64 + radius, q.y as f64);
+            let _ = ctx.arc(q.x as f64, q.y as f64, radius, 0.0, std::f64::consts::TAU);
+        }
+    }
+    ctx.fill();
+}
+
 /// An arrow on the ground from `from` to `to` (world x, z), 2 px wide with a head.
 pub fn ground_arrow(ctx: &Ctx, proj: &Projector, from: Vec2, to: Vec2, colour: &str) {
     let d = to - from;

@@ -60,7 +60,7 @@ class MpcWorkers {
     this.epoch += 1;
     this.workers[0].postMessage(msg.sync({
       epoch: this.epoch, state: mpc.plan_request(), reached: mpc.reached(), resets: mpc.resets(),
-      samples: mpc.samples(), horizon: mpc.horizon(), int16: mpc.int16(),
+      samples: mpc.samples(), horizon: mpc.horizon(), int16: mpc.int16(), dropOwed: state.paused,
     }));
   }
   terminate() {
@@ -153,7 +153,7 @@ async function plannerOptions(selectEl) {
 // The MPC's own real-time keeping: checked this often, below ADAPT_LOW control steps/s it plans
 // with fewer samples, at ADAPT_HIGH or more it takes 10 back, never below ADAPT_MIN_N.
 const ADAPT_EVERY_MS = 2000;
-const ADAPT_LOW = 27.5;
+const ADAPT_LOW = 28.5;
 const ADAPT_HIGH = 29.5;
 const ADAPT_MIN_N = 40;
 

@@ -342,9 +342,11 @@ impl MpcTargetCell {
         draw::shadow(ctx, &proj, &joints);
         draw::skeleton(ctx, &proj, &self.model.info.skeleton, &joints, 0);
         // The sampled root rollouts, over the character: they start under its feet and reach only
-        // H frames ahead (a few centimetres per frame), so the legs would hide most of them.
-        let paths = self.last.iter().flat_map(|r| r.paths.chunks_exact(r.horizon + 1));
-        draw::ground_paths(ctx, &proj, paths, ROLLOUT_COLOUR, 2.0);
+        // H frames ahead (a few centimetres per frame), so the legs would hide most of them. A dot
+        // marks where each ends, which a line that short barely shows.
+        let paths = || self.last.iter().flat_map(|r| r.paths.chunks_exact(r.horizon + 1));
+        draw::ground_paths(ctx, &proj, paths(), ROLLOUT_COLOUR, 2.0);
+        draw::ground_dots(ctx, &proj, paths().filter_map(|p| p.last().copied()), ROLLOUT_COLOUR, 2.5);
     }
 }
 
