@@ -133,8 +133,10 @@ try {
       return { p: null, px: [], w: c.width };
     });
     assert.equal(aim.px.length, 2, 'no point ahead of the character is on the canvas');
-    const k = box.width / aim.w;
-    await page.mouse.click(box.x + aim.px[0] * k, box.y + aim.px[1] * k);
+    // Where the canvas is now: a readout above it that grew a line (the adapted N) moves it down.
+    const now = await canvas.boundingBox();
+    const k = now.width / aim.w;
+    await page.mouse.click(now.x + aim.px[0] * k, now.y + aim.px[1] * k);
     await pause(false);
     const after = await page.evaluate(() => window.mvae.status().cells.mpc);
     assert.notDeepEqual(after.target, before.target, 'target did not move');
@@ -207,7 +209,8 @@ try {
       const cw = await page.evaluate(() => document.getElementById('mpc-canvas').width);
       assert.equal(aim.length, 2, 'the point 6 m away is in front of the camera');
       const before = await page.evaluate(() => window.mvae.status().cells.mpc.reached);
-      await page.mouse.click(box.x + aim[0] * (box.width / cw), box.y + aim[1] * (box.width / cw));
+      const now = await canvas.boundingBox(); // where the canvas is now (the page's text above it may have grown)
+      await page.mouse.click(now.x + aim[0] * (now.width / cw), now.y + aim[1] * (now.width / cw));
       const t0 = Date.now();
       let [nearest, reachedIn] = [Infinity, null];
       while (Date.now() - t0 < 20000 && reachedIn === null) {
@@ -304,8 +307,9 @@ try {
       return { p: null, px: [], w: c.width };
     });
     assert.equal(aim.px.length, 2, 'no ground point 5 m from the character is on the canvas');
-    const k = box.width / aim.w;
-    await page.mouse.click(box.x + aim.px[0] * k, box.y + aim.px[1] * k);
+    const now = await canvas.boundingBox(); // where the canvas is now (the page's text above it may have grown)
+    const k = now.width / aim.w;
+    await page.mouse.click(now.x + aim.px[0] * k, now.y + aim.px[1] * k);
     const before = (await cellStatus('target')).policies[0];
     const miss = Math.hypot(before.target[0] - aim.p[0], before.target[1] - aim.p[1]);
     assert.ok(miss < 0.2, `clicked ground point is ${miss.toFixed(2)} m from where the target went`);
