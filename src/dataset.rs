@@ -123,6 +123,53 @@ impl Normalisation {
     }
 }
 
+/// The motion type of every frame (paper, "Acyclic Motions": the type one-hot joins the MVAE's
+/// condition). Empty for a dataset without types; otherwise `of_frame[i]` indexes `names`, and
+/// `names[0]` is the type a character is in unless an action is forced (locomotion).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MotionTypes {
+    pub names: Vec<String>,
+    pub of_frame: Vec<u8>,
+}
+
+/// The most motion types a dataset may name (a one-hot of more would be no small condition).
+pub const MAX_MOTION_TYPES: usize = 64;
+
+impl MotionTypes {
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Frames of each type, in the order of `names`.
+    pub fn frames_by_type(&self) -> Vec<usize> {
+        let mut n = vec![0; self.names.len()];
+        self.of_frame.iter().for_each(|&t| n[t as usize] += 1);
+        n
+    }
+
+    /// An error unless the names are distinct, non-empty and at most [`MAX_MOTION_TYPES`], and
+    /// every one of `frames` frames has a type among them.
+    pub fn check(&self, frames: usize) -> std::result::Result<(), String> {
+        if self.is_empty() {
+            return if self.of_frame.is_empty() { Ok(()) } else { Err("frame types without type names".into()) };
+        }
+        if self.names.len() > MAX_MOTION_TYPES {
+            return Err(format!("{} motion types, at most {MAX_MOTION_TYPES}", self.names.len()));
+        }
+        let mut seen = std::collections::HashSet::new();
+        if let Some(bad) = self.names.iter().find(|n| n.is_empty() || !seen.insert(n.as_str())) {
+            return Err(format!("motion type `{bad}` is empty or named twice"));
+        }
+        if self.of_frame.len() != frames {
+            return Err(format!("{} frame types for {frames} frames", self.of_frame.len()));
+        }
+        match self.of_frame.iter().position(|&t| t as usize >= self.names.len()) {
+            Some(i) => Err(format!("frame {i} has motion type {}, but only {} are named", self.of_frame[i], self.names.len())),
+            None => Ok(()),
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Dataset {
     pub layout: PoseLayout,
@@ -132,6 +179,7 @@ pub struct Dataset {
     pub clips: Vec<Clip>,
     pub norm: Normalisation,
     pub fps: f32,
+    pub motion_types: MotionTypes,
 }
 
 /// The largest size a pose feature may have (metres, metres or radians per frame, orientation axis
@@ -155,7 +203,15 @@ impl Dataset {
             out.push(clip);
         }
         let norm = Normalisation::from_frames(&frames, layout.dim());
-        Self { layout, skeleton, frames, clips: out, norm, fps }
+        Self { layout, skeleton, frames, clips: out, norm, fps, motion_types: MotionTypes::default() }
+    }
+
+    /// The same frames with a motion type per clip (an index into `names`, one per clip).
+    pub fn with_clip_types(mut self, names: Vec<String>, of_clip: &[u8]) -> Self {
+        assert_eq!(of_clip.len(), self.clips.len(), "one type per clip");
+        let of_frame = self.clips.iter().zip(of_clip).flat_map(|(c, &t)| std::iter::repeat_n(t, c.len())).collect();
+        self.motion_types = MotionTypes { names, of_frame };
+        self
     }
 
     pub fn num_frames(&self) -> usize {
@@ -186,6 +242,10 @@ impl Dataset {
         self.layout.write(&mut w);
         self.norm.write(&mut w);
         self.skeleton.write(&mut w);
+        if !self.motion_types.is_empty() {
+            let types: Vec<i64> = self.motion_types.of_frame.iter().map(|&t| t as i64).collect();
+            w.meta_json("motion_types", &self.motion_types.names).i64("motion_type", &[types.len()], &types);
+        }
         w.to_bytes()
     }
 
@@ -226,7 +286,9 @@ impl Dataset {
             return Err(FileError::Invalid(format!("{} joints in skeleton, {} in layout", skeleton.len(), layout.joints)));
         }
         let fps = f.meta("fps")?.parse().map_err(|_| FileError::BadMeta { key: "fps".into(), msg: "not a number".into() })?;
-        let d = Self { layout, skeleton, frames: frames.data.clone(), clips, norm: Normalisation::read(&f, d)?, fps };
+        let motion_types = read_motion_types(&f)?;
+        motion_types.check(n).map_err(|msg| FileError::BadMeta { key: "motion_types".into(), msg })?;
+        let d = Self { layout, skeleton, frames: frames.data.clone(), clips, norm: Normalisation::read(&f, d)?, fps, motion_types };
         d.check_values()?;
         Ok(d)
     }
@@ -260,6 +322,11 @@ impl Dataset {
         Self::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))
     }
 
+    /// The motion type of frame `i` (0, the first type, in a dataset without types).
+    pub fn motion_type(&self, i: usize) -> usize {
+        self.motion_types.of_frame.get(i).map_or(0, |&t| t as usize)
+    }
+
     /// A smaller dataset holding only the given clips (e.g. start poses for the page).
     pub fn subset(&self, clip_indices: &[usize]) -> Self {
         let d = self.layout.dim();
@@ -273,9 +340,29 @@ impl Dataset {
             .collect();
         let mut out = Self::new(self.layout, self.skeleton.clone(), clips, self.fps);
         out.norm = self.norm.clone(); // keep the training statistics
+        if !self.motion_types.is_empty() {
+            let t = &self.motion_types;
+            let of_frame = clip_indices.iter().flat_map(|&i| t.of_frame[self.clips[i].start..self.clips[i].end].iter().copied()).collect();
+            out.motion_types = MotionTypes { names: t.names.clone(), of_frame };
+        }
         debug_assert_eq!(out.frames.len() % d, 0);
         out
     }
+}
+
+/// The types of a file that has them (`motion_types` names, `motion_type` per frame); none otherwise.
+fn read_motion_types(f: &TensorFile) -> Result<MotionTypes> {
+    if f.meta("motion_types").is_err() && f.i64("motion_type").is_err() {
+        return Ok(MotionTypes::default());
+    }
+    let names: Vec<String> = f.meta_json("motion_types")?;
+    let types = f.i64("motion_type")?;
+    let of_frame = types
+        .data
+        .iter()
+        .map(|&t| u8::try_from(t).map_err(|_| FileError::Invalid(format!("motion type {t} is not a type index"))))
+        .collect::<Result<_>>()?;
+    Ok(MotionTypes { names, of_frame })
 }
 
 #[cfg(test)]
@@ -333,6 +420,30 @@ mod tests {
             bad.frames[at] = v;
             let e = Dataset::from_bytes(&bad.to_bytes()).expect_err("an extreme value").to_string();
             assert!(e.contains("clip `b` frame 1: feature 4"), "{e}");
+        }
+    }
+
+    #[test]
+    fn motion_types_round_trip_follow_subsets_and_bad_ones_are_refused() {
+        let names = vec!["locomotion".to_string(), "raise-left".to_string()];
+        let d = tiny().with_clip_types(names.clone(), &[1, 0]);
+        assert_eq!(d.motion_types.of_frame, vec![1, 1, 1, 1, 1, 0, 0, 0]);
+        assert_eq!(d.motion_types.frames_by_type(), vec![3, 5]);
+        let back = Dataset::from_bytes(&d.to_bytes()).unwrap();
+        assert_eq!(back.motion_types, d.motion_types);
+        assert_eq!((back.motion_type(4), back.motion_type(5)), (1, 0));
+        let sub = d.subset(&[1, 0]);
+        assert_eq!(sub.motion_types.of_frame, vec![0, 0, 0, 1, 1, 1, 1, 1]);
+        // A dataset without types reads as the first type everywhere and writes no type tensors.
+        let plain = Dataset::from_bytes(&tiny().to_bytes()).unwrap();
+        assert!(plain.motion_types.is_empty() && plain.motion_type(3) == 0);
+        for (bad, want) in [
+            (MotionTypes { names: names.clone(), of_frame: vec![2; 8] }, "frame 0 has motion type 2"),
+            (MotionTypes { names: names.clone(), of_frame: vec![0; 7] }, "7 frame types for 8 frames"),
+            (MotionTypes { names: vec!["a".into(), "a".into()], of_frame: vec![0; 8] }, "named twice"),
+        ] {
+            let e = Dataset::from_bytes(&Dataset { motion_types: bad, ..d.clone() }.to_bytes()).expect_err(want).to_string();
+            assert!(e.contains(want), "{e}");
         }
     }
 

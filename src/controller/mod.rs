@@ -8,17 +8,26 @@ pub mod policy;
 
 use crate::character::Root;
 use crate::divergence::{character_diverged, restart_root};
-use crate::model::Condition;
-use crate::model::MotionModel;
+use crate::model::{fill_one_hot, Condition, MotionModel};
 use rand::rngs::SmallRng;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
+/// Decoder steps an action's motion type is forced for (paper, "Acyclic Motions": "forcing the
+/// target motion type for 10 frames helps with RL training and does not cause significant motion
+/// artifacts").
+pub const ACTION_STEPS: usize = 10;
+
 /// A batch of characters advanced together by one decoder call per step.
 #[derive(Clone)]
 pub struct Characters {
-    /// Current poses, normalised, `B × F` (the decoder's condition).
+    /// Current poses, normalised, and motion types: `B × C`, the decoder's condition.
     cond: Vec<f32>,
+    /// Each character's motion type: 0, locomotion, unless an action is forced
+    /// ([`Characters::force_motion_type`]); set here, a type holds until changed.
+    pub motion_types: Vec<usize>,
+    /// Decoder steps each character's forced type has left; after the last, it is back to type 0.
+    forced: Vec<usize>,
     /// Current poses in feature units, `B × F` row major.
     pub poses: Vec<f32>,
     pub roots: Vec<Root>,
@@ -36,7 +45,9 @@ impl Characters {
         let mut norm = flat.clone();
         model.info.norm.normalise(&mut norm);
         let e = model.info.config.num_experts;
-        Self { cond: norm, poses: flat, roots, gates: vec![1.0 / e as f32; poses.len() * e], frame_size: f }
+        let cond = model.conditions(norm, |_| 0);
+        let n = roots.len();
+        Self { cond, motion_types: vec![0; n], forced: vec![0; n], poses: flat, roots, gates: vec![1.0 / e as f32; n * e], frame_size: f }
     }
 
     pub fn len(&self) -> usize {
@@ -53,12 +64,29 @@ impl Characters {
 
     /// Put character `i` at `root` in `pose` (feature units), as after a reset.
     pub fn place(&mut self, model: &MotionModel, i: usize, pose: &[f32], root: Root) {
-        let f = self.frame_size;
+        let (f, c) = (self.frame_size, model.info.config.condition_size());
         self.poses[i * f..(i + 1) * f].copy_from_slice(pose);
-        let cond = &mut self.cond[i * f..(i + 1) * f];
-        cond.copy_from_slice(pose);
-        model.info.norm.normalise(cond);
+        let mut norm = pose.to_vec();
+        model.info.norm.normalise(&mut norm);
+        let cond = model.conditions(norm, |_| self.motion_types[i]);
+        self.cond[i * c..(i + 1) * c].copy_from_slice(&cond);
         self.roots[i] = root;
+    }
+
+    /// Trigger an action (paper, "Acyclic Motions"): character `i`'s next `steps` decoder steps
+    /// are conditioned on motion type `t`, and then on locomotion (type 0) again. The paper forces
+    /// a type for [`ACTION_STEPS`].
+    pub fn force_motion_type(&mut self, model: &MotionModel, i: usize, t: usize, steps: usize) {
+        let (f, c) = (self.frame_size, model.condition_size());
+        assert!(t < c - f, "motion type {t} of a model with {} types", c - f);
+        let t = if steps > 0 { t } else { 0 };
+        (self.motion_types[i], self.forced[i]) = (t, steps);
+        fill_one_hot(&mut self.cond[i * c + f..(i + 1) * c], t);
+    }
+
+    /// Steps left of character `i`'s forced motion type (0 when none is forced).
+    pub fn forced_steps(&self, i: usize) -> usize {
+        self.forced[i]
     }
 
     /// If character `i` diverged ([`crate::divergence`]), start it again in `pose` where it
@@ -76,7 +104,13 @@ impl Characters {
     pub fn step(&mut self, model: &MotionModel, z: &[f32]) {
         let (next, gates) = model.decode_slices(Condition::Rows(&self.cond), z, self.len());
         let mut poses = next.clone();
-        self.cond = next;
+        for (t, left) in self.motion_types.iter_mut().zip(&mut self.forced).filter(|(_, left)| **left > 0) {
+            *left -= 1;
+            if *left == 0 {
+                *t = 0;
+            }
+        }
+        self.cond = model.conditions(next, |i| self.motion_types[i]);
         model.info.norm.denormalise(&mut poses);
         self.poses = poses;
         self.gates = gates;

@@ -97,8 +97,10 @@ pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, pl
     let (zdim, f) = (model.latent_size(), model.frame_size());
     let rv = PoseLayout::ROOT_VELOCITY.len();
     let latents = rollout_latents(rng, n, horizon, zdim);
-    let mut cond = pose.to_vec();
-    model.info.norm.normalise(&mut cond);
+    let mut norm = pose.to_vec();
+    model.info.norm.normalise(&mut norm);
+    // The planner steers locomotion: the first motion type throughout.
+    let mut cond = model.conditions(norm, |_| 0);
     let mut velocities = Vec::with_capacity(horizon * n * rv);
     for (h, z) in latents.chunks_exact(n * zdim).enumerate() {
         let c = if h == 0 { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
@@ -108,7 +110,7 @@ pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, pl
             let start = velocities.len();
             velocities.extend(v);
             model.info.norm.denormalise_leading(&mut velocities[start..], rv);
-            cond = next;
+            cond = model.conditions(next, |_| 0);
         } else {
             velocities.extend(model.decode_root_velocities(precision, c, z, n));
         }

@@ -20,11 +20,26 @@ pub struct MvaeConfig {
     pub hidden_size: usize,
     pub num_experts: usize,
     pub gate_hidden_size: usize,
+    /// The motion types whose one-hot joins the condition of encoder and decoder (paper,
+    /// "Acyclic Motions"), the first the one a character is in unless an action is forced. None
+    /// for a model of one kind of motion, whose files leave the field out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub motion_types: Vec<String>,
 }
 
 impl MvaeConfig {
     pub fn paper(frame_size: usize) -> Self {
-        Self { frame_size, latent_size: 32, hidden_size: 256, num_experts: 6, gate_hidden_size: 256 }
+        Self { frame_size, latent_size: 32, hidden_size: 256, num_experts: 6, gate_hidden_size: 256, motion_types: vec![] }
+    }
+
+    /// The paper's sizes for a dataset, with its motion types.
+    pub fn for_dataset(d: &crate::dataset::Dataset) -> Self {
+        Self { motion_types: d.motion_types.names.clone(), ..Self::paper(d.layout.dim()) }
+    }
+
+    /// The condition's width C: the previous pose (F numbers), then the motion type's one-hot.
+    pub fn condition_size(&self) -> usize {
+        self.frame_size + self.motion_types.len()
     }
 
     /// Sizes a decoder can be built from: none zero, none beyond what fits in memory several
@@ -32,9 +47,11 @@ impl MvaeConfig {
     pub fn check(&self) -> std::result::Result<(), String> {
         const MAX_WIDTH: u64 = 65_536;
         const MAX_EXPERTS: u64 = 256;
-        // Every field is a size: each as the file has it, by its name.
+        // Every other field is a size: each as the file has it, by its name.
+        let types = crate::dataset::MotionTypes { names: self.motion_types.clone(), of_frame: vec![] };
+        types.check(0)?;
         let fields = serde_json::to_value(self).map_err(|e| e.to_string())?;
-        for (name, v) in fields.as_object().into_iter().flatten() {
+        for (name, v) in fields.as_object().into_iter().flatten().filter(|(n, _)| *n != "motion_types") {
             let max = if name == "num_experts" { MAX_EXPERTS } else { MAX_WIDTH };
             if !v.as_u64().is_some_and(|n| (1..=max).contains(&n)) {
                 return Err(format!("{name} is {v}, not within 1..={max}"));
@@ -42,6 +59,12 @@ impl MvaeConfig {
         }
         Ok(())
     }
+}
+
+/// Write the one-hot of motion type `t` into `out` (the condition's type columns; none, and `t`
+/// unused, for a model without types).
+pub fn fill_one_hot(out: &mut [f32], t: usize) {
+    out.iter_mut().enumerate().for_each(|(k, v)| *v = if k == t { 1.0 } else { 0.0 });
 }
 
 /// Fully connected layer with the weight stored `[in, out]` (so `x · W`, no transpose).
@@ -96,7 +119,8 @@ impl ExpertLayer {
     }
 }
 
-/// Encoder: `[p_{t-1}, p_t]` → 256 → 256 (ELU) → heads μ and log σ². The current pose `p_t` is
+/// Encoder: `[c_{t-1}, p_t]` (the condition, as the decoder's, and the pose) → 256 → 256 (ELU) →
+/// heads μ and log σ². The current pose `p_t` is
 /// also concatenated to the input of every later layer (as the authors' code does): with the
 /// condition pose alone nearly predicting the next one, this keeps `z` informative instead of
 /// letting the KL term collapse the posterior.
@@ -112,7 +136,7 @@ impl Encoder {
     pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
         let (f, h) = (cfg.frame_size, cfg.hidden_size);
         Ok(Self {
-            fc1: Dense::new(2 * f, h, vb.pp("fc1"))?,
+            fc1: Dense::new(cfg.condition_size() + f, h, vb.pp("fc1"))?,
             fc2: Dense::new(f + h, h, vb.pp("fc2"))?,
             mu: Dense::new(f + h, cfg.latent_size, vb.pp("mu"))?,
             logvar: Dense::new(f + h, cfg.latent_size, vb.pp("logvar"))?,

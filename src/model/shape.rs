@@ -12,7 +12,8 @@ use serde::Serialize;
 pub enum Part {
     /// The latent `z` (Z numbers).
     Latent,
-    /// The condition: the previous pose, normalised (F numbers). Data, so no gradient flows into it.
+    /// The condition: the previous pose, normalised (F numbers), then the motion type's one-hot
+    /// (as many as the model has types, none for most). Data, so no gradient flows into it.
     Condition,
     /// The output of the layer before in the same stack.
     Previous,
@@ -55,7 +56,7 @@ impl DecoderShape {
         let (h, g) = (cfg.hidden_size, cfg.gate_hidden_size);
         Self {
             latent: cfg.latent_size,
-            condition: cfg.frame_size,
+            condition: cfg.condition_size(),
             experts: cfg.num_experts,
             gate: vec![layer(&[Latent, Condition], g, Elu), layer(&[Previous], g, Elu), layer(&[Previous], cfg.num_experts, Softmax)],
             expert_layers: vec![

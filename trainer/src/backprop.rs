@@ -108,7 +108,7 @@ impl Net {
         Ok(Self {
             config: config.clone(),
             shape,
-            fc1: dense("encoder.fc1", 2 * f, h)?,
+            fc1: dense("encoder.fc1", config.condition_size() + f, h)?,
             fc2: dense("encoder.fc2", f + h, h)?,
             mu: dense("encoder.mu", f + h, z)?,
             logvar: dense("encoder.logvar", f + h, z)?,
@@ -121,7 +121,7 @@ impl Net {
 /// One shard's activations, gradient buffer and loss sums. Buffers are sized once for `rows`.
 pub struct Shard {
     rows: usize,
-    /// `[prev | cur]`, `[cur | h1]`, `[cur | h2]`: the encoder layers' inputs.
+    /// `[cond | cur]`, `[cur | h1]`, `[cur | h2]`: the encoder layers' inputs.
     enc: [Vec<f32>; 3],
     mu: Vec<f32>,
     logvar: Vec<f32>,
@@ -165,7 +165,7 @@ impl Shard {
         let widest_out = layers.map(|l| l.outputs).max().unwrap_or(0).max(h);
         Self {
             rows,
-            enc: [v(2 * f), v(f + h), v(f + h)],
+            enc: [v(c.condition_size() + f), v(f + h), v(f + h)],
             mu: v(z),
             logvar: v(z),
             z: v(z),
@@ -199,7 +199,8 @@ impl Shard {
     }
 }
 
-/// The rows a shard trains on: condition, target and reparameterisation noise, all row-major.
+/// The rows a shard trains on: condition (`[rows, C]`: pose and motion type), target pose and
+/// reparameterisation noise, all row-major.
 pub struct Batch<'a> {
     pub prev: &'a [f32],
     pub cur: &'a [f32],
@@ -217,14 +218,15 @@ pub fn forward_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, batc
 fn forward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch) {
     let c = &net.config;
     let (r, f, z, h, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
-    assert!(batch.prev.len() == r * f && batch.cur.len() == r * f && batch.eps.len() == r * z, "shard rows");
+    let cw = c.condition_size();
+    assert!(batch.prev.len() == r * cw && batch.cur.len() == r * f && batch.eps.len() == r * z, "shard rows");
     // Encoder.
-    put_columns(&mut s.enc[0], 2 * f, 0, batch.prev, f);
-    put_columns(&mut s.enc[0], 2 * f, f, batch.cur, f);
+    put_columns(&mut s.enc[0], cw + f, 0, batch.prev, cw);
+    put_columns(&mut s.enc[0], cw + f, cw, batch.cur, f);
     put_columns(&mut s.enc[1], f + h, 0, batch.cur, f);
     put_columns(&mut s.enc[2], f + h, 0, batch.cur, f);
     let [e0, e1, e2] = &mut s.enc;
-    dense_forward(p, &net.fc1, r, e0, 2 * f, e1, f + h, f, true);
+    dense_forward(p, &net.fc1, r, e0, cw + f, e1, f + h, f, true);
     dense_forward(p, &net.fc2, r, e1, f + h, e2, f + h, f, true);
     dense_forward(p, &net.mu, r, e2, f + h, &mut s.mu, z, 0, false);
     dense_forward(p, &net.logvar, r, e2, f + h, &mut s.logvar, z, 0, false);

@@ -397,7 +397,8 @@ pub fn reconstruction(
     let mut errors = [(0f64, 0usize), (0f64, 0usize)];
     for c in d.clips.iter().filter(|c| c.len() >= 2) {
         let n = c.len() - 1;
-        let prev = Tensor::from_slice(&frames[c.start * f..(c.end - 1) * f], (n, f), &device)?;
+        let cond = model.conditions(frames[c.start * f..(c.end - 1) * f].to_vec(), |i| d.motion_type(c.start + i + 1));
+        let prev = Tensor::from_slice(&cond, (n, model.info.config.condition_size()), &device)?;
         let cur = Tensor::from_slice(&frames[(c.start + 1) * f..c.end * f], (n, f), &device)?;
         let (mu, _) = encoder.forward(&prev, &cur)?;
         let (pred, _) = model.decoder.forward(&prev, &mu)?;

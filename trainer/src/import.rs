@@ -27,11 +27,75 @@ pub struct ImportOptions {
     pub scale: f32,
     /// Add synthesised transitions between gaits and speeds (`crate::transition`).
     pub transitions: Option<TransitionOptions>,
+    /// Write each frame's motion type, from its clip's content.
+    pub motion_types: Option<TypeMap>,
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { mirror: false, skip_bad: false, root_joint: None, forward: Vec3::Z, up: Vec3::X, scale: 0.01, transitions: None }
+        Self {
+            mirror: false,
+            skip_bad: false,
+            root_joint: None,
+            forward: Vec3::Z,
+            up: Vec3::X,
+            scale: 0.01,
+            transitions: None,
+            motion_types: None,
+        }
+    }
+}
+
+/// The motion type of each content label (`--motion-types FILE`, e.g. data/subsets/motion-types.txt):
+/// lines `CONTENT TYPE`, `#` comments. A content not listed (and a synthesised transition) is
+/// [`LOCOMOTION`], the first type; TYPE `-` leaves the content's clips out. Mirrored clips
+/// are looked up by their mirrored content, so a left-hand action's mirror is the right-hand one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TypeMap {
+    pub names: Vec<String>,
+    of_content: BTreeMap<String, Option<u8>>,
+}
+
+/// The type of every content a [`TypeMap`] does not list.
+pub const LOCOMOTION: &str = "locomotion";
+
+impl TypeMap {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut names = vec![LOCOMOTION.to_string()];
+        let mut of_content = BTreeMap::new();
+        for (n, line) in text.lines().enumerate().map(|(n, l)| (n + 1, l.split('#').next().unwrap_or("").trim())) {
+            if line.is_empty() {
+                continue;
+            }
+            let [content, ty] = line.split_whitespace().collect::<Vec<_>>()[..] else {
+                return Err(format!("line {n}: `{line}` is not `CONTENT TYPE`"));
+            };
+            let index = match names.iter().position(|t| t == ty) {
+                _ if ty == "-" => None,
+                Some(i) => Some(i as u8),
+                None if names.len() == mvae::dataset::MAX_MOTION_TYPES => {
+                    return Err(format!("line {n}: more than {} motion types", mvae::dataset::MAX_MOTION_TYPES))
+                }
+                None => {
+                    names.push(ty.to_string());
+                    Some((names.len() - 1) as u8)
+                }
+            };
+            if of_content.insert(content.to_string(), index).is_some() {
+                return Err(format!("line {n}: content `{content}` is listed twice"));
+            }
+        }
+        Ok(Self { names, of_content })
+    }
+
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// The type of a clip with this content; `None` when its clips are left out.
+    pub fn type_of(&self, content: Option<&str>) -> Option<u8> {
+        content.and_then(|c| self.of_content.get(c).copied()).unwrap_or(Some(0))
     }
 }
 
@@ -54,15 +118,20 @@ pub fn parse_axis(s: &str) -> Result<Vec3, String> {
     Ok(v * sign)
 }
 
-/// Expand `--data` arguments (files or folders, searched recursively) or resolve a `--list` file.
-pub fn collect_files(data: &[PathBuf], list: Option<&Path>) -> Result<Vec<PathBuf>> {
-    if let Some(list) = list {
-        let text = std::fs::read_to_string(list).with_context(|| format!("reading list {}", list.display()))?;
-        let base = match data {
-            [d] if d.is_dir() => d.clone(),
-            _ => list.parent().unwrap_or(Path::new(".")).to_path_buf(),
-        };
-        return Ok(text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(|l| base.join(l)).collect());
+/// Expand `--data` arguments (files or folders, searched recursively) or resolve `--list` files
+/// (their files one after the other).
+pub fn collect_files(data: &[PathBuf], lists: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    if !lists.is_empty() {
+        let mut files = Vec::new();
+        for list in lists {
+            let text = std::fs::read_to_string(list).with_context(|| format!("reading list {}", list.display()))?;
+            let base = match data {
+                [d] if d.is_dir() => d.clone(),
+                _ => list.parent().unwrap_or(Path::new(".")).to_path_buf(),
+            };
+            files.extend(text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(|l| base.join(l)));
+        }
+        return Ok(files);
     }
     let mut found = Found::default();
     for d in data {
@@ -365,6 +434,12 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
             clips.push((clip(format!("{name}_mirror"), true), s.frames.iter().map(|f| m.apply(f)).collect()));
         }
     }
+    if let Some(types) = &opts.motion_types {
+        clips.retain(|(c, _)| types.type_of(c.content.as_deref()).is_some());
+        if clips.is_empty() {
+            bail!("--motion-types leaves every clip out");
+        }
+    }
     if let Some(t) = &opts.transitions {
         for (c, frames) in clips.iter_mut().filter(|(c, _)| gait_of(c.content.as_deref()) == Some(Class::Run)) {
             let keep = run_length_without_tail(frames, &axes);
@@ -374,8 +449,16 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         let synthesised = transitions(&clips, &skeleton, &axes, 1.0 / frame_time, t)?;
         clips.extend(synthesised);
     }
-    let clips = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
-    let dataset = Dataset::new(layout, skeleton, clips, 1.0 / frame_time);
+    let clips: Vec<_> = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
+    // Transitions join locomotion clips: they are of the first type, as unlisted contents are.
+    let of_clip: Vec<u8> = match &opts.motion_types {
+        Some(t) => clips.iter().map(|(c, _)| if c.is_synthetic() { 0 } else { t.type_of(c.content.as_deref()).unwrap_or(0) }).collect(),
+        None => vec![],
+    };
+    let mut dataset = Dataset::new(layout, skeleton, clips, 1.0 / frame_time);
+    if let Some(t) = &opts.motion_types {
+        dataset = dataset.with_clip_types(t.names.clone(), &of_clip);
+    }
     // What the dataset reader would refuse is not written (extreme but finite values, a frame time
     // outside 1 ms to 1 s); the error names the clip (its file) and frame.
     dataset.check_values().map_err(|e| anyhow::anyhow!("the import cannot be used: {e} (--scale {} m per BVH unit)", opts.scale))?;
@@ -448,7 +531,10 @@ pub fn summary(d: &Dataset) -> String {
         d.layout.joints,
         d.layout.dim()
     );
-    for (title, map) in [("content", by_content), ("style", by_style)] {
+    let types = &d.motion_types;
+    let by_type = types.names.iter().cloned().zip(types.frames_by_type()).collect();
+    for (title, map) in [("content", by_content), ("style", by_style), ("motion type", by_type)].into_iter().filter(|(_, m)| !m.is_empty())
+    {
         s += &format!("frames by {title}:\n");
         for (k, v) in map {
             s += &format!("  {k:<24} {v:>7}\n");
@@ -495,9 +581,9 @@ pub struct ImportArgs {
     /// Also add a left/right mirrored copy of every clip.
     #[arg(long)]
     pub mirror: bool,
-    /// Text file with one BVH path per line, relative to --data.
-    #[arg(long)]
-    pub list: Option<PathBuf>,
+    /// Text files with one BVH path per line, relative to --data (several: their files together).
+    #[arg(long, num_args = 1..)]
+    pub list: Vec<PathBuf>,
     /// Report and skip unreadable files instead of failing.
     #[arg(long)]
     pub skip_bad: bool,
@@ -530,6 +616,11 @@ pub struct ImportArgs {
     #[arg(long, requires = "transitions", num_args = 0..=1, default_missing_value = "1", value_name = "SHARE",
           value_parser = crate::flags::unit)]
     pub run_turns: Option<f32>,
+    /// Write each frame's motion type (the condition of an MVAE with actions): a file of lines
+    /// `CONTENT TYPE`; contents not listed are `locomotion`, TYPE `-` leaves a content out
+    /// (data/subsets/motion-types.txt for the Bandai-Namco data).
+    #[arg(long, value_name = "FILE", value_parser = |s: &str| TypeMap::read(Path::new(s)))]
+    pub motion_types: Option<TypeMap>,
 }
 
 /// `trainer import`: read the files, write the dataset, print its summary.
@@ -548,13 +639,15 @@ pub fn run(args: ImportArgs) -> Result<()> {
         transition_pairs,
         transition_window,
         run_turns,
+        motion_types,
     } = args;
     if forward_axis.cross(up_axis).length() < 0.5 {
         bail!("--forward-axis and --up-axis must be different axes (got {forward_axis} and {up_axis})");
     }
     let t = Instant::now();
-    let files = collect_files(&data, list.as_deref())?;
-    let inputs: Vec<(&str, &Path)> = files.iter().map(|f| ("--data", f.as_path())).chain(list.as_deref().map(|l| ("--list", l))).collect();
+    let files = collect_files(&data, &list)?;
+    let inputs: Vec<(&str, &Path)> =
+        files.iter().map(|f| ("--data", f.as_path())).chain(list.iter().map(|l| ("--list", l.as_path()))).collect();
     crate::io::distinct_outputs(&[("--out", &out)], &inputs)?;
     let transitions = transitions.then_some(TransitionOptions {
         pairs_per_kind: transition_pairs,
@@ -562,7 +655,7 @@ pub fn run(args: ImportArgs) -> Result<()> {
         run_turn_share: run_turns.unwrap_or(0.0),
         ..Default::default()
     });
-    let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale, transitions };
+    let opts = ImportOptions { mirror, skip_bad, root_joint, forward: forward_axis, up: up_axis, scale, transitions, motion_types };
     let report = import(&files, &opts, true)?;
     write_atomic(&out, &report.dataset.to_bytes())?;
     print!("{}", summary(&report.dataset));

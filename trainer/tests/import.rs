@@ -282,3 +282,38 @@ fn transitions_join_walks_to_runs_and_name_their_sources() {
     let e = import(&plain, &opts, false).err().expect("no feet").to_string();
     assert!(e.contains("--transitions needs two foot joints"), "{e}");
 }
+
+/// `--motion-types`: each frame typed by its clip's content through the map, a mirrored left-hand
+/// action typed as the right-hand one, unlisted contents and transitions as locomotion, `-`
+/// contents left out; the types survive the file and the summary counts them.
+#[test]
+fn motion_types_follow_the_content_and_its_mirror() {
+    use trainer::import::{summary, TypeMap};
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("cfg")).unwrap();
+    write(&dir, "cfg/content_label.txt", "dataset-2_walk\ndataset-2_raise-up-left-hand\ndataset-2_call\n");
+    let files = vec![
+        write(&dir, "walk.bvh", &circle_walk(20, 100.0)),
+        write(&dir, "raise.bvh", &circle_walk(10, 100.0)),
+        write(&dir, "call.bvh", &circle_walk(10, 100.0)),
+    ];
+    for (name, content) in [("walk", 0), ("raise", 1), ("call", 2)] {
+        write(&dir, &format!("{name}.json"), &format!(r#"{{"content": {content}}}"#));
+    }
+    let map = TypeMap::parse("# actions\nraise-up-left-hand raise-left\nraise-up-right-hand raise-right  # the mirror\ncall -\n").unwrap();
+    assert_eq!(map.names, ["locomotion", "raise-left", "raise-right"]);
+    let opts = ImportOptions { mirror: true, motion_types: Some(map), ..ImportOptions::default() };
+    let d = import(&files, &opts, false).unwrap().dataset;
+    let names: Vec<&str> = d.clips.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["walk", "walk_mirror", "raise", "raise_mirror"], "call is left out");
+    let types: Vec<usize> = d.clips.iter().map(|c| d.motion_type(c.start)).collect();
+    assert_eq!(types, [0, 0, 1, 2]);
+    assert_eq!(d.motion_types.frames_by_type(), [38, 9, 9]);
+    let back = mvae::dataset::Dataset::from_bytes(&d.to_bytes()).unwrap();
+    assert_eq!(back.motion_types, d.motion_types);
+    let s = summary(&d);
+    assert!(s.contains("frames by motion type") && s.contains("raise-right"), "{s}");
+    for (bad, want) in [("kick", "not `CONTENT TYPE`"), ("kick a\nkick b", "listed twice")] {
+        assert!(TypeMap::parse(bad).unwrap_err().contains(want), "{bad}");
+    }
+}
