@@ -6,6 +6,7 @@
 //! into a world trajectory. [`dataset`] is the file format the trainer writes and the page reads.
 //! Everything here builds for native (the trainer) and wasm32 (the playground page).
 
+pub mod action;
 pub mod bvh;
 pub mod character;
 pub mod controller;

@@ -94,23 +94,23 @@ impl Default for Plan {
 /// conditioned on them; the first step's shared pose enters the decoder once.
 pub fn rollouts(model: &MotionModel, pose: &[f32], root: Root, task: &Target, plan: Plan, rng: &mut SmallRng) -> Rollouts {
     let Plan { samples: n, horizon, precision } = plan;
-    let (zdim, f) = (model.latent_size(), model.frame_size());
+    let (zdim, x) = (model.latent_size(), model.pose_size());
     let rv = PoseLayout::ROOT_VELOCITY.len();
     let latents = rollout_latents(rng, n, horizon, zdim);
     let mut norm = pose.to_vec();
     model.info.norm.normalise(&mut norm);
-    // The planner steers locomotion: the first motion type throughout.
-    let mut cond = model.conditions(norm, |_| 0);
+    // The planner steers locomotion: from the first motion type, as the decoder predicts it on.
+    let mut cond = model.representations(norm, |_| 0);
     let mut velocities = Vec::with_capacity(horizon * n * rv);
     for (h, z) in latents.chunks_exact(n * zdim).enumerate() {
         let c = if h == 0 { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
         if h + 1 < horizon {
             let (next, _) = model.decode_slices_in(precision, c, z, n);
-            let v = next.chunks_exact(f).flat_map(|p| &p[PoseLayout::ROOT_VELOCITY]);
+            let v = next.chunks_exact(x).flat_map(|p| &p[PoseLayout::ROOT_VELOCITY]);
             let start = velocities.len();
             velocities.extend(v);
             model.info.norm.denormalise_leading(&mut velocities[start..], rv);
-            cond = model.conditions(next, |_| 0);
+            cond = next;
         } else {
             velocities.extend(model.decode_root_velocities(precision, c, z, n));
         }

@@ -538,7 +538,7 @@ fn exp_neg(x: f32) -> f32 {
 /// The previous poses (normalised) a decoder step is conditioned on.
 #[derive(Clone, Copy, Debug)]
 pub enum Condition<'a> {
-    /// One pose per row, `B × F`.
+    /// One pose representation per row, `B × X` (X = F without motion types).
     Rows(&'a [f32]),
     /// One pose `F` for every row, as at the first step of MPC rollouts.
     Shared(&'a [f32]),
@@ -597,7 +597,7 @@ impl<L: Layer> FastDecoder<L> {
         Ok(Self { config: d.config.clone(), shape: d.shape.clone(), gate: pack(&gate), experts: pack(&experts), root: L::new(&root) })
     }
 
-    /// Next poses `B × F` and blending coefficients `B × E` (all row major, normalised space).
+    /// Next pose representations `B × X` and blending coefficients `B × E` (all row major, normalised space).
     pub fn forward(&self, cond: Condition, z: &[f32], batch: usize) -> (Vec<f32>, Vec<f32>) {
         self.run(cond, z, batch, self.experts.last().expect("checked in new"))
     }

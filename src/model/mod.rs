@@ -14,5 +14,5 @@ pub mod shape;
 
 pub use fast_decoder::{Condition, FastDecoder, Precision};
 pub use motion_model::{ModelInfo, MotionModel};
-pub use mvae::{fill_one_hot, losses, Decoder, Encoder, Mvae, MvaeConfig};
+pub use mvae::{fill_one_hot, losses, with_one_hots, Decoder, Encoder, Mvae, MvaeConfig};
 pub use shape::{Activation, DecoderShape, LayerShape, Part};

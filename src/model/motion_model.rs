@@ -2,7 +2,7 @@
 //! tensors plus the config, pose layout, skeleton and normalisation needed to use them.
 
 use super::fast_decoder::{Condition, F32Layer, FastDecoder, Int16Layer, Precision};
-use super::mvae::{fill_one_hot, Decoder, MvaeConfig};
+use super::mvae::{with_one_hots, Decoder, MvaeConfig};
 use crate::dataset::Normalisation;
 use crate::pose::PoseLayout;
 use crate::skeleton::Skeleton;
@@ -119,29 +119,24 @@ impl MotionModel {
         self.info.config.latent_size
     }
 
-    /// The decoder's condition width C (F, plus one per motion type).
-    pub fn condition_size(&self) -> usize {
-        self.info.config.condition_size()
+    /// The width X of the pose representation the decoder reads and predicts: F, plus one per
+    /// motion type ([`MvaeConfig::pose_size`]).
+    pub fn pose_size(&self) -> usize {
+        self.info.config.pose_size()
     }
 
-    /// The decoder's conditions for normalised poses `poses` (`B × F`): each row followed by the
-    /// one-hot of its motion type, `motion_type(row)` (the rows as they are for a model without types).
-    pub fn conditions(&self, poses: Vec<f32>, motion_type: impl Fn(usize) -> usize) -> Vec<f32> {
-        let (f, c) = (self.frame_size(), self.condition_size());
-        if c == f {
-            return poses;
+    /// Pose representations of normalised poses `poses` (`B × F`), each of motion type
+    /// `motion_type(row)` (the rows as they are for a model without types).
+    pub fn representations(&self, poses: Vec<f32>, motion_type: impl Fn(usize) -> usize) -> Vec<f32> {
+        match self.info.config.motion_types.len() {
+            0 => poses,
+            t => with_one_hots(&poses, self.frame_size(), t, motion_type),
         }
-        let mut out = vec![0f32; poses.len() / f * c];
-        for (i, (o, p)) in out.chunks_exact_mut(c).zip(poses.chunks_exact(f)).enumerate() {
-            o[..f].copy_from_slice(p);
-            fill_one_hot(&mut o[f..], motion_type(i));
-        }
-        out
     }
 
-    /// One decoder step for a batch: conditions `[B, C]` (normalised previous poses, and motion
-    /// types where the model has them, [`MotionModel::conditions`]) and latents `[B, Z]` →
-    /// normalised next poses `[B, F]` and expert blending coefficients `[B, E]`.
+    /// One decoder step for a batch: previous pose representations `[B, X]` (normalised poses,
+    /// and motion types where the model has them, [`MotionModel::representations`]) and latents
+    /// `[B, Z]` → the next ones `[B, X]` and expert blending coefficients `[B, E]`.
     pub fn decode(&self, prev: &Tensor, z: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
         self.decoder.forward(prev, z)
     }

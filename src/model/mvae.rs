@@ -37,8 +37,12 @@ impl MvaeConfig {
         Self { motion_types: d.motion_types.names.clone(), ..Self::paper(d.layout.dim()) }
     }
 
-    /// The condition's width C: the previous pose (F numbers), then the motion type's one-hot.
-    pub fn condition_size(&self) -> usize {
+    /// The width X of the MVAE's pose representation: the F pose features, then in a model with
+    /// motion types the one-hot of the frame's type (paper, "Acyclic Motions": "concatenated with
+    /// the pose representation to form the new VAE condition"). The decoder is conditioned on
+    /// `x_{t−1}` and predicts `x_t`, the type included, so a character stays in an action until
+    /// the model itself leaves it; the encoder reads both.
+    pub fn pose_size(&self) -> usize {
         self.frame_size + self.motion_types.len()
     }
 
@@ -61,10 +65,21 @@ impl MvaeConfig {
     }
 }
 
-/// Write the one-hot of motion type `t` into `out` (the condition's type columns; none, and `t`
-/// unused, for a model without types).
+/// Write the one-hot of motion type `t` into `out` (a pose representation's type columns).
 pub fn fill_one_hot(out: &mut [f32], t: usize) {
     out.iter_mut().enumerate().for_each(|(k, v)| *v = if k == t { 1.0 } else { 0.0 });
+}
+
+/// Pose representations ([`MvaeConfig::pose_size`]) of rows of `f` normalised features: each row
+/// followed by the one-hot (of `types` types) of `motion_type(row)`.
+pub fn with_one_hots(rows: &[f32], f: usize, types: usize, motion_type: impl Fn(usize) -> usize) -> Vec<f32> {
+    let x = f + types;
+    let mut out = vec![0f32; rows.len() / f * x];
+    for (i, (o, r)) in out.chunks_exact_mut(x).zip(rows.chunks_exact(f)).enumerate() {
+        o[..f].copy_from_slice(r);
+        fill_one_hot(&mut o[f..], motion_type(i));
+    }
+    out
 }
 
 /// Fully connected layer with the weight stored `[in, out]` (so `x · W`, no transpose).
@@ -119,8 +134,8 @@ impl ExpertLayer {
     }
 }
 
-/// Encoder: `[c_{t-1}, p_t]` (the condition, as the decoder's, and the pose) → 256 → 256 (ELU) →
-/// heads μ and log σ². The current pose `p_t` is
+/// Encoder: `[p_{t-1}, p_t]` (pose representations, [`MvaeConfig::pose_size`]) → 256 → 256 (ELU)
+/// → heads μ and log σ². The current pose `p_t` is
 /// also concatenated to the input of every later layer (as the authors' code does): with the
 /// condition pose alone nearly predicting the next one, this keeps `z` informative instead of
 /// letting the KL term collapse the posterior.
@@ -134,9 +149,9 @@ pub struct Encoder {
 
 impl Encoder {
     pub fn new(cfg: &MvaeConfig, vb: VarBuilder) -> Result<Self> {
-        let (f, h) = (cfg.frame_size, cfg.hidden_size);
+        let (f, h) = (cfg.pose_size(), cfg.hidden_size);
         Ok(Self {
-            fc1: Dense::new(cfg.condition_size() + f, h, vb.pp("fc1"))?,
+            fc1: Dense::new(2 * f, h, vb.pp("fc1"))?,
             fc2: Dense::new(f + h, h, vb.pp("fc2"))?,
             mu: Dense::new(f + h, cfg.latent_size, vb.pp("mu"))?,
             logvar: Dense::new(f + h, cfg.latent_size, vb.pp("logvar"))?,

@@ -12,8 +12,9 @@ use serde::Serialize;
 pub enum Part {
     /// The latent `z` (Z numbers).
     Latent,
-    /// The condition: the previous pose, normalised (F numbers), then the motion type's one-hot
-    /// (as many as the model has types, none for most). Data, so no gradient flows into it.
+    /// The condition: the previous pose representation (X numbers, [`MvaeConfig::pose_size`]: the
+    /// F normalised features, then the motion type's one-hot in a model with types). Data, so no
+    /// gradient flows into it.
     Condition,
     /// The output of the layer before in the same stack.
     Previous,
@@ -56,18 +57,18 @@ impl DecoderShape {
         let (h, g) = (cfg.hidden_size, cfg.gate_hidden_size);
         Self {
             latent: cfg.latent_size,
-            condition: cfg.condition_size(),
+            condition: cfg.pose_size(),
             experts: cfg.num_experts,
             gate: vec![layer(&[Latent, Condition], g, Elu), layer(&[Previous], g, Elu), layer(&[Previous], cfg.num_experts, Softmax)],
             expert_layers: vec![
                 layer(&[Latent, Condition], h, Elu),
                 layer(&[Latent, Previous], h, Elu),
-                layer(&[Latent, Previous], cfg.frame_size, Linear),
+                layer(&[Latent, Previous], cfg.pose_size(), Linear),
             ],
         }
     }
 
-    /// The pose width the decoder predicts: the last expert layer's outputs.
+    /// The pose representation's width the decoder predicts (X): the last expert layer's outputs.
     pub fn frame_size(&self) -> usize {
         self.expert_layers.last().map_or(0, |l| l.outputs)
     }

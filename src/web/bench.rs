@@ -9,7 +9,7 @@ use wasm_bindgen::prelude::*;
 #[wasm_bindgen]
 pub fn run_decoder(model: &Model, batch: usize, iters: usize) -> Result<(), JsError> {
     let m = &model.0;
-    let prev = Tensor::zeros((batch, m.condition_size()), candle_core::DType::F32, &Device::Cpu).map_err(js_err)?;
+    let prev = Tensor::zeros((batch, m.pose_size()), candle_core::DType::F32, &Device::Cpu).map_err(js_err)?;
     let z = (Tensor::ones((batch, m.latent_size()), candle_core::DType::F32, &Device::Cpu).map_err(js_err)? * 0.5).map_err(js_err)?;
     for _ in 0..iters {
         m.decode(&prev, &z).map_err(js_err)?;
@@ -22,7 +22,7 @@ pub fn run_decoder(model: &Model, batch: usize, iters: usize) -> Result<(), JsEr
 #[wasm_bindgen]
 pub fn run_kernel_decoder(model: &Model, batch: usize, iters: usize, int16: bool) {
     let m = &model.0;
-    let prev = vec![0.0; batch * m.condition_size()];
+    let prev = vec![0.0; batch * m.pose_size()];
     let z = vec![0.5; batch * m.latent_size()];
     let precision = if int16 { Precision::Int16 } else { Precision::F32 };
     for _ in 0..iters {

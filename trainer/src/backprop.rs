@@ -85,7 +85,7 @@ pub struct Net {
 impl Net {
     /// Locate every layer in `entries` (as `Mvae::with_shape` names them) and check its shape.
     pub fn new(config: &MvaeConfig, shape: DecoderShape, entries: &[ParamEntry]) -> Result<Self> {
-        let (f, z, h, e) = (config.frame_size, config.latent_size, config.hidden_size, config.num_experts);
+        let (f, z, h, e) = (config.pose_size(), config.latent_size, config.hidden_size, config.num_experts);
         let find = |name: &str, shape: &[usize]| -> Result<usize> {
             let p = entries.iter().find(|p| p.name == name).with_context(|| format!("no parameter {name}"))?;
             if p.shape != shape {
@@ -108,7 +108,7 @@ impl Net {
         Ok(Self {
             config: config.clone(),
             shape,
-            fc1: dense("encoder.fc1", config.condition_size() + f, h)?,
+            fc1: dense("encoder.fc1", 2 * f, h)?,
             fc2: dense("encoder.fc2", f + h, h)?,
             mu: dense("encoder.mu", f + h, z)?,
             logvar: dense("encoder.logvar", f + h, z)?,
@@ -121,7 +121,7 @@ impl Net {
 /// One shard's activations, gradient buffer and loss sums. Buffers are sized once for `rows`.
 pub struct Shard {
     rows: usize,
-    /// `[cond | cur]`, `[cur | h1]`, `[cur | h2]`: the encoder layers' inputs.
+    /// `[prev | cur]`, `[cur | h1]`, `[cur | h2]`: the encoder layers' inputs.
     enc: [Vec<f32>; 3],
     mu: Vec<f32>,
     logvar: Vec<f32>,
@@ -154,7 +154,7 @@ pub struct Shard {
 impl Shard {
     pub fn new(net: &Net, rows: usize, num_params: usize) -> Self {
         let (c, s) = (&net.config, &net.shape);
-        let (f, z, h, e) = (c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
+        let (f, z, h, e) = (c.pose_size(), c.latent_size, c.hidden_size, c.num_experts);
         let v = |n: usize| vec![0f32; rows * n];
         let inputs = |stack: &[LayerShape]| (0..stack.len()).map(|k| v(s.input_size(stack, k))).collect::<Vec<_>>();
         let outputs = |stack: &[LayerShape], times: usize| stack.iter().map(|l| v(times * l.outputs)).collect::<Vec<_>>();
@@ -165,7 +165,7 @@ impl Shard {
         let widest_out = layers.map(|l| l.outputs).max().unwrap_or(0).max(h);
         Self {
             rows,
-            enc: [v(c.condition_size() + f), v(f + h), v(f + h)],
+            enc: [v(2 * f), v(f + h), v(f + h)],
             mu: v(z),
             logvar: v(z),
             z: v(z),
@@ -199,8 +199,8 @@ impl Shard {
     }
 }
 
-/// The rows a shard trains on: condition (`[rows, C]`: pose and motion type), target pose and
-/// reparameterisation noise, all row-major.
+/// The rows a shard trains on: condition, target and reparameterisation noise, all row-major
+/// (pose representations `[rows, X]`, `MvaeConfig::pose_size`).
 pub struct Batch<'a> {
     pub prev: &'a [f32],
     pub cur: &'a [f32],
@@ -217,16 +217,15 @@ pub fn forward_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, batc
 
 fn forward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch) {
     let c = &net.config;
-    let (r, f, z, h, e) = (s.rows, c.frame_size, c.latent_size, c.hidden_size, c.num_experts);
-    let cw = c.condition_size();
-    assert!(batch.prev.len() == r * cw && batch.cur.len() == r * f && batch.eps.len() == r * z, "shard rows");
+    let (r, f, z, h, e) = (s.rows, c.pose_size(), c.latent_size, c.hidden_size, c.num_experts);
+    assert!(batch.prev.len() == r * f && batch.cur.len() == r * f && batch.eps.len() == r * z, "shard rows");
     // Encoder.
-    put_columns(&mut s.enc[0], cw + f, 0, batch.prev, cw);
-    put_columns(&mut s.enc[0], cw + f, cw, batch.cur, f);
+    put_columns(&mut s.enc[0], 2 * f, 0, batch.prev, f);
+    put_columns(&mut s.enc[0], 2 * f, f, batch.cur, f);
     put_columns(&mut s.enc[1], f + h, 0, batch.cur, f);
     put_columns(&mut s.enc[2], f + h, 0, batch.cur, f);
     let [e0, e1, e2] = &mut s.enc;
-    dense_forward(p, &net.fc1, r, e0, cw + f, e1, f + h, f, true);
+    dense_forward(p, &net.fc1, r, e0, 2 * f, e1, f + h, f, true);
     dense_forward(p, &net.fc2, r, e1, f + h, e2, f + h, f, true);
     dense_forward(p, &net.mu, r, e2, f + h, &mut s.mu, z, 0, false);
     dense_forward(p, &net.logvar, r, e2, f + h, &mut s.logvar, z, 0, false);
@@ -291,7 +290,7 @@ fn backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta
 /// The decoder's parameter gradients, and the loss's gradient with respect to z in `s.dz`.
 fn decoder_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32) {
     let (c, sh) = (&net.config, &net.shape);
-    let (r, f, z, e) = (s.rows, c.frame_size, c.latent_size, c.num_experts);
+    let (r, f, z, e) = (s.rows, c.pose_size(), c.latent_size, c.num_experts);
     let grad = &mut s.grad;
     // d loss / d prediction.
     let prediction = s.expert_out.last().expect("a decoder has expert layers");
@@ -362,7 +361,7 @@ fn decoder_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f
 /// parameter gradients.
 fn encoder_backward(net: &Net, p: &[f32], s: &mut Shard, batch: &Batch, scale: f32, beta: f32) {
     let c = &net.config;
-    let (r, f, z, h) = (s.rows, c.frame_size, c.latent_size, c.hidden_size);
+    let (r, f, z, h) = (s.rows, c.pose_size(), c.latent_size, c.hidden_size);
     let grad = &mut s.grad;
     for k in 0..r * z {
         let (mu, lv) = (s.mu[k], s.logvar[k]);

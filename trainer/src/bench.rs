@@ -27,7 +27,7 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
     /// Rows/s of one layer kind's decoder at `batch`, over `iters` calls.
     fn rows_per_s<L: Layer>(m: &mvae::model::MotionModel, batch: usize, iters: usize) -> Result<f64> {
         let d: FastDecoder<L> = FastDecoder::new(&m.decoder)?;
-        let (prev, z) = (vec![0.0; batch * m.condition_size()], vec![0.0; batch * m.latent_size()]);
+        let (prev, z) = (vec![0.0; batch * m.pose_size()], vec![0.0; batch * m.latent_size()]);
         let t = Instant::now();
         for _ in 0..iters {
             d.forward(Condition::Rows(&prev), &z, batch);
@@ -37,7 +37,7 @@ pub fn decoder(args: BenchDecoderArgs) -> Result<()> {
     // 50: a collection group's batch (trainer train-policy).
     for batch in [1usize, 50, 200] {
         let iters = 4000 / batch.min(40);
-        let prev = candle_core::Tensor::zeros((batch, m.condition_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
+        let prev = candle_core::Tensor::zeros((batch, m.pose_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
         let z = candle_core::Tensor::zeros((batch, m.latent_size()), candle_core::DType::F32, &candle_core::Device::Cpu)?;
         let t = Instant::now();
         for _ in 0..iters {

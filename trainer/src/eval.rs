@@ -391,14 +391,14 @@ pub fn reconstruction(
     let device = Device::Cpu;
     let vb = VarBuilder::from_tensors(tensors_with_prefix(checkpoint, "encoder.", &device)?, DType::F32, &device);
     let encoder = Encoder::new(&model.info.config, vb)?;
-    let f = d.layout.dim();
+    let f = model.pose_size();
     let mut frames = d.frames.clone();
     model.info.norm.normalise(&mut frames);
+    let frames = model.representations(frames, |i| d.motion_type(i));
     let mut errors = [(0f64, 0usize), (0f64, 0usize)];
     for c in d.clips.iter().filter(|c| c.len() >= 2) {
         let n = c.len() - 1;
-        let cond = model.conditions(frames[c.start * f..(c.end - 1) * f].to_vec(), |i| d.motion_type(c.start + i + 1));
-        let prev = Tensor::from_slice(&cond, (n, model.info.config.condition_size()), &device)?;
+        let prev = Tensor::from_slice(&frames[c.start * f..(c.end - 1) * f], (n, f), &device)?;
         let cur = Tensor::from_slice(&frames[(c.start + 1) * f..c.end * f], (n, f), &device)?;
         let (mu, _) = encoder.forward(&prev, &cur)?;
         let (pred, _) = model.decoder.forward(&prev, &mu)?;

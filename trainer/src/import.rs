@@ -1,7 +1,7 @@
 //! `trainer import`: BVH files → one pose dataset file (docs/formats.md).
 
 use crate::io::write_atomic;
-use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, SourceClip, TransitionOptions};
+use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, Kind, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -440,21 +440,28 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
             bail!("--motion-types leaves every clip out");
         }
     }
+    // The captured clip whose motion type each clip has: its own, or for a stop into an action
+    // the action's; other transitions are locomotion, the first type.
+    let mut typed_as: Vec<Option<String>> = clips.iter().map(|(c, _)| Some(c.name.clone())).collect();
     if let Some(t) = &opts.transitions {
         for (c, frames) in clips.iter_mut().filter(|(c, _)| gait_of(c.content.as_deref()) == Some(Class::Run)) {
             let keep = run_length_without_tail(frames, &axes);
             c.trimmed = frames.len() - keep;
             frames.truncate(keep);
         }
-        let synthesised = transitions(&clips, &skeleton, &axes, 1.0 / frame_time, t)?;
-        clips.extend(synthesised);
+        for (clip, frames, takes) in transitions(&clips, &skeleton, &axes, 1.0 / frame_time, t)? {
+            clips.push((clip, frames));
+            typed_as.push(takes);
+        }
     }
-    let clips: Vec<_> = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
-    // Transitions join locomotion clips: they are of the first type, as unlisted contents are.
     let of_clip: Vec<u8> = match &opts.motion_types {
-        Some(t) => clips.iter().map(|(c, _)| if c.is_synthetic() { 0 } else { t.type_of(c.content.as_deref()).unwrap_or(0) }).collect(),
+        Some(t) => {
+            let content = |name: &str| clips.iter().find(|(c, _)| c.name == name).and_then(|(c, _)| c.content.as_deref());
+            typed_as.iter().map(|takes| takes.as_deref().map_or(0, |name| t.type_of(content(name)).unwrap_or(0))).collect()
+        }
         None => vec![],
     };
+    let clips: Vec<_> = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
     let mut dataset = Dataset::new(layout, skeleton, clips, 1.0 / frame_time);
     if let Some(t) = &opts.motion_types {
         dataset = dataset.with_clip_types(t.names.clone(), &of_clip);
@@ -465,15 +472,20 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
     Ok(ImportReport { dataset, skipped })
 }
 
+/// A synthesised clip, its world frames, and the captured clip whose motion type it has.
+type Synthesised = (Clip, Vec<WorldFrame>, Option<String>);
+
 /// Transition clips between the captured `clips` (`crate::transition`), labelled
-/// [`TRANSITION_CONTENT`] with the two clips they join as their sources.
+/// [`TRANSITION_CONTENT`] with the two clips they join as their sources, each with the clip whose
+/// motion type it has: a stop into an action clip the action's (the paper labels the locomotion
+/// leading up to a kick as the kick), none (locomotion) for the others.
 fn transitions(
     clips: &[(Clip, Vec<WorldFrame>)],
     skeleton: &Skeleton,
     axes: &RootAxes,
     fps: f32,
     opts: &TransitionOptions,
-) -> Result<Vec<(Clip, Vec<WorldFrame>)>> {
+) -> Result<Vec<Synthesised>> {
     let feet: [usize; 2] = foot_joints(skeleton).try_into().map_err(|f: Vec<usize>| {
         let names: Vec<&str> = f.iter().map(|&j| skeleton.names[j].as_str()).collect();
         anyhow::anyhow!("--transitions needs two foot joints (names with `toe`, else `foot`), found {names:?}")
@@ -507,7 +519,8 @@ fn transitions(
                 sources: if t.from == t.to { vec![t.from.clone()] } else { vec![t.from.clone(), t.to.clone()] },
                 trimmed: 0,
             };
-            (clip, t.frames)
+            let takes = (t.kind == Kind::WalkToRest).then(|| t.to.clone());
+            (clip, t.frames, takes)
         })
         .collect())
 }

@@ -17,6 +17,7 @@ pub mod adam;
 pub mod backprop;
 pub mod bench;
 pub mod eval;
+pub mod eval_actions;
 pub mod eval_policy;
 pub mod export;
 pub mod flags;

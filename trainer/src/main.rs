@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use trainer::{bench, eval, eval_policy, export, generate, import, train, train_policy};
+use trainer::{bench, eval, eval_actions, eval_policy, export, generate, import, train, train_policy};
 
 #[derive(Parser)]
 #[command(name = "trainer", about = "Motion VAE trainer: import BVH, train and evaluate models for the playground")]
@@ -23,6 +23,8 @@ enum Command {
     EvalPolicy(eval_policy::EvalPolicyArgs),
     /// Evaluate a model with random walks against the mocap (foot skate, bone error, divergence, ...).
     EvalMvae(eval::EvalMvaeArgs),
+    /// Trigger each action of a model with motion types from random locomotion states (issue 36's measures).
+    EvalActions(eval_actions::EvalActionsArgs),
     /// Generate motion with the decoder under a controller (random walk or a task policy) and write it as BVH.
     Generate(generate::GenerateArgs),
     /// Write the page's decoder file from a training checkpoint.
@@ -44,6 +46,7 @@ fn main() -> Result<()> {
         Command::TrainPolicy(a) => train_policy::run(a),
         Command::EvalPolicy(a) => eval_policy::run_command(a),
         Command::EvalMvae(a) => eval::run(a),
+        Command::EvalActions(a) => eval_actions::run(a),
         Command::Generate(a) => generate::run(a),
         Command::ExportModel(a) => export::model(a),
         Command::ExportClips(a) => export::clips(a),

@@ -15,7 +15,7 @@ use candle_nn::{VarBuilder, VarMap};
 use indicatif::{ProgressBar, ProgressStyle};
 use mvae::dataset::{Clip, Dataset};
 use mvae::model::motion_model::{ModelInfo, CHECKPOINT_FORMAT, FORMAT as MODEL_FORMAT};
-use mvae::model::{fill_one_hot, DecoderShape, Mvae, MvaeConfig};
+use mvae::model::{with_one_hots, DecoderShape, Mvae, MvaeConfig};
 use mvae::tensor_file::fnv1a;
 use mvae::tensor_file::{TensorFile, TensorFileWriter};
 use rand::rngs::SmallRng;
@@ -189,10 +189,9 @@ pub struct Trainer {
     pool: rayon::ThreadPool,
     /// Next epoch to run.
     pub epoch: usize,
-    /// Normalised frames, `[N, F]` row-major.
+    /// The frames as pose representations, `[N, X]` row-major: normalised features, then (with
+    /// motion types) the one-hot of the frame's type.
     frames: Vec<f32>,
-    /// Each frame's motion type (empty for a model without types).
-    types: Vec<u8>,
     starts: Vec<usize>,
     dataset: DatasetId,
     /// Losses of the last epoch run.
@@ -247,7 +246,7 @@ impl Trainer {
         if !model_cfg.motion_types.is_empty() && model_cfg.motion_types != dataset.motion_types.names {
             bail!("the model's motion types {:?} are not the dataset's {:?}", model_cfg.motion_types, dataset.motion_types.names);
         }
-        let types = if model_cfg.motion_types.is_empty() { vec![] } else { dataset.motion_types.of_frame.clone() };
+
         // The flags' bounds, for settings read from a checkpoint too.
         use crate::flags::{MAX_BATCH, MAX_COUNT, MAX_ROLLOUT};
         let within = |v: usize, max: u64| (1..=max as usize).contains(&v);
@@ -276,6 +275,9 @@ impl Trainer {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let mut frames = dataset.frames.clone();
         dataset.norm.normalise(&mut frames);
+        if !model_cfg.motion_types.is_empty() {
+            frames = with_one_hots(&frames, dataset.layout.dim(), model_cfg.motion_types.len(), |i| dataset.motion_type(i));
+        }
         let starts = training_starts(dataset, &cfg);
         if starts.len() < cfg.batch_size {
             bail!("only {} rollout start frames, fewer than one batch of {}", starts.len(), cfg.batch_size);
@@ -293,7 +295,6 @@ impl Trainer {
             pool,
             epoch: 0,
             frames,
-            types,
             starts,
             dataset: DatasetId::of(dataset),
             last: None,
@@ -330,8 +331,7 @@ impl Trainer {
     /// Gradient of the loss for `prev` → `cur` with noise `eps` (`[B, ·]` rows) into the shards,
     /// which also keep the predictions. Returns the batch means of the reconstruction and KL terms.
     pub fn compute_gradients(&mut self, prev: &[f32], cur: &[f32], eps: &[f32]) -> (f32, f32) {
-        let c = &self.info.config;
-        let (f, cw, z, b, beta) = (c.frame_size, c.condition_size(), c.latent_size, self.cfg.batch_size, self.cfg.beta);
+        let (f, z, b, beta) = (self.info.config.pose_size(), self.info.config.latent_size, self.cfg.batch_size, self.cfg.beta);
         let (net, params) = (&self.net, &self.params);
         let mut row = 0;
         let parts: Vec<(usize, &mut Shard)> = self
@@ -345,7 +345,7 @@ impl Trainer {
         self.pool.install(|| {
             parts.into_par_iter().for_each(|(at, s)| {
                 let n = s.rows();
-                let batch = Batch { prev: &prev[at * cw..(at + n) * cw], cur: &cur[at * f..(at + n) * f], eps: &eps[at * z..(at + n) * z] };
+                let batch = Batch { prev: &prev[at * f..(at + n) * f], cur: &cur[at * f..(at + n) * f], eps: &eps[at * z..(at + n) * z] };
                 forward_backward(net, params, s, &batch, b, beta);
             })
         });
@@ -371,20 +371,9 @@ impl Trainer {
     }
 
     fn gather(&self, idx: &[usize], k: usize, out: &mut [f32]) {
-        let f = self.info.config.frame_size;
+        let f = self.info.config.pose_size();
         for (o, &s) in out.chunks_exact_mut(f).zip(idx) {
             o.copy_from_slice(&self.frames[(s + k) * f..(s + k + 1) * f]);
-        }
-    }
-
-    /// The conditions of step `k` of the rollouts from `idx`: each row's pose (`poses`, `[B, F]`:
-    /// the data's or the last prediction), then the motion type of the frame it is to predict.
-    fn condition(&self, idx: &[usize], k: usize, poses: &[f32], out: &mut [f32]) {
-        let (f, cw) = (self.info.config.frame_size, self.info.config.condition_size());
-        for ((o, p), &s) in out.chunks_exact_mut(cw).zip(poses.chunks_exact(f)).zip(idx) {
-            let (pose, one_hot) = o.split_at_mut(f);
-            pose.copy_from_slice(p);
-            fill_one_hot(one_hot, self.types.get(s + k + 1).map_or(0, |&t| t as usize));
         }
     }
 
@@ -396,20 +385,18 @@ impl Trainer {
         let mut rng = SmallRng::seed_from_u64(self.cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ epoch as u64);
         let mut order = self.starts.clone();
         order.shuffle(&mut rng);
-        let (b, l, z, f) = (self.cfg.batch_size, self.cfg.rollout, self.info.config.latent_size, self.info.config.frame_size);
+        let (b, l, z, f) = (self.cfg.batch_size, self.cfg.rollout, self.info.config.latent_size, self.info.config.pose_size());
         let batches = self.batches_per_epoch();
         let (mut recon_sum, mut kl_sum, mut p, mut lr, mut ground_truth) = (0f64, 0f64, 1.0, self.cfg.lr, 0usize);
-        let (mut pose, mut target, mut eps) = (vec![0f32; b * f], vec![0f32; b * f], vec![0f32; b * z]);
-        let mut cond = vec![0f32; b * self.info.config.condition_size()];
+        let (mut cond, mut target, mut eps) = (vec![0f32; b * f], vec![0f32; b * f], vec![0f32; b * z]);
         for bi in 0..batches {
             let idx = &order[bi * b..(bi + 1) * b];
-            self.gather(idx, 0, &mut pose);
+            self.gather(idx, 0, &mut cond);
             for k in 0..l {
                 let it = (epoch * batches + bi) * l + k;
                 lr = self.learning_rate(it);
                 p = self.ground_truth_probability(epoch, bi * l + k);
                 self.gather(idx, k + 1, &mut target);
-                self.condition(idx, k, &pose, &mut cond);
                 eps.iter_mut().for_each(|e| *e = StandardNormal.sample(&mut rng));
                 let (r, kl) = self.compute_gradients(&cond, &target, &eps);
                 if !r.is_finite() || !kl.is_finite() {
@@ -420,9 +407,9 @@ impl Trainer {
                 kl_sum += kl as f64;
                 if rng.random::<f32>() < p {
                     ground_truth += 1;
-                    std::mem::swap(&mut pose, &mut target);
+                    std::mem::swap(&mut cond, &mut target);
                 } else {
-                    self.copy_predictions(&mut pose);
+                    self.copy_predictions(&mut cond);
                 }
             }
             on_batch(bi + 1, batches, (recon_sum / ((bi + 1) * l) as f64) as f32, (kl_sum / ((bi + 1) * l) as f64) as f32);
@@ -439,12 +426,10 @@ impl Trainer {
     /// Milliseconds per training step split into forward + backward (all shards in parallel) and
     /// the Adam update, averaged over `iters` steps on one batch (profiling for `bench-train`).
     pub fn profile_step(&mut self, iters: usize) -> Result<[f64; 2]> {
-        let (b, z, f) = (self.cfg.batch_size, self.info.config.latent_size, self.info.config.frame_size);
+        let (b, z, f) = (self.cfg.batch_size, self.info.config.latent_size, self.info.config.pose_size());
         let idx = self.starts[..b].to_vec();
-        let (mut pose, mut target) = (vec![0f32; b * f], vec![0f32; b * f]);
-        let mut cond = vec![0f32; b * self.info.config.condition_size()];
-        self.gather(&idx, 0, &mut pose);
-        self.condition(&idx, 0, &pose, &mut cond);
+        let (mut cond, mut target) = (vec![0f32; b * f], vec![0f32; b * f]);
+        self.gather(&idx, 0, &mut cond);
         self.gather(&idx, 1, &mut target);
         let eps = vec![0f32; b * z];
         let mut t = [0f64; 2];

@@ -28,6 +28,16 @@ const CONTINUE_SPAN: usize = 15;
 /// Clips searched for the best continuation of each clip.
 const CONTINUE_CANDIDATES: usize = 40;
 
+/// A frame is at rest when its root moves less than this (m per frame, 0.1 m/s at 30 Hz) and no
+/// joint moves more than [`REST_JOINT_SPEED`].
+const REST_ROOT_SPEED: f32 = 0.1 / 30.0;
+/// 0.3 m/s at 30 Hz: hands settling, not an arm being raised.
+const REST_JOINT_SPEED: f32 = 0.01;
+/// A [`Class::Rest`] clip is at rest for at least this many frames at its start and at its end.
+const MIN_REST_FRAMES: usize = 10;
+/// Stops and starts blend over this many times the options' window ([`Kind::window`]).
+const REST_WINDOW_FACTOR: usize = 2;
+
 /// How many transitions, how long, which random pairs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TransitionOptions {
@@ -58,6 +68,9 @@ pub enum Class {
     FastWalk,
     SlowRun,
     FastRun,
+    /// A clip that starts and ends standing still (the acyclic actions): transitions stop into its
+    /// first rest frames and start from its last ones.
+    Rest,
 }
 
 /// The transitions made: from one class of clips to another, or (`RunOn`, `WalkOn`) from the
@@ -77,6 +90,10 @@ pub enum Kind {
     /// A run bent into a turn ([`bend`]), not a blend of two clips.
     RunTurnLeft,
     RunTurnRight,
+    /// A walk slowing to a stop in the rest frames that start a [`Class::Rest`] clip, and a walk
+    /// starting from those that end one: the locomotion data never stops or starts.
+    WalkToRest,
+    RestToWalk,
 }
 
 impl Kind {
@@ -90,6 +107,31 @@ impl Kind {
         Kind::RunOn,
         Kind::WalkOn,
     ];
+
+    /// The kinds between locomotion and rest, made where the data has [`Class::Rest`] clips.
+    pub const REST: [Kind; 2] = [Kind::WalkToRest, Kind::RestToWalk];
+
+    /// What a kind's random pairs are seeded by: the blends' index in [`Kind::ALL`], the bends
+    /// after them, the rest kinds after those (so a kind's clips do not change when another is added).
+    fn seed_index(self) -> u64 {
+        match self {
+            Kind::RunTurnLeft | Kind::RunTurnRight => Kind::ALL.len() as u64,
+            Kind::WalkToRest => Kind::ALL.len() as u64 + 1,
+            Kind::RestToWalk => Kind::ALL.len() as u64 + 2,
+            k => Kind::ALL.iter().position(|&a| a == k).unwrap_or(0) as u64,
+        }
+    }
+
+    /// Frames a transition of this kind blends over, for the window the options give: a stop or
+    /// a start takes longer than a change of gait (from 1.1 m/s to rest in 1 s at 30 Hz with the
+    /// default 15).
+    fn window(self, window: usize) -> usize {
+        if Kind::REST.contains(&self) {
+            REST_WINDOW_FACTOR * window
+        } else {
+            window
+        }
+    }
 
     /// A continuation of every clip's end rather than random pairs.
     fn continues(self) -> bool {
@@ -108,6 +150,8 @@ impl Kind {
             Kind::WalkOn => "walk-on",
             Kind::RunTurnLeft => "run-turn-left",
             Kind::RunTurnRight => "run-turn-right",
+            Kind::WalkToRest => "walk-to-rest",
+            Kind::RestToWalk => "rest-to-walk",
         }
     }
 
@@ -121,6 +165,8 @@ impl Kind {
             Kind::FastToSlowRun => (Class::FastRun, Class::SlowRun),
             Kind::RunOn | Kind::RunTurnLeft | Kind::RunTurnRight => (Class::Run, Class::Run),
             Kind::WalkOn => (Class::Walk, Class::Walk),
+            Kind::WalkToRest => (Class::Walk, Class::Rest),
+            Kind::RestToWalk => (Class::Rest, Class::Walk),
         }
     }
 }
@@ -210,7 +256,7 @@ pub fn bend(frames: &[WorldFrame], feet: [usize; 2], rate: f32, margin: usize) -
 pub fn run_turns(clips: &[SourceClip], feet: [usize; 2], fps: f32, opts: &TransitionOptions) -> Vec<Transition> {
     // Seeded as the kind after the blends would be; each clip's turn is drawn whether or not it is
     // bent, so a share of 1 and a smaller one bend the clips they share alike.
-    let mut rng = SmallRng::seed_from_u64(opts.seed ^ (Kind::ALL.len() as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut rng = SmallRng::seed_from_u64(opts.seed ^ Kind::RunTurnLeft.seed_index().wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let min_len = 2 * (opts.margin + TURN_RAMP) + 1;
     let runs: Vec<(&SourceClip, bool, f32)> = clips
         .iter()
@@ -252,6 +298,8 @@ struct Local {
     /// Joint displacements into each frame in its root space (frame 0: zero), for the match.
     velocities: Vec<Vec<Vec3>>,
     mean_speed: f32,
+    /// Frames at rest at the clip's start and at its end.
+    rest: (usize, usize),
 }
 
 impl Local {
@@ -273,10 +321,16 @@ impl Local {
             .collect();
         let n = (frames.len() - 1).max(1) as f32;
         let mean_speed = deltas.iter().skip(1).map(|d| d.0.length()).sum::<f32>() / n;
-        let mut l = Self { roots, positions, rotations, deltas, velocities: Vec::new(), mean_speed };
+        let mut l = Self { roots, positions, rotations, deltas, velocities: Vec::new(), mean_speed, rest: (0, 0) };
         l.velocities = (0..frames.len())
             .map(|t| (0..l.positions[t].len()).map(|j| if t == 0 { Vec3::ZERO } else { l.velocity(t, j) }).collect())
             .collect();
+        let at_rest = |t: usize| l.deltas[t].0.length() < REST_ROOT_SPEED && l.velocities[t].iter().all(|v| v.length() < REST_JOINT_SPEED);
+        let n = frames.len();
+        // Frame 0 has no velocity: a clip at rest from frame 1 is at rest from its start.
+        let start = (1..n).take_while(|&t| at_rest(t)).count() + usize::from(n > 1 && at_rest(1));
+        let end = (1..n).rev().take_while(|&t| at_rest(t)).count();
+        l.rest = (start.min(n), end);
         l
     }
 
@@ -333,13 +387,20 @@ fn smoothstep(x: f32) -> f32 {
 /// The frames of a transition from frame `a` of `x` to frame `b` of `y`: `x`'s frames
 /// `a − margin ..= a` as they are, then `window` blended frames (`x`'s `a + k` with `y`'s `b + k`,
 /// weight of `y` rising smoothly), then `y`'s frames up to `b + window + margin`, the root
-/// integrated from the blended displacements so the path is continuous.
-fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: usize, margin: usize) -> Vec<WorldFrame> {
+/// integrated from the blended displacements so the path is continuous. A stop holds `y` still
+/// at `b` through the window (then goes on from `b`), a start holds `x` at `a`: the rest frames
+/// are few, and what follows them in an action clip is the action.
+#[allow(clippy::too_many_arguments)]
+fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: usize, margin: usize, kind: Kind) -> Vec<WorldFrame> {
     let mut out: Vec<WorldFrame> = xf[a - margin..=a].to_vec();
     let (mut root, mut heading) = x.roots[a];
     for k in 1..=window + margin {
         let w = if k <= window { smoothstep(k as f32 / (window + 1) as f32) } else { 1.0 };
-        let (ta, tb) = ((a + k).min(x.positions.len() - 1), b + k);
+        let (ta, tb) = match kind {
+            Kind::WalkToRest => ((a + k).min(x.positions.len() - 1), b + k.saturating_sub(window)),
+            Kind::RestToWalk => (a, b + k),
+            _ => ((a + k).min(x.positions.len() - 1), b + k),
+        };
         let (dx, dhx) = x.deltas[ta];
         let (dy, dhy) = y.deltas[tb];
         root += Mat3::from_rotation_y(heading) * dx.lerp(dy, w);
@@ -363,9 +424,11 @@ fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: us
 
 /// The class of a clip by its content label (`run`, or any label with `walk`) and, for speed
 /// classes, its mean speed against the terciles of its gait.
-fn classes_of(content: Option<&str>, speed: f32, walk_terciles: (f32, f32), run_terciles: (f32, f32)) -> Vec<Class> {
+fn classes_of(content: Option<&str>, l: &Local, walk_terciles: (f32, f32), run_terciles: (f32, f32)) -> Vec<Class> {
+    let (speed, (rest_start, rest_end)) = (l.mean_speed, l.rest);
     let gait = match gait_of(content) {
         Some(g) => g,
+        None if rest_start.min(rest_end) >= MIN_REST_FRAMES => return vec![Class::Rest],
         None => return Vec::new(),
     };
     let ((lo, hi), slow, fast) = match gait {
@@ -409,17 +472,18 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
         clips.iter().zip(&locals).filter(|(c, _)| gait_of(c.content) == Some(gait)).map(|(_, l)| l.mean_speed).collect()
     };
     let (walk_t, run_t) = (terciles(gait_speeds(Class::Walk)), terciles(gait_speeds(Class::Run)));
-    let classes: Vec<Vec<Class>> = clips.iter().zip(&locals).map(|(c, l)| classes_of(c.content, l.mean_speed, walk_t, run_t)).collect();
-    let (window, margin) = (opts.window, opts.margin);
+    let classes: Vec<Vec<Class>> = clips.iter().zip(&locals).map(|(c, l)| classes_of(c.content, l, walk_t, run_t)).collect();
+    let margin = opts.margin;
     let mut out = Vec::new();
-    for (ki, kind) in Kind::ALL.into_iter().enumerate() {
+    for kind in Kind::ALL.into_iter().chain(Kind::REST) {
+        let window = kind.window(opts.window);
         let (from_class, to_class) = kind.classes();
         let from: Vec<usize> = (0..clips.len()).filter(|&i| classes[i].contains(&from_class)).collect();
         let to: Vec<usize> = (0..clips.len()).filter(|&i| classes[i].contains(&to_class)).collect();
         if from.is_empty() || to.is_empty() {
             continue;
         }
-        let mut rng = SmallRng::seed_from_u64(opts.seed ^ (ki as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut rng = SmallRng::seed_from_u64(opts.seed ^ kind.seed_index().wrapping_mul(0x9E37_79B9_7F4A_7C15));
         // Random pairs, each searched whole, one transition per stance foot; or each clip's end
         // (its last CONTINUE_SPAN frames before the blend) against the first halves of some clips
         // of its gait, the best one.
@@ -436,13 +500,25 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             if na < margin + window + 2 {
                 continue;
             }
-            let first_a = if kind.continues() { (na - window - 1).saturating_sub(CONTINUE_SPAN) } else { 0 };
-            let a_range = first_a.max(margin).max(1)..na - window;
+            // A start from rest leaves from the clip's last rest frames.
+            let first_a = match kind {
+                k if k.continues() => (na - window - 1).saturating_sub(CONTINUE_SPAN),
+                Kind::RestToWalk => na.saturating_sub(x.rest.1),
+                _ => 0,
+            };
+            // A start holds its first clip at `a` (blend): it needs no frames after it.
+            let last_a = if kind == Kind::RestToWalk { na } else { na - window };
+            let a_range = first_a.max(margin).max(1)..last_a;
             let mut best: [Option<(f32, usize, usize, usize)>; 2] = [None, None];
             for &k in targets.iter().filter(|&&k| k != i && locals[k].positions.len() >= window + margin + 2) {
                 let y = &locals[k];
                 let nb = y.positions.len();
-                let b_end = if kind.continues() { (nb / 2).clamp(2, nb - window - margin) } else { nb - window - margin };
+                // A stop ends in the clip's first rest frames.
+                let b_end = match kind {
+                    k if k.continues() => (nb / 2).clamp(2, nb - window - margin),
+                    Kind::WalkToRest => y.rest.0.clamp(2, nb - margin - 1),
+                    _ => nb - window - margin,
+                };
                 for a in a_range.clone() {
                     let lower = usize::from(x.positions[a][feet[1]].y < x.positions[a][feet[0]].y);
                     for b in 1..b_end {
@@ -461,7 +537,7 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             }
             for (f, m) in best.into_iter().enumerate() {
                 let Some((cost, k, a, b)) = m else { continue };
-                let frames = blend(x, clips[i].frames, a, &locals[k], b, window, margin);
+                let frames = blend(x, clips[i].frames, a, &locals[k], b, window, margin, kind);
                 out.push(Transition {
                     kind,
                     from: clips[i].name.to_string(),
@@ -576,7 +652,7 @@ mod tests {
     fn blending_a_clip_with_itself_reproduces_it() {
         let frames = clip(60, 0.04, 30.0, 0.01);
         let l = Local::new(&frames, &AXES);
-        let out = blend(&l, &frames, 20, &l, 20, 15, 10);
+        let out = blend(&l, &frames, 20, &l, 20, 15, 10, Kind::WalkOn);
         assert_eq!(out.len(), 10 + 1 + 15 + 10);
         for (k, f) in out.iter().enumerate() {
             let g = &frames[10 + k];
@@ -592,7 +668,7 @@ mod tests {
         let (slow, fast) = (clip(80, 0.03, 36.0, 0.0), clip(80, 0.08, 24.0, 0.02));
         let (ls, lf) = (Local::new(&slow, &AXES), Local::new(&fast, &AXES));
         let (window, margin) = (15, 10);
-        let out = blend(&ls, &slow, 30, &lf, 12, window, margin);
+        let out = blend(&ls, &slow, 30, &lf, 12, window, margin, Kind::SlowToFastWalk);
         let rows = features(&out, &AXES);
         let speed: Vec<f32> = rows.iter().map(|r| (r[0] * r[0] + r[1] * r[1]).sqrt()).collect();
         // Before the blend: the slow clip's 3 cm per frame; after it: the fast clip's 8 cm and its turn.
@@ -637,5 +713,50 @@ mod tests {
             assert_ne!(t.from, t.to);
             assert!(t.from_frame >= 120 - 1 - opts.window - CONTINUE_SPAN && t.to_frame < 60, "{} {}", t.from_frame, t.to_frame);
         }
+    }
+
+    /// An "action" clip: standing still for 20 frames, the foot lifted and put back over 40, still
+    /// for 20 more.
+    fn action() -> Vec<WorldFrame> {
+        (0..80)
+            .map(|t| {
+                let lift = if (20..60).contains(&t) { 0.2 * (std::f32::consts::PI * (t - 20) as f32 / 40.0).sin() } else { 0.0 };
+                let r = Mat3::from_rotation_y(0.3);
+                WorldFrame { positions: vec![Vec3::Y, r * Vec3::new(0.1, 0.1 + lift, 0.0)], rotations: vec![r, r], root: None }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn walks_stop_into_an_actions_first_rest_frames_and_start_from_its_last() {
+        let (walk, act) = (clip(120, 0.04, 30.0, 0.0), action());
+        let l = Local::new(&act, &AXES);
+        // Frames 0–20 are still; frame 60 has the pose of rest but the foot moved into it.
+        assert_eq!(l.rest, (21, 19));
+        let clips = [
+            SourceClip { name: "w", content: Some("walk"), frames: &walk },
+            SourceClip { name: "a", content: Some("raise-up-left-hand"), frames: &act },
+        ];
+        let opts = TransitionOptions { pairs_per_kind: 2, ..Default::default() };
+        let ts = synthesize(&clips, [1, 0], &AXES, &opts);
+        let window = REST_WINDOW_FACTOR * opts.window;
+        for kind in Kind::REST {
+            let made: Vec<&Transition> = ts.iter().filter(|t| t.kind == kind).collect();
+            assert!(!made.is_empty(), "{kind:?}");
+            for t in made {
+                assert_eq!(t.frames.len(), opts.margin + 1 + window + opts.margin);
+                let speed: Vec<f32> = features(&t.frames, &AXES).iter().map(|r| r[0].hypot(r[1])).collect();
+                let (first, last) = (&speed[..opts.margin], &speed[opts.margin + window..]);
+                let (moving, still) = if kind == Kind::WalkToRest { (first, last) } else { (last, first) };
+                assert!(moving.iter().all(|s| (s - 0.04).abs() < 1e-4) && still.iter().all(|s| *s < 1e-4), "{kind:?} {speed:?}");
+                if kind == Kind::WalkToRest {
+                    assert!(t.to_frame < 21, "stops in the first rest frames: {}", t.to_frame);
+                } else {
+                    assert!(t.from_frame >= 60, "starts from the last rest frames: {}", t.from_frame);
+                }
+            }
+        }
+        // Locomotion alone has no rest clips, and makes none of these.
+        assert!(synthesize(&clips[..1], [1, 0], &AXES, &opts).iter().all(|t| !Kind::REST.contains(&t.kind)));
     }
 }

@@ -185,7 +185,7 @@ fn dataset_and_model_readers_never_panic_and_accept_only_finite_files() {
         |bytes| {
             let m = MotionModel::from_bytes(bytes).map_err(|e| e.to_string())?;
             // A valid model decodes one step from the mean pose to finite numbers.
-            let (next, _) = m.decode_slices(mvae::model::Condition::Rows(&vec![0.0; m.condition_size()]), &vec![0.5; m.latent_size()], 1);
+            let (next, _) = m.decode_slices(mvae::model::Condition::Rows(&vec![0.0; m.pose_size()]), &vec![0.5; m.latent_size()], 1);
             assert!(all_finite(&next), "a loaded model decoded non-finite numbers");
             Ok(())
         },

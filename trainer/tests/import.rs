@@ -317,3 +317,40 @@ fn motion_types_follow_the_content_and_its_mirror() {
         assert!(TypeMap::parse(bad).unwrap_err().contains(want), "{bad}");
     }
 }
+
+/// With `--transitions`, walks stop into an action's first rest frames and start from its last
+/// (`transition::Kind::REST`); a stop is typed as the action it leads into (a mirrored action's as
+/// the other side's), a start as locomotion.
+#[test]
+fn stops_into_an_action_are_typed_as_the_action() {
+    use trainer::import::TypeMap;
+    use trainer::transition::TransitionOptions;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("cfg")).unwrap();
+    write(&dir, "cfg/content_label.txt", "dataset-2_walk\ndataset-2_raise-up-left-hand\n");
+    let with_feet = |text: String| text.replace("LowerLeg", "Foot");
+    // Standing still: the walk's first frame, held.
+    let first = circle_walk(1, 100.0);
+    let (head, line) = first.rsplit_once("Frame Time: 0.0333333\n").unwrap();
+    let still = format!("{}Frame Time: 0.0333333\n{}", head.replace("Frames: 1", "Frames: 60"), line.repeat(60));
+    let files = vec![
+        write(&dir, "walk.bvh", &with_feet(circle_walk(80, 100.0))),
+        write(&dir, "walk2.bvh", &with_feet(circle_walk(80, 150.0))),
+        write(&dir, "raise.bvh", &with_feet(still)),
+    ];
+    for (name, content) in [("walk", 0), ("walk2", 0), ("raise", 1)] {
+        write(&dir, &format!("{name}.json"), &format!(r#"{{"content": {content}}}"#));
+    }
+    let types = TypeMap::parse("raise-up-left-hand raise-left\nraise-up-right-hand raise-right\n").unwrap();
+    let t = TransitionOptions { pairs_per_kind: 3, ..Default::default() };
+    let opts = ImportOptions { mirror: true, transitions: Some(t), motion_types: Some(types), ..ImportOptions::default() };
+    let d = import(&files, &opts, false).unwrap().dataset;
+    let of = |kind: &str| d.clips.iter().filter(|c| c.name.starts_with(&format!("transition_{kind}_"))).collect::<Vec<_>>();
+    let (stops, starts) = (of("walk-to-rest"), of("rest-to-walk"));
+    assert!(!stops.is_empty() && !starts.is_empty());
+    for c in stops {
+        let want = if c.sources[1] == "raise" { 1 } else { 2 };
+        assert!((c.start..c.end).all(|i| d.motion_type(i) == want), "{} {:?}", c.name, c.sources);
+    }
+    assert!(starts.iter().all(|c| (c.start..c.end).all(|i| d.motion_type(i) == 0)));
+}

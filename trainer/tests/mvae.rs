@@ -14,7 +14,7 @@ fn tiny_config(frame_size: usize) -> MvaeConfig {
     MvaeConfig { latent_size: 4, hidden_size: 16, num_experts: 3, gate_hidden_size: 8, ..MvaeConfig::paper(frame_size) }
 }
 
-/// [`tiny_config`] with two motion types: the condition is the pose and a one-hot of two.
+/// [`tiny_config`] with two motion types: the pose representation is the features and a one-hot of two.
 fn typed_config(frame_size: usize) -> MvaeConfig {
     MvaeConfig { motion_types: vec!["locomotion".into(), "back".into()], ..tiny_config(frame_size) }
 }
@@ -120,8 +120,8 @@ fn backprop_matches_candle_autograd_for(cfg: &MvaeConfig, shape: DecoderShape) {
         let mut r = rand::rngs::SmallRng::seed_from_u64(seed);
         (0..n).map(|_| r.random::<f32>() * 2.0 - 1.0).collect()
     };
-    let cw = cfg.condition_size();
-    let (prev, cur, eps) = (randn(rows * cw, 1), randn(rows * 15, 2), randn(rows * 4, 3));
+    let x = cfg.pose_size();
+    let (prev, cur, eps) = (randn(rows * x, 1), randn(rows * x, 2), randn(rows * 4, 3));
     // candle: the same initialisation as a candle model.
     let (vm, m) = init_mvae(cfg, &shape, 7, DType::F32).unwrap();
     let vars = vm.data().lock().unwrap().clone();
@@ -130,8 +130,8 @@ fn backprop_matches_candle_autograd_for(cfg: &MvaeConfig, shape: DecoderShape) {
         assert_eq!(vars[&e.name].flatten_all().unwrap().to_vec1::<f32>().unwrap(), params[e.range()], "{}", e.name);
     }
     let t = |v: &[f32], w: usize| Tensor::from_slice(v, (rows, w), &Device::Cpu).unwrap();
-    let out = m.forward(&t(&prev, cw), &t(&cur, 15), &t(&eps, 4)).unwrap();
-    let (recon, kl) = losses(&out, &t(&cur, 15)).unwrap();
+    let out = m.forward(&t(&prev, x), &t(&cur, x), &t(&eps, 4)).unwrap();
+    let (recon, kl) = losses(&out, &t(&cur, x)).unwrap();
     let grads = (&recon + (&kl * beta as f64).unwrap()).unwrap().backward().unwrap();
     let net = Net::new(cfg, shape, &entries).unwrap();
     for split in [vec![5], vec![3, 2]] {
@@ -139,7 +139,7 @@ fn backprop_matches_candle_autograd_for(cfg: &MvaeConfig, shape: DecoderShape) {
         let mut shards = Vec::new();
         for &n in &split {
             let mut s = Shard::new(&net, n, params.len());
-            let batch = Batch { prev: &prev[at * cw..(at + n) * cw], cur: &cur[at * 15..(at + n) * 15], eps: &eps[at * 4..(at + n) * 4] };
+            let batch = Batch { prev: &prev[at * x..(at + n) * x], cur: &cur[at * x..(at + n) * x], eps: &eps[at * 4..(at + n) * 4] };
             forward_backward(&net, &params, &mut s, &batch, rows, beta);
             at += n;
             shards.push(s);
@@ -170,14 +170,14 @@ fn fast_decoders_match_candle_for_any_shape() {
     fn check<L: Layer>(cfg: &MvaeConfig, shape: &DecoderShape) {
         let (_, m) = init_mvae(cfg, shape, 5, DType::F32).unwrap();
         let fast = FastDecoder::<L>::new(&m.decoder).unwrap();
-        let (b, f, z, c) = (7, cfg.frame_size, cfg.latent_size, cfg.condition_size());
-        let prev = Tensor::randn(0f32, 1.0, (b, c), &Device::Cpu).unwrap();
-        let shared = Tensor::randn(0f32, 1.0, (1, c), &Device::Cpu).unwrap();
+        let (b, f, z) = (7, cfg.pose_size(), cfg.latent_size);
+        let prev = Tensor::randn(0f32, 1.0, (b, f), &Device::Cpu).unwrap();
+        let shared = Tensor::randn(0f32, 1.0, (1, f), &Device::Cpu).unwrap();
         let zs = Tensor::randn(0f32, 1.0, (b, z), &Device::Cpu).unwrap();
         let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         let zv = flat(&zs);
-        for (cond, t) in [(flat(&prev), prev.clone()), (flat(&shared), shared.broadcast_as((b, c)).unwrap().contiguous().unwrap())] {
-            let c = if cond.len() == c { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
+        for (cond, t) in [(flat(&prev), prev.clone()), (flat(&shared), shared.broadcast_as((b, f)).unwrap().contiguous().unwrap())] {
+            let c = if cond.len() == f { Condition::Shared(&cond) } else { Condition::Rows(&cond) };
             let (want, want_g) = m.decoder.forward(&t, &zs).unwrap();
             let (got, got_g) = fast.forward(c, &zv, b);
             let worst = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
@@ -196,10 +196,11 @@ fn fast_decoders_match_candle_for_any_shape() {
     }
 }
 
-/// The motion type is a condition the model learns from: clip `b` is clip `a` played backwards
-/// (the same poses, the other way), typed `back`. Trained, the mean latent (z = 0) steps a pose
-/// forwards under the first type and backwards under `back`, in the trainer's export read as the
-/// page reads it, through the characters' own conditions.
+/// The motion type is part of the pose representation the model reads and predicts: clip `b` is
+/// clip `a` played backwards (the same poses, the other way), typed `back`. Trained, the mean
+/// latent (z = 0) steps a pose forwards in the first type and backwards when `back` is forced, in
+/// the trainer's export read as the page reads it; once the forced steps are over the model's
+/// own prediction keeps it in `back` (as the data does), and one never forced stays forwards.
 #[test]
 fn a_typed_model_steps_each_way_its_type_says() {
     use mvae::character::Root;
@@ -221,34 +222,27 @@ fn a_typed_model_steps_each_way_its_type_says() {
     for frame in [30, 60, 90] {
         let poses: Vec<&[f32]> = vec![&rows[frame]; 2];
         let mut chars = Characters::new(&model, &poses, vec![Root::default(); 2]);
-        chars.motion_types[1] = 1;
-        chars.place(&model, 1, &rows[frame], Root::default());
+        chars.force_motion_type(1, 1, 1);
         chars.step(&model, &[0.0; 8]);
         let (fwd, bwd) = (chars.pose(0), chars.pose(1));
         assert!(dist(fwd, &rows[frame + 1]) < dist(fwd, &rows[frame - 1]), "frame {frame}: type 0 does not step forwards");
         assert!(dist(bwd, &rows[frame - 1]) < dist(bwd, &rows[frame + 1]), "frame {frame}: type 1 does not step backwards");
     }
-    // A forced type holds for its steps, then the character is back in the first type: moving
-    // backwards for 3 steps, forwards after.
-    let poses: Vec<&[f32]> = vec![&rows[60]];
-    let mut chars = Characters::new(&model, &poses, vec![Root::default()]);
-    chars.force_motion_type(&model, 0, 1, 3);
-    let mut types = vec![];
-    for _ in 0..5 {
-        chars.step(&model, &[0.0; 4]);
-        types.push((chars.motion_types[0], chars.forced_steps(0)));
-    }
-    assert_eq!(types, [(1, 2), (1, 1), (0, 0), (0, 0), (0, 0)]);
     let nearest = |p: &[f32]| (0..rows.len()).min_by(|&a, &b| dist(p, &rows[a]).total_cmp(&dist(p, &rows[b]))).unwrap();
-    let mut chars = Characters::new(&model, &poses, vec![Root::default()]);
-    chars.force_motion_type(&model, 0, 1, 3);
-    let frames: Vec<usize> = (0..6)
-        .map(|_| {
-            chars.step(&model, &[0.0; 4]);
-            nearest(chars.pose(0))
-        })
-        .collect();
-    assert!(frames[2] < 60 && frames[5] > frames[2], "frames {frames:?}: 3 steps back, then forwards");
+    let poses: Vec<&[f32]> = vec![&rows[60]; 2];
+    let mut chars = Characters::new(&model, &poses, vec![Root::default(); 2]);
+    chars.force_motion_type(1, 1, 3);
+    let mut seen = vec![];
+    for _ in 0..6 {
+        chars.step(&model, &[0.0; 8]);
+        seen.push((nearest(chars.pose(0)), nearest(chars.pose(1)), chars.motion_type(0), chars.motion_type(1), chars.forced_steps(1)));
+    }
+    let forced: Vec<usize> = seen.iter().map(|s| s.4).collect();
+    assert_eq!(forced, [2, 1, 0, 0, 0, 0], "{seen:?}");
+    assert!(seen.iter().all(|s| s.2 == 0 && s.3 == 1), "types: {seen:?}");
+    // Each of the six steps moves on by a frame of the clip; an autoregressive step lags now and then.
+    let moving = seen.windows(2).all(|w| w[1].0 >= w[0].0 && w[1].1 <= w[0].1);
+    assert!(moving && seen[5].0 >= 63 && seen[5].1 <= 57, "one forwards, the other backwards: {seen:?}");
     // A model's types must be the dataset's.
     let other = MvaeConfig { motion_types: vec!["locomotion".into(), "kick".into()], ..tiny_config(15) };
     assert!(Trainer::new(&d, other, train_cfg([1, 0, 0])).err().expect("other types").to_string().contains("motion types"));
