@@ -28,13 +28,15 @@ const CONTINUE_SPAN: usize = 15;
 /// Clips searched for the best continuation of each clip.
 const CONTINUE_CANDIDATES: usize = 40;
 
-/// A frame is at rest when its root moves less than this (m per frame, 0.1 m/s at 30 Hz) and no
-/// joint moves more than [`REST_JOINT_SPEED`].
+/// A frame is at rest when its root moves less than this (m per frame, 0.1 m/s at 30 Hz) and
+/// neither foot more than [`REST_FOOT_SPEED`].
 const REST_ROOT_SPEED: f32 = 0.1 / 30.0;
-/// 0.3 m/s at 30 Hz: hands settling, not an arm being raised.
-const REST_JOINT_SPEED: f32 = 0.01;
-/// A [`Class::Rest`] clip is at rest for at least this many frames at its start and at its end.
-const MIN_REST_FRAMES: usize = 10;
+/// 0.3 m/s at 30 Hz.
+const REST_FOOT_SPEED: f32 = 0.01;
+/// A clip is [`Class::StillStart`] (or [`Class::StillEnd`]) when this many of its first (last)
+/// frames are at rest. The data's raise-up clips stand still throughout, its kicks for 8 frames
+/// before the kick.
+const MIN_REST_FRAMES: usize = 5;
 /// Stops and starts blend over this many times the options' window ([`Kind::window`]).
 const REST_WINDOW_FACTOR: usize = 2;
 
@@ -68,9 +70,11 @@ pub enum Class {
     FastWalk,
     SlowRun,
     FastRun,
-    /// A clip that starts and ends standing still (the acyclic actions): transitions stop into its
-    /// first rest frames and start from its last ones.
-    Rest,
+    /// A clip other than locomotion that starts standing still (an action): walks stop into its
+    /// first rest frames.
+    StillStart,
+    /// A clip other than locomotion that ends standing still: walks start from its last rest frames.
+    StillEnd,
 }
 
 /// The transitions made: from one class of clips to another, or (`RunOn`, `WalkOn`) from the
@@ -90,8 +94,9 @@ pub enum Kind {
     /// A run bent into a turn ([`bend`]), not a blend of two clips.
     RunTurnLeft,
     RunTurnRight,
-    /// A walk slowing to a stop in the rest frames that start a [`Class::Rest`] clip, and a walk
-    /// starting from those that end one: the locomotion data never stops or starts.
+    /// A walk slowing to a stop in the rest frames that start a [`Class::StillStart`] clip, and a
+    /// walk starting from those that end a [`Class::StillEnd`] one: the locomotion data never
+    /// stops or starts.
     WalkToRest,
     RestToWalk,
 }
@@ -108,7 +113,7 @@ impl Kind {
         Kind::WalkOn,
     ];
 
-    /// The kinds between locomotion and rest, made where the data has [`Class::Rest`] clips.
+    /// The kinds between locomotion and rest, made where the data has still clips.
     pub const REST: [Kind; 2] = [Kind::WalkToRest, Kind::RestToWalk];
 
     /// What a kind's random pairs are seeded by: the blends' index in [`Kind::ALL`], the bends
@@ -165,8 +170,8 @@ impl Kind {
             Kind::FastToSlowRun => (Class::FastRun, Class::SlowRun),
             Kind::RunOn | Kind::RunTurnLeft | Kind::RunTurnRight => (Class::Run, Class::Run),
             Kind::WalkOn => (Class::Walk, Class::Walk),
-            Kind::WalkToRest => (Class::Walk, Class::Rest),
-            Kind::RestToWalk => (Class::Rest, Class::Walk),
+            Kind::WalkToRest => (Class::Walk, Class::StillStart),
+            Kind::RestToWalk => (Class::StillEnd, Class::Walk),
         }
     }
 }
@@ -325,13 +330,22 @@ impl Local {
         l.velocities = (0..frames.len())
             .map(|t| (0..l.positions[t].len()).map(|j| if t == 0 { Vec3::ZERO } else { l.velocity(t, j) }).collect())
             .collect();
-        let at_rest = |t: usize| l.deltas[t].0.length() < REST_ROOT_SPEED && l.velocities[t].iter().all(|v| v.length() < REST_JOINT_SPEED);
-        let n = frames.len();
+        l
+    }
+
+    /// The clip with its frames at rest counted ([`Local::rest`]): the root below
+    /// [`REST_ROOT_SPEED`] and both `feet` below [`REST_FOOT_SPEED`] (the arms of an action clip
+    /// move from its first frame).
+    fn with_rest(mut self, feet: [usize; 2]) -> Self {
+        let at_rest = |t: usize| {
+            self.deltas[t].0.length() < REST_ROOT_SPEED && feet.iter().all(|&f| self.velocities[t][f].length() < REST_FOOT_SPEED)
+        };
+        let n = self.positions.len();
         // Frame 0 has no velocity: a clip at rest from frame 1 is at rest from its start.
         let start = (1..n).take_while(|&t| at_rest(t)).count() + usize::from(n > 1 && at_rest(1));
         let end = (1..n).rev().take_while(|&t| at_rest(t)).count();
-        l.rest = (start.min(n), end);
-        l
+        self.rest = (start.min(n), end);
+        self
     }
 
     /// Joint `j`'s displacement into frame `t` (`t ≥ 1`) in frame `t`'s root space.
@@ -428,8 +442,10 @@ fn classes_of(content: Option<&str>, l: &Local, walk_terciles: (f32, f32), run_t
     let (speed, (rest_start, rest_end)) = (l.mean_speed, l.rest);
     let gait = match gait_of(content) {
         Some(g) => g,
-        None if rest_start.min(rest_end) >= MIN_REST_FRAMES => return vec![Class::Rest],
-        None => return Vec::new(),
+        None => {
+            let still = [(rest_start, Class::StillStart), (rest_end, Class::StillEnd)];
+            return still.into_iter().filter(|(n, _)| *n >= MIN_REST_FRAMES).map(|(_, c)| c).collect();
+        }
     };
     let ((lo, hi), slow, fast) = match gait {
         Class::Run => (run_terciles, Class::SlowRun, Class::FastRun),
@@ -467,7 +483,7 @@ fn terciles(mut speeds: Vec<f32>) -> (f32, f32) {
 /// transition per pair of clips and stance foot). Pairs whose clips are too short for the
 /// window and margins are skipped.
 pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts: &TransitionOptions) -> Vec<Transition> {
-    let locals: Vec<Local> = clips.iter().map(|c| Local::new(c.frames, axes)).collect();
+    let locals: Vec<Local> = clips.iter().map(|c| Local::new(c.frames, axes).with_rest(feet)).collect();
     let gait_speeds = |gait: Class| -> Vec<f32> {
         clips.iter().zip(&locals).filter(|(c, _)| gait_of(c.content) == Some(gait)).map(|(_, l)| l.mean_speed).collect()
     };
@@ -490,6 +506,25 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
         let pairs: Vec<(usize, Vec<usize>)> = if kind.continues() {
             let pick = |rng: &mut SmallRng| to[rng.random_range(0..to.len())];
             from.iter().map(|&i| (i, (0..CONTINUE_CANDIDATES.min(to.len())).map(|_| pick(&mut rng)).collect())).collect()
+        } else if Kind::REST.contains(&kind) {
+            // Stops into (starts out of) every kind of action alike, however few its clips: the
+            // options' pairs for each content of the still clips.
+            let still = if kind == Kind::WalkToRest { &to } else { &from };
+            let mut contents: Vec<Option<&str>> = still.iter().map(|&i| clips[i].content).collect();
+            contents.sort_unstable();
+            contents.dedup();
+            let mut pairs = Vec::new();
+            for content in contents {
+                let of: Vec<usize> = still.iter().copied().filter(|&i| clips[i].content == content).collect();
+                for _ in 0..opts.pairs_per_kind {
+                    let (s, w) = (
+                        of[rng.random_range(0..of.len())],
+                        rng.random_range(0..if kind == Kind::WalkToRest { from.len() } else { to.len() }),
+                    );
+                    pairs.push(if kind == Kind::WalkToRest { (from[w], vec![s]) } else { (s, vec![to[w]]) });
+                }
+            }
+            pairs
         } else {
             (0..opts.pairs_per_kind).map(|_| (from[rng.random_range(0..from.len())], vec![to[rng.random_range(0..to.len())]])).collect()
         };
@@ -730,7 +765,7 @@ mod tests {
     #[test]
     fn walks_stop_into_an_actions_first_rest_frames_and_start_from_its_last() {
         let (walk, act) = (clip(120, 0.04, 30.0, 0.0), action());
-        let l = Local::new(&act, &AXES);
+        let l = Local::new(&act, &AXES).with_rest([1, 0]);
         // Frames 0–20 are still; frame 60 has the pose of rest but the foot moved into it.
         assert_eq!(l.rest, (21, 19));
         let clips = [
