@@ -450,17 +450,25 @@ pub fn compare(a: &MotionModel, b: &MotionModel, d: &Dataset, walks: usize, chec
     Ok(json!({ "walks": walks, "same_latents": out }))
 }
 
-/// Command-line arguments of `trainer eval-mvae`.
+/// What an evaluation of a model reads, and how it reports (`eval-mvae`, `eval-actions`).
 #[derive(clap::Args)]
-pub struct EvalMvaeArgs {
+pub struct EvalInputs {
     /// Model file or training checkpoint.
     #[arg(long)]
     pub model: PathBuf,
+    /// The dataset whose clips the model is measured against (and its walks start from).
     #[arg(long)]
     pub dataset: PathBuf,
     /// Print JSON only.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Command-line arguments of `trainer eval-mvae`.
+#[derive(clap::Args)]
+pub struct EvalMvaeArgs {
+    #[command(flatten)]
+    pub inputs: EvalInputs,
     #[arg(long, default_value_t = 64, value_parser = crate::flags::count_to(crate::flags::MAX_CHARACTERS))]
     pub walks: usize,
     #[arg(long, default_value_t = 10_000, value_parser = crate::flags::count())]
@@ -475,7 +483,7 @@ pub struct EvalMvaeArgs {
 
 /// `trainer eval-mvae`: the report as JSON on stdout.
 pub fn run(args: EvalMvaeArgs) -> Result<()> {
-    let EvalMvaeArgs { model, dataset, json, walks, frames, against, speed_plot } = args;
+    let EvalMvaeArgs { inputs: EvalInputs { model, dataset, json }, walks, frames, against, speed_plot } = args;
     // Every walk frame's measures are kept (about 60 bytes): 50 M frames is some 3 GB.
     const MAX_WALK_FRAMES: usize = 50_000_000;
     if walks * frames > MAX_WALK_FRAMES {

@@ -20,7 +20,6 @@ use mvae::speed::root_speed;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
-use std::path::PathBuf;
 
 /// Seconds of random walk before the trigger.
 pub const WARM_UP_S: f32 = 1.0;
@@ -33,15 +32,9 @@ pub const MOVING_SPEED: f32 = 0.5;
 
 #[derive(clap::Args)]
 pub struct EvalActionsArgs {
-    /// Model file (with motion types) or training checkpoint.
-    #[arg(long)]
-    pub model: PathBuf,
-    /// The typed dataset it was trained on (start frames, and the mocap clips of each action).
-    #[arg(long)]
-    pub dataset: PathBuf,
-    /// Print JSON only.
-    #[arg(long)]
-    pub json: bool,
+    /// A model with motion types, and the typed dataset it was trained on.
+    #[command(flatten)]
+    pub inputs: crate::eval::EvalInputs,
     /// Triggers per action.
     #[arg(long, default_value_t = 100, value_parser = crate::flags::count())]
     pub triggers: usize,
@@ -192,10 +185,11 @@ pub fn evaluate(model: &MotionModel, data: &Dataset, triggers: usize, steps: usi
 }
 
 pub fn run(args: EvalActionsArgs) -> Result<()> {
-    let model = MotionModel::from_bytes(&std::fs::read(&args.model)?).map_err(|e| anyhow::anyhow!("{}: {e}", args.model.display()))?;
-    let data = Dataset::load(&args.dataset).map_err(anyhow::Error::msg)?;
+    let (path, json) = (&args.inputs.model, args.inputs.json);
+    let model = MotionModel::from_bytes(&std::fs::read(path)?).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let data = Dataset::load(&args.inputs.dataset).map_err(anyhow::Error::msg)?;
     let v = evaluate(&model, &data, args.triggers, args.steps, args.seed)?;
-    if args.json {
+    if json {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
