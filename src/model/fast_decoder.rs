@@ -540,7 +540,7 @@ fn exp_neg(x: f32) -> f32 {
 pub enum Condition<'a> {
     /// One pose representation per row, `B × X` (X = F without motion types).
     Rows(&'a [f32]),
-    /// One pose `F` for every row, as at the first step of MPC rollouts.
+    /// One pose representation `X` for every row, as at the first step of MPC rollouts.
     Shared(&'a [f32]),
 }
 
@@ -585,7 +585,7 @@ pub struct FastDecoder<L = PackedLayer> {
 impl<L: Layer> FastDecoder<L> {
     pub fn new(d: &Decoder) -> candle_core::Result<Self> {
         let (gate, experts) = d.raw_layers()?;
-        let (e, f) = (d.shape.experts, d.shape.frame_size());
+        let (e, f) = (d.shape.experts, d.shape.pose_size());
         let last = experts.last().ok_or_else(|| candle_core::Error::msg("a decoder without expert layers"))?;
         let keep: Vec<usize> = (0..e).flat_map(|ex| PoseLayout::ROOT_VELOCITY.map(move |j| ex * f + j)).collect();
         let root = RawLayer {

@@ -128,10 +128,7 @@ impl MotionModel {
     /// Pose representations of normalised poses `poses` (`B × F`), each of motion type
     /// `motion_type(row)` (the rows as they are for a model without types).
     pub fn representations(&self, poses: Vec<f32>, motion_type: impl Fn(usize) -> usize) -> Vec<f32> {
-        match self.info.config.motion_types.len() {
-            0 => poses,
-            t => with_one_hots(&poses, self.frame_size(), t, motion_type),
-        }
+        with_one_hots(poses, self.frame_size(), self.info.config.motion_types.len(), motion_type)
     }
 
     /// One decoder step for a batch: previous pose representations `[B, X]` (normalised poses,

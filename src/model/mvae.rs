@@ -71,8 +71,12 @@ pub fn fill_one_hot(out: &mut [f32], t: usize) {
 }
 
 /// Pose representations ([`MvaeConfig::pose_size`]) of rows of `f` normalised features: each row
-/// followed by the one-hot (of `types` types) of `motion_type(row)`.
-pub fn with_one_hots(rows: &[f32], f: usize, types: usize, motion_type: impl Fn(usize) -> usize) -> Vec<f32> {
+/// followed by the one-hot (of `types` types) of `motion_type(row)`; the rows as they are when
+/// there are no types.
+pub fn with_one_hots(rows: Vec<f32>, f: usize, types: usize, motion_type: impl Fn(usize) -> usize) -> Vec<f32> {
+    if types == 0 {
+        return rows;
+    }
     let x = f + types;
     let mut out = vec![0f32; rows.len() / f * x];
     for (i, (o, r)) in out.chunks_exact_mut(x).zip(rows.chunks_exact(f)).enumerate() {

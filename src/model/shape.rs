@@ -69,7 +69,7 @@ impl DecoderShape {
     }
 
     /// The pose representation's width the decoder predicts (X): the last expert layer's outputs.
-    pub fn frame_size(&self) -> usize {
+    pub fn pose_size(&self) -> usize {
         self.expert_layers.last().map_or(0, |l| l.outputs)
     }
 
@@ -130,7 +130,7 @@ mod tests {
         assert_eq!(s.columns(&s.gate, 0), vec![(Part::Latent, 0, 32), (Part::Condition, 32, 10)]);
         assert_eq!(s.input_size(&s.gate, 1), 256);
         assert_eq!(s.columns(&s.expert_layers, 2), vec![(Part::Latent, 0, 32), (Part::Previous, 32, 256)]);
-        assert_eq!((s.frame_size(), s.gate[2].outputs), (10, 6));
+        assert_eq!((s.pose_size(), s.gate[2].outputs), (10, 6));
         let mut bad = s.clone();
         bad.gate[2].activation = Activation::Linear;
         assert!(bad.check().is_err());

@@ -135,7 +135,7 @@ impl Model {
         let out = Object::new();
         let sizes = [
             ("latent", d.shape.latent),
-            ("frame", d.shape.frame_size()),
+            ("frame", d.shape.pose_size()),
             ("experts", d.shape.experts),
             ("rootVelocity", crate::pose::PoseLayout::ROOT_VELOCITY.len()),
         ];

@@ -146,7 +146,7 @@ fn merge(tracks: impl IntoIterator<Item = Measures>) -> Measures {
 }
 
 /// Quantile `p` of sorted values.
-fn quantile(s: &[f32], p: f32) -> f32 {
+pub fn quantile(s: &[f32], p: f32) -> f32 {
     s[((s.len() - 1) as f32 * p).round() as usize]
 }
 

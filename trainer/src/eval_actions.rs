@@ -8,11 +8,12 @@
 //! [`SUCCESS_WINDOW_S`] of the trigger, and came back to locomotion if the root moves faster than
 //! [`MOVING_SPEED`] within [`BACK_WINDOW_S`] after the forced steps end.
 
+use crate::eval::quantile;
 use anyhow::{bail, Result};
 use mvae::action::Signature;
 use mvae::character::Root;
 use mvae::controller::{Characters, ACTION_STEPS};
-use mvae::dataset::Dataset;
+use mvae::dataset::{Clip, Dataset};
 use mvae::divergence::character_diverged;
 use mvae::foot_skate::{clips_skate_cm, mean_skate_cm, Feet, SKATE_HEIGHT};
 use mvae::model::MotionModel;
@@ -121,7 +122,7 @@ pub fn trigger(
 
 fn median(mut v: Vec<f32>) -> Option<f32> {
     v.sort_by(f32::total_cmp);
-    v.get(v.len() / 2).copied()
+    (!v.is_empty()).then(|| quantile(&v, 0.5))
 }
 
 /// The evaluation of every action type that has a [`Signature`], as JSON.
@@ -133,35 +134,35 @@ pub fn evaluate(model: &MotionModel, data: &Dataset, triggers: usize, steps: usi
     if data.motion_types.names != *types {
         bail!("the dataset's motion types {:?} are not the model's {types:?}", data.motion_types.names);
     }
-    let captured = |t: usize| data.clips.iter().filter(move |c| !c.is_synthetic() && data.motion_type(c.start) == t);
-    let locomotion: Vec<usize> = captured(0).map(|c| c.mid_motion()).collect();
+    let captured_of = |c: &Clip, t: usize| !c.is_synthetic() && data.motion_type(c.start) == t;
+    let locomotion: Vec<usize> = data.clips.iter().filter(|c| captured_of(c, 0)).map(|c| c.mid_motion()).collect();
     if locomotion.is_empty() {
         bail!("the dataset has no captured locomotion clips to start from");
     }
     let mut rng = SmallRng::seed_from_u64(seed);
     let starts: Vec<&[f32]> = (0..triggers).map(|_| data.frame(locomotion[rng.random_range(0..locomotion.len())])).collect();
     let feet = Feet::of(data);
+    let frames_by_type = data.motion_types.frames_by_type();
     let mut actions = Vec::new();
     for (t, name) in types.iter().enumerate().skip(1) {
         let Some(sig) = Signature::of(name, &data.skeleton) else { continue };
         // The mocap: does each clip of the type show the signature, and how soon.
-        let clips: Vec<_> = captured(t).collect();
+        let clips: Vec<&Clip> = data.clips.iter().filter(|c| captured_of(c, t)).collect();
         let mocap_first: Vec<Option<f32>> = clips
             .iter()
             .map(|c| (c.start..c.end).position(|i| sig.shows(&data.layout, data.frame(i))).map(|k| k as f32 / data.fps))
             .collect();
-        let mocap_skate =
-            clips_skate_cm(data, |c| !c.is_synthetic() && data.motion_type(c.start) == t, &feet.joints, feet.stance, SKATE_HEIGHT);
+        let mocap_skate = clips_skate_cm(data, |c| captured_of(c, t), &feet.joints, feet.stance, SKATE_HEIGHT);
         let o = trigger(model, data.fps, &feet, t, &sig, &starts, steps, seed.wrapping_add(t as u64));
         let rate = |k: usize| k as f64 / triggers as f64;
         actions.push(json!({
             "type": name,
-            "frames_of_data": data.motion_types.frames_by_type()[t],
+            "frames_of_data": frames_by_type[t],
             "clips": clips.len(),
             "signature": format!("{sig:?}"),
             "triggers": triggers,
             "success_rate": rate(o.succeeded),
-            "median_seconds_to_signature": median(o.seconds_to_signature.clone()),
+            "median_seconds_to_signature": median(o.seconds_to_signature),
             "back_to_locomotion_rate": rate(o.back_to_locomotion),
             "diverged": o.diverged,
             "skate_cm_per_frame": o.skate_cm,

@@ -10,7 +10,7 @@ use mvae::dataset::{Clip, Dataset};
 use mvae::foot_skate::{clips_skate_cm, foot_joints, Feet, SKATE_HEIGHT};
 use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
 use mvae::skeleton::{mates_of, mirrored_name, Skeleton};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -454,16 +454,12 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
             typed_as.push(takes);
         }
     }
-    let of_clip: Vec<u8> = match &opts.motion_types {
-        Some(t) => {
-            let content = |name: &str| clips.iter().find(|(c, _)| c.name == name).and_then(|(c, _)| c.content.as_deref());
-            typed_as.iter().map(|takes| takes.as_deref().map_or(0, |name| t.type_of(content(name)).unwrap_or(0))).collect()
-        }
-        None => vec![],
-    };
     let clips: Vec<_> = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
     let mut dataset = Dataset::new(layout, skeleton, clips, 1.0 / frame_time);
     if let Some(t) = &opts.motion_types {
+        let content: HashMap<&str, Option<&str>> = dataset.clips.iter().map(|c| (c.name.as_str(), c.content.as_deref())).collect();
+        let of_clip: Vec<u8> =
+            typed_as.iter().map(|takes| takes.as_deref().map_or(0, |name| t.type_of(content[name]).unwrap_or(0))).collect();
         dataset = dataset.with_clip_types(t.names.clone(), &of_clip);
     }
     // What the dataset reader would refuse is not written (extreme but finite values, a frame time

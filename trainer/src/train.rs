@@ -246,7 +246,6 @@ impl Trainer {
         if !model_cfg.motion_types.is_empty() && model_cfg.motion_types != dataset.motion_types.names {
             bail!("the model's motion types {:?} are not the dataset's {:?}", model_cfg.motion_types, dataset.motion_types.names);
         }
-
         // The flags' bounds, for settings read from a checkpoint too.
         use crate::flags::{MAX_BATCH, MAX_COUNT, MAX_ROLLOUT};
         let within = |v: usize, max: u64| (1..=max as usize).contains(&v);
@@ -275,9 +274,7 @@ impl Trainer {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let mut frames = dataset.frames.clone();
         dataset.norm.normalise(&mut frames);
-        if !model_cfg.motion_types.is_empty() {
-            frames = with_one_hots(&frames, dataset.layout.dim(), model_cfg.motion_types.len(), |i| dataset.motion_type(i));
-        }
+        let frames = with_one_hots(frames, dataset.layout.dim(), model_cfg.motion_types.len(), |i| dataset.motion_type(i));
         let starts = training_starts(dataset, &cfg);
         if starts.len() < cfg.batch_size {
             bail!("only {} rollout start frames, fewer than one batch of {}", starts.len(), cfg.batch_size);

@@ -509,7 +509,8 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
         } else if Kind::REST.contains(&kind) {
             // Stops into (starts out of) every kind of action alike, however few its clips: the
             // options' pairs for each content of the still clips.
-            let still = if kind == Kind::WalkToRest { &to } else { &from };
+            let stop = kind == Kind::WalkToRest;
+            let (still, walks) = if stop { (&to, &from) } else { (&from, &to) };
             let mut contents: Vec<Option<&str>> = still.iter().map(|&i| clips[i].content).collect();
             contents.sort_unstable();
             contents.dedup();
@@ -517,11 +518,9 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             for content in contents {
                 let of: Vec<usize> = still.iter().copied().filter(|&i| clips[i].content == content).collect();
                 for _ in 0..opts.pairs_per_kind {
-                    let (s, w) = (
-                        of[rng.random_range(0..of.len())],
-                        rng.random_range(0..if kind == Kind::WalkToRest { from.len() } else { to.len() }),
-                    );
-                    pairs.push(if kind == Kind::WalkToRest { (from[w], vec![s]) } else { (s, vec![to[w]]) });
+                    let s = of[rng.random_range(0..of.len())];
+                    let w = walks[rng.random_range(0..walks.len())];
+                    pairs.push(if stop { (w, vec![s]) } else { (s, vec![w]) });
                 }
             }
             pairs
