@@ -10,7 +10,7 @@ use mvae::dataset::{Clip, Dataset};
 use mvae::foot_skate::{clips_skate_cm, foot_joints, Feet, SKATE_HEIGHT};
 use mvae::pose::{features, PoseLayout, RootAxes, WorldFrame};
 use mvae::skeleton::{mates_of, mirrored_name, Skeleton};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -557,20 +557,31 @@ pub fn summary(d: &Dataset) -> String {
             synthetic.len(),
             100.0 * frames as f32 / n.max(1) as f32
         );
-        let mut by_kind: BTreeMap<&str, usize> = BTreeMap::new();
+        // Foot skate against the captured clips the transitions were made from, per kind and in
+        // all (standing clips skate less than walks: the whole mocap's figure would flatter a
+        // change of gait and wrong a stop).
+        let feet = Feet::of(d);
+        let skate_of = |keep: &dyn Fn(&Clip) -> bool| clips_skate_cm(d, keep, &feet.joints, feet.stance, SKATE_HEIGHT);
+        let against_sources = |keep: &dyn Fn(&Clip) -> bool| {
+            let sources: HashSet<&str> = d.clips.iter().filter(|c| keep(c)).flat_map(|c| c.sources.iter().map(String::as_str)).collect();
+            (skate_of(keep), skate_of(&|c: &Clip| sources.contains(c.name.as_str())))
+        };
+        let kind_of = |c: &Clip| c.name.split('_').nth(1).unwrap_or("?").to_string();
+        let mut by_kind: BTreeMap<String, usize> = BTreeMap::new();
         for c in &synthetic {
-            *by_kind.entry(c.name.split('_').nth(1).unwrap_or("?")).or_default() += 1;
+            *by_kind.entry(kind_of(c)).or_default() += 1;
         }
         for (k, v) in by_kind {
-            s += &format!("  {k:<24} {v:>7} clips\n");
+            let (skate, sources) = against_sources(&|c: &Clip| c.is_synthetic() && kind_of(c) == k);
+            s += &format!("  {k:<24} {v:>7} clips, foot skate {:.2} × their source clips'\n", skate / sources);
         }
         let cut: Vec<&Clip> = d.clips.iter().filter(|c| c.trimmed > 0).collect();
         s += &format!("decelerating run tails cut: {} frames of {} clips\n", cut.iter().map(|c| c.trimmed).sum::<usize>(), cut.len());
-        let feet = Feet::of(d);
-        let skate = clips_skate_cm(d, Clip::is_synthetic, &feet.joints, feet.stance, SKATE_HEIGHT);
+        let (skate, sources) = against_sources(&Clip::is_synthetic);
         s += &format!(
-            "foot skate (H = {:.1} cm): transitions {skate:.3} cm/frame, mocap {:.3} ({:.2} ×)\n",
+            "foot skate (H = {:.1} cm): transitions {skate:.3} cm/frame, their source clips {sources:.3} ({:.2} ×), all captured clips {:.3} ({:.2} ×)\n",
             100.0 * SKATE_HEIGHT,
+            skate / sources,
             feet.mocap_skate_cm,
             skate / feet.mocap_skate_cm
         );

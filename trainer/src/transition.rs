@@ -436,6 +436,26 @@ fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: us
     out
 }
 
+/// `frames` moved over the ground from `blended.start` on so that in each frame of `blended` the
+/// lower of `feet` stays where the frame before left it (the frames after move with the last).
+/// A stop blends a walking stance into a standing one, whose feet slide against each other; the
+/// changes of gait blend two stances matched in phase and skate about as their source clips do
+/// without it (the import summary gives each kind's).
+fn plant_lower_foot(frames: &mut [WorldFrame], feet: [usize; 2], blended: std::ops::Range<usize>) {
+    let mut shift = Vec3::ZERO;
+    for t in blended.start.max(1)..frames.len() {
+        if blended.contains(&t) {
+            let height = |f: usize| frames[t - 1].positions[f].y + frames[t].positions[f].y;
+            let lower = if height(feet[0]) <= height(feet[1]) { feet[0] } else { feet[1] };
+            let slid = frames[t].positions[lower] - shift - frames[t - 1].positions[lower];
+            shift += Vec3::new(slid.x, 0.0, slid.z);
+        }
+        for p in &mut frames[t].positions {
+            *p -= shift;
+        }
+    }
+}
+
 /// The class of a clip by its content label (`run`, or any label with `walk`) and, for speed
 /// classes, its mean speed against the terciles of its gait.
 fn classes_of(content: Option<&str>, l: &Local, walk_terciles: (f32, f32), run_terciles: (f32, f32)) -> Vec<Class> {
@@ -571,7 +591,10 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             }
             for (f, m) in best.into_iter().enumerate() {
                 let Some((cost, k, a, b)) = m else { continue };
-                let frames = blend(x, clips[i].frames, a, &locals[k], b, window, margin, kind);
+                let mut frames = blend(x, clips[i].frames, a, &locals[k], b, window, margin, kind);
+                if Kind::REST.contains(&kind) {
+                    plant_lower_foot(&mut frames, feet, margin + 1..margin + 1 + window);
+                }
                 out.push(Transition {
                     kind,
                     from: clips[i].name.to_string(),
@@ -783,6 +806,12 @@ mod tests {
                 let (first, last) = (&speed[..opts.margin], &speed[opts.margin + window..]);
                 let (moving, still) = if kind == Kind::WalkToRest { (first, last) } else { (last, first) };
                 assert!(moving.iter().all(|s| (s - 0.04).abs() < 1e-4) && still.iter().all(|s| *s < 1e-4), "{kind:?} {speed:?}");
+                // The lower foot (this toy's only foot, which slides as it swings) stays put
+                // through the blend.
+                for f in opts.margin + 1..=opts.margin + window {
+                    let slid = t.frames[f].positions[1] - t.frames[f - 1].positions[1];
+                    assert!(slid.x.hypot(slid.z) < 1e-5, "{kind:?} frame {f}: {slid}");
+                }
                 if kind == Kind::WalkToRest {
                     assert!(t.to_frame < 21, "stops in the first rest frames: {}", t.to_frame);
                 } else {
