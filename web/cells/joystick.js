@@ -53,7 +53,7 @@ export function setupJoystick({ wasm, model, clips }, policy) {
   const range = Array.from(joystick.speed_range());
   const speedEl = $('joystick-speed');
   speedEl.min = range[0];
-  slider('joystick-speed', () => {}, { value: ((range[0] + range[1]) / 2).toFixed(1), max: range[1] }, (v) => `${Number(v).toFixed(1)} m/s`);
+  slider('joystick-speed', () => {}, { value: joystick.walk_speed().toFixed(1), max: range[1] }, (v) => `${Number(v).toFixed(1)} m/s`);
   $('joystick-follow').addEventListener('change', (e) => joystick.set_follow(e.target.checked));
   const joystickCell = addCell('joystick', $('joystick-canvas'), joystick, () => ({
     controlStepsPerSecond: joystick.steps_per_second(),

@@ -18,6 +18,9 @@ const DEADZONE: f32 = 0.2;
 const SPEED_FRAMES: usize = 15;
 /// Length of the on-screen heading arrows (m).
 const ARROW: f32 = 1.2;
+/// The asked speed at first (m/s): a walk, as the data's walks go (1.0–1.2 m/s); `shift` asks
+/// for the top of the trained range, a run.
+const WALK_SPEED: f32 = 1.2;
 
 /// One character steered by the visitor (keys, gamepad or touch stick) through the Joystick policy.
 #[wasm_bindgen]
@@ -44,7 +47,9 @@ impl JoystickCell {
     pub fn reset(&mut self) {
         let root = Root::default();
         self.run.place(&[root]);
-        self.run.envs.tasks[0].direction = root.heading;
+        let t = &mut self.run.envs.tasks[0];
+        t.direction = root.heading;
+        t.speed = WALK_SPEED.clamp(t.speed_range.0, t.speed_range.1);
         self.speed.clear();
         self.steps = 0;
     }
@@ -52,6 +57,12 @@ impl JoystickCell {
     /// How far a stick must be pushed to count (the page's gamepad and touch stick use the same).
     pub fn stick_deadzone() -> f32 {
         DEADZONE
+    }
+
+    /// The page slider's first speed (m/s): [`WALK_SPEED`] within the trained range.
+    pub fn walk_speed(&self) -> f32 {
+        let (lo, hi) = self.run.envs.tasks[0].speed_range;
+        WALK_SPEED.clamp(lo, hi)
     }
 
     /// The trained speed range (m/s), for the page's slider.
