@@ -23,6 +23,10 @@ use rand::Rng;
 /// The authors' speed error, in feet per frame, as a weight per m/s: 1 / (30 × 0.3048).
 pub const FT_PER_FRAME: f32 = 1.0 / (super::FPS * FOOT);
 
+/// A walking pace (m/s; the data's walks go at 1.0–1.2): the page's first asked speed, and what
+/// `trainer eval-actions` asks of a Joystick after an action.
+pub const WALK_SPEED: f32 = 1.2;
+
 /// Frames between new directions and between new speeds.
 pub const DIRECTION_FRAMES: usize = 120;
 pub const SPEED_FRAMES: usize = 240;

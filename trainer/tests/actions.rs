@@ -2,11 +2,13 @@
 //! the raise triggered from the walk by `eval-actions`' code, and its measures of the mocap.
 
 use mvae::action::Signature;
+use mvae::controller::policy::{Policy, PolicyConfig, PolicyInfo};
 use mvae::dataset::{Clip, Dataset};
 use mvae::model::{MotionModel, MvaeConfig};
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
-use trainer::eval_actions::evaluate;
+use trainer::eval_actions::{evaluate, Driver};
+use trainer::ppo::{Ppo, PpoConfig};
 use trainer::train::{TrainConfig, Trainer};
 
 const NAMES: [&str; 7] = ["Hips", "Chest", "Head", "Hand_L", "Hand_R", "Toes_L", "Toes_R"];
@@ -91,16 +93,35 @@ fn a_raise_triggered_from_a_walk_shows_and_the_mocap_measures_agree() {
         t.run_epoch(|_, _, _, _| {}).unwrap();
     }
     let model = MotionModel::from_bytes(&t.export_decoder(false)).unwrap();
-    let v = evaluate(&model, &d, 20, 10, 3).unwrap();
+    let v = evaluate(&model, &d, 20, 10, Driver::RandomWalk, 3).unwrap();
     let a = &v["actions"][0];
     assert_eq!(a["type"], "raise-left");
     assert_eq!(a["mocap_signature_rate"], 1.0, "both raise clips show it");
     assert!(a["success_rate"].as_f64().unwrap() >= 0.9, "{a}");
     assert_eq!(a["diverged"], 0, "{a}");
+    // Under a Joystick policy (one whose output layer is zero: it always asks for z = 0, the
+    // prior's mean), the forced type raises the hand as well; a policy for another task is refused.
+    let policy = |task: &str| {
+        let cfg = PolicyConfig { observation: model.frame_size() + 2, action: model.latent_size(), hidden: vec![16, 16] };
+        let info = PolicyInfo { config: cfg.clone(), task: task.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
+        let mut ppo = Ppo::new(cfg, PpoConfig { envs: 2, ..PpoConfig::default() }).unwrap();
+        let output: Vec<_> = ppo.net.entries.iter().filter(|e| e.name.starts_with("actor.2.")).map(|e| e.range()).collect();
+        assert_eq!(output.len(), 2, "the output layer's weight and bias");
+        output.into_iter().for_each(|r| ppo.params[r].fill(0.0));
+        Policy::from_bytes(&ppo.policy_bytes(&info, &serde_json::json!({}))).unwrap()
+    };
+    let joystick = policy("joystick");
+    let v = evaluate(&model, &d, 20, 10, Driver::Joystick(&joystick), 3).unwrap();
+    let a = &v["actions"][0];
+    assert!(v["driver"].as_str().unwrap().starts_with("Joystick policy"), "{}", v["driver"]);
+    assert!(a["success_rate"].as_f64().unwrap() >= 0.9, "{a}");
+    assert_eq!(a["diverged"], 0, "{a}");
+    let target = policy("target");
+    assert!(evaluate(&model, &d, 5, 10, Driver::Joystick(&target), 3).unwrap_err().to_string().contains("target task"));
     // A model without types has no actions to evaluate.
     let plain =
         Trainer::new(&d, MvaeConfig { motion_types: vec![], ..cfg }, TrainConfig { batch_size: 4, shards: 1, ..Default::default() })
             .unwrap();
     let plain = MotionModel::from_bytes(&plain.export_decoder(false)).unwrap();
-    assert!(evaluate(&plain, &d, 5, 10, 3).unwrap_err().to_string().contains("no motion types"));
+    assert!(evaluate(&plain, &d, 5, 10, Driver::RandomWalk, 3).unwrap_err().to_string().contains("no motion types"));
 }

@@ -4,6 +4,7 @@
 use super::policy_run::{policy_cell_methods, PolicyRun};
 use crate::character::Root;
 use crate::pose::wrap_angle;
+use crate::task::joystick::WALK_SPEED;
 use crate::task::{Joystick, FPS};
 use crate::web::meter::Rolling;
 use crate::web::view::{cell_view_methods, View};
@@ -18,9 +19,6 @@ const DEADZONE: f32 = 0.2;
 const SPEED_FRAMES: usize = 15;
 /// Length of the on-screen heading arrows (m).
 const ARROW: f32 = 1.2;
-/// The asked speed at first (m/s): a walk, as the data's walks go (1.0–1.2 m/s); `shift` asks
-/// for the top of the trained range, a run.
-const WALK_SPEED: f32 = 1.2;
 
 /// One character steered by the visitor (keys, gamepad or touch stick) through the Joystick policy.
 #[wasm_bindgen]
@@ -59,7 +57,8 @@ impl JoystickCell {
         DEADZONE
     }
 
-    /// The page slider's first speed (m/s): [`WALK_SPEED`] within the trained range.
+    /// The page slider's first speed (m/s): a walk ([`WALK_SPEED`], within the trained range);
+    /// `shift` asks for the top of the range, a run.
     pub fn walk_speed(&self) -> f32 {
         let (lo, hi) = self.run.envs.tasks[0].speed_range;
         WALK_SPEED.clamp(lo, hi)
