@@ -20,7 +20,10 @@ out=runs/$name
 mkdir -p "$out"
 resume=""
 [ -f "$out/$name.ckpt.safetensors" ] && resume="--resume"
-$T train-policy --task "$task" --mvae "$MVAE" --low-level "$LOW_LEVEL" --dataset "$DATASET" \
+# Only the Maze has a low level (the Target's own run would be reading the file it writes).
+low=()
+[ "$task" = maze ] && low=(--low-level "$LOW_LEVEL")
+$T train-policy --task "$task" --mvae "$MVAE" "${low[@]}" --dataset "$DATASET" \
   --out "$out/$name.ckpt.safetensors" --export "$out/$name.safetensors" --frames "${FRAMES:-100000000}" --minutes "${MINUTES:-60}" "$@" $resume
-$T eval-policy --task "$task" --mvae "$MVAE" --low-level "$LOW_LEVEL" --policy "$out/$name.safetensors" --dataset "$DATASET" \
+$T eval-policy --task "$task" --mvae "$MVAE" "${low[@]}" --policy "$out/$name.safetensors" --dataset "$DATASET" \
   --json > "$out/$name-eval.json"

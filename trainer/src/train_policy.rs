@@ -234,7 +234,9 @@ pub fn run(args: TrainPolicyArgs) -> Result<()> {
     let f = &args.files;
     let outputs: Vec<(&str, &Path)> =
         [("--out", f.out.as_path())].into_iter().chain(f.export.as_deref().map(|e| ("--export", e))).collect();
-    let mut inputs = vec![("--mvae", args.mvae.as_path()), ("--dataset", f.dataset.as_path()), ("--low-level", args.low_level.as_path())];
+    let mut inputs = vec![("--mvae", args.mvae.as_path()), ("--dataset", f.dataset.as_path())];
+    // The low level is read for the Maze only: the Target's run may write where the Maze reads.
+    inputs.extend((args.task == TaskName::Maze).then_some(("--low-level", args.low_level.as_path())));
     inputs.extend(args.init.as_deref().map(|i| ("--init", i)));
     crate::io::distinct_outputs(&outputs, &inputs)?;
     if args.lr_min > args.lr {

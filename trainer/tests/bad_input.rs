@@ -121,6 +121,7 @@ fn an_output_over_an_input_is_refused_and_the_input_kept() {
     refused(&["export-model", "--checkpoint", d, "--out", d], "--checkpoint");
     refused(&["eval-mvae", "--model", d, "--dataset", d, "--speed-plot", d], "--speed-plot");
     refused(&["train-policy", "--task", "target", "--dataset", d, "--mvae", o, "--out", o], "--mvae");
+    refused(&["train-policy", "--task", "maze", "--dataset", d, "--low-level", o, "--out", o], "--low-level");
     assert_eq!(std::fs::read(&data).unwrap(), before);
     assert!(std::fs::read(&bvh).unwrap().starts_with(b"HIERARCHY"));
 }

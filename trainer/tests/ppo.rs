@@ -255,9 +255,10 @@ fn a_run_from_a_policy_file_records_where_it_started() {
         let bytes = std::fs::read(&export).unwrap();
         (Policy::from_bytes(&bytes).unwrap().training.unwrap(), bytes)
     };
-    let (first, first_bytes) = train("a", "2400", &[]);
-    assert!(first.get("init").is_none());
+    // A Target run may export where a Maze will read its low level: only the Maze reads it.
     let a = file("a.safetensors");
+    let (first, first_bytes) = train("a", "2400", &["--low-level", &a]);
+    assert!(first.get("init").is_none());
     let (warm, _) = train("b", "2400", &["--init", &a, "--hidden", "8"]);
     assert_eq!((warm["updates"].as_u64(), warm["init"]["frames"].as_u64()), (Some(1), Some(2400)), "{warm}");
     assert_eq!(warm["ppo"]["hidden"], serde_json::json!([16, 16]), "the widths are the file's");
