@@ -19,6 +19,9 @@ mkdir -p "$OUT"
 resume=""; [ -f "$OUT/mvae.ckpt.safetensors" ] && resume="--resume"
 $T train-mvae --dataset "$OUT/dataset.safetensors" --out "$OUT/mvae.ckpt.safetensors" --export "$OUT/mvae.safetensors" --f16 $resume
 $T eval-actions --model "$OUT/mvae.safetensors" --dataset "$OUT/dataset.safetensors" --json > "$OUT/actions-eval.json"
-# Locomotion unchanged by the condition: random walks from locomotion (the first type) against the captured locomotion.
+# Locomotion unchanged by the condition: random walks from locomotion (the first type) against the captured locomotion,
+# the type the decoder's own prediction (the walks' mix of types is reported) and held at locomotion throughout.
 $T eval-mvae --model "$OUT/mvae.ckpt.safetensors" --dataset runs/locomotion.safetensors --frames 1000 --json \
   --speed-plot "$OUT/mvae-speed.svg" > "$OUT/mvae-eval-1000.json"
+$T eval-mvae --model "$OUT/mvae.ckpt.safetensors" --dataset runs/locomotion.safetensors --frames 1000 --json \
+  --hold-type locomotion > "$OUT/mvae-eval-1000-locomotion.json"

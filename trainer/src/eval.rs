@@ -43,11 +43,23 @@ pub struct EvalOptions {
     pub diversity_walks: usize,
     pub diversity_frames: usize,
     pub seed: u64,
+    /// A model with motion types: the type every step of the walks is conditioned on (`None`: the
+    /// decoder's own prediction, from locomotion).
+    pub hold_type: Option<usize>,
 }
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        Self { starts: 64, frames: 10_000, early_frames: 1_000, diversity_starts: 8, diversity_walks: 8, diversity_frames: 300, seed: 7 }
+        Self {
+            starts: 64,
+            frames: 10_000,
+            early_frames: 1_000,
+            diversity_starts: 8,
+            diversity_walks: 8,
+            diversity_frames: 300,
+            seed: 7,
+            hold_type: None,
+        }
     }
 }
 
@@ -249,16 +261,32 @@ fn mocap_measures(d: &Dataset, cx: &Context) -> Measures {
 /// Per walk, the frame at which it diverged and why, if it did.
 type Divergences = Vec<Option<(usize, &'static str)>>;
 
-/// The random walks from the spread start frames, each measured up to its first diverged frame,
-/// and where and why each that diverged did.
-fn random_walks(model: &MotionModel, d: &Dataset, cx: &Context, o: &EvalOptions, rng: &mut SmallRng) -> (Vec<Track>, Divergences) {
+/// One random walk step of every character, each conditioned on `hold_type` if there is one.
+fn walk_step(chars: &mut Characters, model: &MotionModel, hold_type: Option<usize>, rng: &mut SmallRng) {
+    if let Some(t) = hold_type {
+        (0..chars.len()).for_each(|i| chars.force_motion_type(i, t, 1));
+    }
+    chars.random_walk_step(model, rng);
+}
+
+/// The random walks from the spread start frames, each measured up to its first diverged frame;
+/// where and why each that diverged did; and how many measured frames were of each motion type
+/// (one count for a model without types).
+fn random_walks(
+    model: &MotionModel,
+    d: &Dataset,
+    cx: &Context,
+    o: &EvalOptions,
+    rng: &mut SmallRng,
+) -> (Vec<Track>, Divergences, Vec<usize>) {
     let starts = spread_starts(d, o.starts);
     let poses: Vec<&[f32]> = starts.iter().map(|&i| d.frame(i)).collect();
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()]);
     let mut tracks: Vec<Track> = (0..poses.len()).map(|_| Track::new()).collect();
     let mut diverged = vec![None; poses.len()];
+    let mut by_type = vec![0; model.info.config.motion_types.len().max(1)];
     for frame in 0..o.frames {
-        chars.random_walk_step(model, rng);
+        walk_step(&mut chars, model, o.hold_type, rng);
         for (i, t) in tracks.iter_mut().enumerate() {
             if diverged[i].is_some() {
                 continue;
@@ -269,10 +297,11 @@ fn random_walks(model: &MotionModel, d: &Dataset, cx: &Context, o: &EvalOptions,
                 diverged[i] = Some((frame + 1, why));
                 continue;
             }
+            by_type[chars.motion_type(i)] += 1;
             t.push(cx, pose, &chars.roots[i], joints);
         }
     }
-    (tracks, diverged)
+    (tracks, diverged, by_type)
 }
 
 /// Several walks from each of a few start frames: the mean pairwise distance of their roots
@@ -283,7 +312,7 @@ fn diversity(model: &MotionModel, d: &Dataset, o: &EvalOptions, rng: &mut SmallR
     let mut chars = Characters::new(model, &poses, vec![Root::default(); poses.len()]);
     let mut alive = vec![true; poses.len()];
     for _ in 0..o.diversity_frames {
-        chars.random_walk_step(model, rng);
+        walk_step(&mut chars, model, o.hold_type, rng);
         for (i, ok) in alive.iter_mut().enumerate() {
             *ok &= divergence(&d.skeleton, &d.layout, chars.pose(i)).is_none();
         }
@@ -322,7 +351,11 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
     let calibrated = calibrated_threshold(&mocap.feet, PAPER_MOCAP_SKATE_CM);
     let floor = body_motion_floor(&mocap);
     let mut rng = SmallRng::seed_from_u64(o.seed);
-    let (tracks, diverged) = random_walks(model, d, &cx, o, &mut rng);
+    let types = &model.info.config.motion_types;
+    if let Some(t) = o.hold_type.filter(|&t| t >= types.len()) {
+        bail!("motion type {t} of a model with {} types", types.len());
+    }
+    let (tracks, diverged, by_type) = random_walks(model, d, &cx, o, &mut rng);
     let early: Vec<f32> = tracks.iter().flat_map(|t| t.m.speeds.iter().take(o.early_frames).copied()).collect();
     let walks = merge(tracks.into_iter().map(|t| t.finish(d.fps)));
     let (spreads, div_diverged) = diversity(model, d, o, &mut rng);
@@ -333,9 +366,14 @@ pub fn evaluate(model: &MotionModel, d: &Dataset, o: &EvalOptions) -> Result<Val
     let turn = &ws["signed_turning_rate_deg_per_s"];
     let (turn_mean, turn_se) = (turn["mean"].as_f64().unwrap_or(f64::NAN), turn["standard_error"].as_f64().unwrap_or(f64::NAN));
     let n_diverged = diverged.iter().flatten().count();
+    let measured = by_type.iter().sum::<usize>().max(1) as f64;
+    let walk_types: serde_json::Map<String, Value> =
+        types.iter().zip(&by_type).map(|(t, &n)| (t.clone(), json!(n as f64 / measured))).collect();
     Ok(json!({
         "walks": o.starts,
         "frames_per_walk": o.frames,
+        "motion_type_held": o.hold_type.map_or(Value::Null, |t| json!(types[t])),
+        "walk_frames_by_motion_type": walk_types,
         "stance_toe_height_cm": 100.0 * stance,
         "skate_height_threshold_cm": 100.0 * SKATE_HEIGHT,
         "calibrated_skate_threshold_cm": 100.0 * calibrated,
@@ -479,11 +517,15 @@ pub struct EvalMvaeArgs {
     /// Write the root-speed histograms of the walks and the mocap here (SVG).
     #[arg(long)]
     pub speed_plot: Option<PathBuf>,
+    /// A model with motion types: condition every step of the walks on this type (e.g.
+    /// `locomotion`); without it, the decoder predicts the type from locomotion on.
+    #[arg(long)]
+    pub hold_type: Option<String>,
 }
 
 /// `trainer eval-mvae`: the report as JSON on stdout.
 pub fn run(args: EvalMvaeArgs) -> Result<()> {
-    let EvalMvaeArgs { inputs: EvalInputs { model, dataset, json }, walks, frames, against, speed_plot } = args;
+    let EvalMvaeArgs { inputs: EvalInputs { model, dataset, json }, walks, frames, against, speed_plot, hold_type } = args;
     // Every walk frame's measures are kept (about 60 bytes): 50 M frames is some 3 GB.
     const MAX_WALK_FRAMES: usize = 50_000_000;
     if walks * frames > MAX_WALK_FRAMES {
@@ -499,7 +541,14 @@ pub fn run(args: EvalMvaeArgs) -> Result<()> {
     let m = MotionModel::from_bytes(&bytes).with_context(|| format!("loading {}", model.display()))?;
     crate::io::same_layout(&m, &model, &data, &dataset)?;
     let t = Instant::now();
-    let opts = EvalOptions { starts: walks, frames, ..Default::default() };
+    let types = &m.info.config.motion_types;
+    let hold_type = match hold_type {
+        Some(name) => {
+            Some(types.iter().position(|t| *t == name).with_context(|| format!("--hold-type {name}: the model's types are {types:?}"))?)
+        }
+        None => None,
+    };
+    let opts = EvalOptions { starts: walks, frames, hold_type, ..Default::default() };
     let mut report = evaluate(&m, &data, &opts)?;
     let file = mvae::tensor_file::TensorFile::from_bytes(&bytes)?;
     let record: Option<crate::train::TrainingRecord> = file.meta_json("training").ok();

@@ -243,6 +243,25 @@ fn a_typed_model_steps_each_way_its_type_says() {
     // Each of the six steps moves on by a frame of the clip; an autoregressive step lags now and then.
     let moving = seen.windows(2).all(|w| w[1].0 >= w[0].0 && w[1].1 <= w[0].1);
     assert!(moving && seen[5].0 >= 63 && seen[5].1 <= 57, "one forwards, the other backwards: {seen:?}");
+    // eval-mvae's walks held in one type stay in it, and report the mix they were in.
+    use trainer::eval::{evaluate, EvalOptions};
+    let walks = |hold_type| EvalOptions {
+        starts: 2,
+        frames: 40,
+        diversity_starts: 1,
+        diversity_walks: 2,
+        diversity_frames: 5,
+        hold_type,
+        ..Default::default()
+    };
+    for (t, name) in [(0, "locomotion"), (1, "back")] {
+        let v = evaluate(&model, &d, &walks(Some(t))).unwrap();
+        assert_eq!((v["motion_type_held"].as_str(), v["walk_frames_by_motion_type"][name].as_f64()), (Some(name), Some(1.0)), "{v}");
+    }
+    let free = evaluate(&model, &d, &walks(None)).unwrap();
+    let shares: f64 = ["locomotion", "back"].iter().map(|t| free["walk_frames_by_motion_type"][*t].as_f64().unwrap()).sum();
+    assert!((shares - 1.0).abs() < 1e-9 && free["motion_type_held"].is_null(), "{free}");
+    assert!(evaluate(&model, &d, &walks(Some(2))).unwrap_err().to_string().contains("2 types"));
     // A model's types must be the dataset's.
     let other = MvaeConfig { motion_types: vec!["locomotion".into(), "kick".into()], ..tiny_config(15) };
     assert!(Trainer::new(&d, other, train_cfg([1, 0, 0])).err().expect("other types").to_string().contains("motion types"));
