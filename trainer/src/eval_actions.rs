@@ -29,7 +29,7 @@ use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
-/// Seconds of random walk before the trigger.
+/// Seconds under the [`Driver`] before the trigger.
 pub const WARM_UP_S: f32 = 1.0;
 /// An action succeeded if its signature shows within this many seconds of the trigger.
 pub const SUCCESS_WINDOW_S: f32 = 3.0;
@@ -133,7 +133,7 @@ pub fn trigger(
     let frames = |s: f32| (s * fps).round() as usize;
     let mut diverged = vec![false; n];
     for _ in 0..frames(WARM_UP_S) {
-        d.step(model, data)?.iter().zip(&mut diverged).for_each(|(now, d)| *d |= now);
+        d.step(model, data)?.iter().zip(&mut diverged).for_each(|(now, ever)| *ever |= now);
     }
     for i in 0..n {
         d.envs.chars.force_motion_type(i, t, steps);

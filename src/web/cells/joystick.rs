@@ -45,9 +45,10 @@ impl JoystickCell {
     pub fn reset(&mut self) {
         let root = Root::default();
         self.run.place(&[root]);
+        let walk = self.walk_speed();
         let t = &mut self.run.envs.tasks[0];
         t.direction = root.heading;
-        t.speed = WALK_SPEED.clamp(t.speed_range.0, t.speed_range.1);
+        t.speed = walk;
         self.speed.clear();
         self.steps = 0;
     }
