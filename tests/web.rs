@@ -6,6 +6,7 @@ mod common;
 
 use common::*;
 use js_sys::{Array, Float32Array};
+use mvae::web::meter::StepRate;
 use mvae::web::{mpc_rollouts, ClipPlayer, Clips, JoystickCell, Model, MpcTargetCell, PolicyFile, RandomWalkCell, TargetPolicyCell};
 use wasm_bindgen::JsError;
 use wasm_bindgen_test::*;
@@ -218,4 +219,26 @@ fn the_playback_cell_plays_a_downloaded_take_and_refuses_bad_files_by_name() {
     }
     walk.set_start_pose(&player.pose()).unwrap();
     assert!(walk.set_start_pose(&[f32::NAN; 3]).is_err());
+}
+
+/// Steps at 32 Hz (31.25 ms, exact in binary) read 32 steps/s from the first half second on; a
+/// 0.6 s stall and then 16 steps read 16 in the second that holds them.
+#[wasm_bindgen_test]
+fn the_step_rate_counts_a_stall_inside_its_window() {
+    let mut rate = StepRate::default();
+    assert_eq!(rate.per_second(), 0.0);
+    let step_ms = 31.25;
+    for k in 0..17 {
+        rate.record(k as f64 * step_ms);
+    }
+    assert_eq!(rate.per_second(), 32.0, "first half second");
+    for k in 17..96 {
+        rate.record(k as f64 * step_ms);
+    }
+    assert_eq!(rate.per_second(), 32.0, "steady");
+    let stalled = 95.0 * step_ms + 600.0;
+    for k in 0..16 {
+        rate.record(stalled + k as f64 * step_ms);
+    }
+    assert_eq!(rate.per_second(), 16.0, "after a stall");
 }

@@ -34,25 +34,37 @@ impl Rolling {
     }
 }
 
-/// Steps per second over the last second of the page's clock.
+/// Steps per second over the last second of the page's clock, up to the latest step. A stall
+/// inside that second counts: a rate taken from the first to the last step in the window left out
+/// a stall at its start, and read 28 steps/s while a busy page kept 22.
 #[derive(Clone, Debug, Default)]
-pub struct StepRate(VecDeque<f64>);
+pub struct StepRate {
+    times: VecDeque<f64>,
+    first: Option<f64>,
+}
 
 /// Window of the rate (ms).
 const RATE_WINDOW_MS: f64 = 1000.0;
 
 impl StepRate {
     pub fn record(&mut self, now_ms: f64) {
-        self.0.push_back(now_ms);
-        while self.0.front().is_some_and(|t| now_ms - t > RATE_WINDOW_MS) {
-            self.0.pop_front();
+        self.first.get_or_insert(now_ms);
+        self.times.push_back(now_ms);
+        while self.times.front().is_some_and(|t| now_ms - t >= RATE_WINDOW_MS) {
+            self.times.pop_front();
         }
     }
 
+    /// Steps in the window over its length; in the first second, over the time since the first step.
     pub fn per_second(&self) -> f64 {
-        match (self.0.front(), self.0.back()) {
-            (Some(a), Some(b)) if b > a => (self.0.len() - 1) as f64 * 1000.0 / (b - a),
-            _ => 0.0,
+        let (Some(first), Some(last)) = (self.first, self.times.back()) else { return 0.0 };
+        let since = last - first;
+        if since >= RATE_WINDOW_MS {
+            self.times.len() as f64 * 1000.0 / RATE_WINDOW_MS
+        } else if since > 0.0 {
+            (self.times.len() - 1) as f64 * 1000.0 / since
+        } else {
+            0.0
         }
     }
 }

@@ -4,7 +4,7 @@
 mod bench;
 pub mod cells;
 mod draw;
-mod meter;
+pub mod meter;
 mod view;
 
 pub use cells::joystick::JoystickCell;

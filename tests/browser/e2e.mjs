@@ -536,6 +536,35 @@ try {
 
   // Fresh pages from here on (a new page sends the main one to the background, where it stops animating):
   // degraded browsers, each showing its reason instead of a page stuck loading, and the WebGPU planner.
+  await check('the MPC\'s real-time keeper holds 28 steps/s on a busy machine, and goes back up to the visitor\'s N on a free one', async () => {
+    // A simulated planner, noisy by ±4 %, that affords 1,700 rollouts a second for a minute (N = 50
+    // keeps 30 steps/s, 60 does not), then 6,000 (the visitor's N = 200); checked every 2 s.
+    const r = await page.evaluate(async () => {
+      const { sampleAdapter } = await import('./cells/mpc.js');
+      const next = sampleAdapter();
+      let n = 200;
+      let seed = 1;
+      const noise = () => ((seed = (seed * 16807) % 2147483647) / 2147483647 - 0.5) * 0.08;
+      const run = (budget, t0) => {
+        const ns = [];
+        const rates = [];
+        for (let t = t0; t < t0 + 60000; t += 2000) {
+          const rate = Math.min(30, budget / n) * (1 + noise());
+          ns.push(n);
+          rates.push(rate);
+          n = next(n, 200, rate, t);
+        }
+        return { ns, rates };
+      };
+      return { busy: run(1700, 0), free: run(6000, 60000) };
+    });
+    const last = r.busy.rates.slice(-15);
+    const mean = last.reduce((a, b) => a + b) / last.length;
+    console.log(`  adapter: busy N ${r.busy.ns.join(' ')} (${mean.toFixed(1)} steps/s over its last 30 s); free N ${r.free.ns.join(' ')}`);
+    assert.ok(mean >= 28, `${mean.toFixed(1)} steps/s over the busy minute's last 30 s`);
+    assert.equal(r.free.ns.at(-1), 200, 'back to the visitor\'s N within a minute of the machine freeing');
+  });
+
   await check('with both cores kept busy, every cell keeps 27 of 30 steps/s or shows its slow-motion badge; the MPC keeps 27 by adapting N', async () => {
     const busy = [0, 1].map(() => spawn('sh', ['-c', 'exec yes > /dev/null'], { stdio: 'ignore' }));
     try {

@@ -150,12 +150,39 @@ async function plannerOptions(selectEl) {
   return { maxWorkers, gpuKind };
 }
 
-// The MPC's own real-time keeping: checked this often, below ADAPT_LOW control steps/s it plans
-// with fewer samples, at ADAPT_HIGH or more it takes 10 back, never below ADAPT_MIN_N.
+// The MPC's own real-time keeping, checked every ADAPT_EVERY_MS: below ADAPT_LOW control steps/s
+// it plans with fewer samples at once (never below ADAPT_MIN_N). After ADAPT_UP_AFTER checks in a
+// row at ADAPT_HIGH or more it takes samples back, 10 and then twice as many each time (a freed
+// machine is back at the visitor's N in seconds), but not up to an N that fell behind in the last
+// ADAPT_HOLD_MS: without that memory it swung between two Ns whose mean rate was below 27.
 const ADAPT_EVERY_MS = 2000;
 const ADAPT_LOW = 28.5;
 const ADAPT_HIGH = 29.5;
-const ADAPT_MIN_N = 40;
+const ADAPT_MIN_N = 20;
+const ADAPT_UP_AFTER = 2;
+const ADAPT_HOLD_MS = 30000;
+
+/** The real-time keeper of the planner's N: `next(n, chosenN, rate, nowMs)` is the N to plan with. */
+export function sampleAdapter() {
+  let fast = 0; // checks in a row at full rate
+  let step = 10; // the next raise
+  let behind = { n: Infinity, at: -Infinity }; // the lowest N that fell behind lately, and when
+  return (n, chosenN, rate, now) => {
+    if (now - behind.at > ADAPT_HOLD_MS) behind = { n: Infinity, at: -Infinity };
+    if (rate < ADAPT_LOW) {
+      fast = 0;
+      step = 10;
+      if (n <= behind.n) behind = { n, at: now };
+      return Math.min(n, Math.max(ADAPT_MIN_N, Math.min(n - 10, 10 * Math.floor((n * rate) / 30 / 10))));
+    }
+    fast = rate >= ADAPT_HIGH ? fast + 1 : 0;
+    const up = Math.min(chosenN, n + step, behind.n - 10);
+    if (fast < ADAPT_UP_AFTER || up <= n) return Math.min(n, chosenN);
+    fast = 0;
+    step *= 2;
+    return up;
+  };
+}
 
 export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
   const mpc = new wasm.MpcTargetCell(model, clips, SEEDS.mpc);
@@ -171,6 +198,7 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
   // N is the visitor's; with "adapt" on, the planner uses fewer samples (down to ADAPT_MIN_N) while
   // it cannot plan 30 steps a second, and goes back up to N when it can.
   let chosenN = mpc.samples();
+  const adapt = sampleAdapter();
   slider('mpc-n', changed((n) => {
     chosenN = n;
     mpc.set_samples(n);
@@ -182,9 +210,7 @@ export async function setupMpc({ wasm, model, clips, modelBytes, clipBytes }) {
       if (!$('mpc-adapt').checked && n !== chosenN) changed((v) => mpc.set_samples(v))(chosenN);
       return;
     }
-    let next = n;
-    if (rate < ADAPT_LOW) next = Math.min(n, Math.max(ADAPT_MIN_N, Math.min(n - 10, 10 * Math.floor((n * rate) / 30 / 10))));
-    else if (rate >= ADAPT_HIGH && n < chosenN) next = Math.min(chosenN, n + 10);
+    const next = adapt(n, chosenN, rate, performance.now());
     if (next !== n) changed((v) => mpc.set_samples(v))(next);
   }, ADAPT_EVERY_MS);
   slider('mpc-h', changed((h) => mpc.set_horizon(h)), { value: mpc.horizon(), max: wasm.MpcTargetCell.max_horizon() });
