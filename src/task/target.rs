@@ -1,7 +1,7 @@
 //! Target (paper §6.1): walk to a target placed at random in a 120 × 80 ft arena; reached when the
 //! root (the pelvis on the ground) is within 2 ft, and a new target comes at once.
 
-use super::{energy, Task, FOOT};
+use super::{energy, Task, FOOT, FPS};
 use crate::character::Root;
 use crate::pose::PoseLayout;
 use glam::Vec2;
@@ -10,6 +10,15 @@ use rand::Rng;
 
 /// The MPC's own scoring adds this for each step ending within reach (its progress in metres).
 pub const MPC_BONUS: f32 = 1.0;
+/// The MPC's top speed (m/s), the mocap's running pace (root speed p95 2.97 m/s in the locomotion
+/// import). Faster rollouts are the decoder extrapolating: on the motion-range decoder the planner
+/// picked them, ran at 4–4.7 m/s and came to poses from which every sampled latent diverged (10
+/// divergences in 8 characters' 40 s episodes; 1 with this top speed, 4 with 3.5 m/s).
+pub const MPC_TOP_SPEED: f32 = 3.0;
+/// What each step faster than [`MPC_TOP_SPEED`] costs a rollout (m of progress): more than any
+/// rollout earns, so the planner takes the best rollout within the top speed and speeds only
+/// when every rollout does. (A cost of twice the distance beyond it still gave 8 divergences.)
+pub const MPC_SPEEDING_COST: f32 = 100.0;
 
 /// The task's reward per frame, in feet: progress towards the target, plus `bonus` on the step
 /// that reaches it (the target then moves, so it is paid once per target), minus
@@ -57,10 +66,12 @@ impl Target {
     }
 
     /// The MPC's score of a step (paper §4.2: progress, metres) plus [`MPC_BONUS`] for every step
-    /// of a rollout that ends within reach (rollouts keep the target fixed).
+    /// of a rollout that ends within reach (rollouts keep the target fixed), less
+    /// [`MPC_SPEEDING_COST`] for a step faster than [`MPC_TOP_SPEED`].
     pub fn mpc_score(&self, before: &Root, after: &Root) -> f32 {
         let progress = self.distance(before) - self.distance(after);
-        progress + if self.reached(after) { MPC_BONUS } else { 0.0 }
+        let speeding = (after.position - before.position).length() * FPS > MPC_TOP_SPEED;
+        progress + if self.reached(after) { MPC_BONUS } else { 0.0 } - if speeding { MPC_SPEEDING_COST } else { 0.0 }
     }
 
     /// A new target uniformly in the arena, pulled within `respawn_range` of the character.
@@ -124,14 +135,19 @@ mod tests {
     use rand::SeedableRng;
 
     #[test]
-    fn mpc_score_is_progress_plus_its_bonus() {
+    fn mpc_score_is_progress_plus_its_bonus_less_speeding() {
         let t = Target { target: Vec2::new(0.0, 3.0), ..Target::default() };
+        // Steps of 0.09 m in a frame: 2.7 m/s, within the top speed.
         let a = Root::new(Vec2::ZERO, 0.0);
-        let b = Root::new(Vec2::new(0.0, 1.0), 0.0);
-        assert!((t.mpc_score(&a, &b) - 1.0).abs() < 1e-6);
-        assert!((t.mpc_score(&b, &a) + 1.0).abs() < 1e-6);
-        let near = Root::new(Vec2::new(0.0, 2.8), 0.0);
-        assert!((t.mpc_score(&b, &near) - (1.8 + MPC_BONUS)).abs() < 1e-5);
+        let b = Root::new(Vec2::new(0.0, 0.09), 0.0);
+        assert!((t.mpc_score(&a, &b) - 0.09).abs() < 1e-6);
+        assert!((t.mpc_score(&b, &a) + 0.09).abs() < 1e-6);
+        let near = Root::new(Vec2::new(0.0, 2.45), 0.0);
+        let before = Root::new(Vec2::new(0.0, 2.36), 0.0);
+        assert!((t.mpc_score(&before, &near) - (0.09 + MPC_BONUS)).abs() < 1e-5);
+        // 0.11 m in a frame is 3.3 m/s: it earns its progress and pays the speeding cost.
+        let fast = Root::new(Vec2::new(0.0, 0.11), 0.0);
+        assert!((t.mpc_score(&a, &fast) - (0.11 - MPC_SPEEDING_COST)).abs() < 1e-4);
     }
 
     /// The paper's reward on hand-made steps: 1 ft of progress, the bonus once, the energy term.
