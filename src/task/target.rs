@@ -12,12 +12,13 @@ use rand::Rng;
 pub const MPC_BONUS: f32 = 1.0;
 /// The MPC's top speed (m/s), the mocap's running pace (root speed p95 2.97 m/s in the locomotion
 /// import). Faster rollouts are the decoder extrapolating: on the motion-range decoder the planner
-/// picked them, ran at 4–4.7 m/s and came to poses from which every sampled latent diverged (10
-/// divergences in 8 characters' 40 s episodes; 1 with this top speed, 4 with 3.5 m/s).
+/// picked them, ran at 4–4.7 m/s and came to poses from which every sampled latent diverged (50
+/// divergences in 50 evaluation episodes; 38 with this top speed).
 pub const MPC_TOP_SPEED: f32 = 3.0;
 /// What each step faster than [`MPC_TOP_SPEED`] costs a rollout (m of progress): more than any
 /// rollout earns, so the planner takes the best rollout within the top speed and speeds only
-/// when every rollout does. (A cost of twice the distance beyond it still gave 8 divergences.)
+/// when every rollout does. (A cost of twice the distance beyond it left 8 of the 10 divergences
+/// of 8 characters' episodes.)
 pub const MPC_SPEEDING_COST: f32 = 100.0;
 
 /// The task's reward per frame, in feet: progress towards the target, plus `bonus` on the step

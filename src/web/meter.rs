@@ -36,7 +36,7 @@ impl Rolling {
 
 /// Steps per second over the last second of the page's clock, up to the latest step. A stall
 /// inside that second counts: a rate taken from the first to the last step in the window left out
-/// a stall at its start, and read 28 steps/s while a busy page kept 22.
+/// a stall at its start, so a busy page that kept 22 steps/s could read near 30.
 #[derive(Clone, Debug, Default)]
 pub struct StepRate {
     times: VecDeque<f64>,
