@@ -37,9 +37,16 @@ done
 rm -f assets/maze-base-curve.svg assets/maze-base-training-log.csv
 $T export-clips --dataset "$DATASET" --out assets/clips.safetensors
 $T eval-mvae --model assets/mvae.safetensors --dataset "$DATASET" --json --speed-plot assets/mvae-speed.svg > assets/mvae-eval.json
+# The motion range's goal is over 1,000-frame walks from the same start frames.
+$T eval-mvae --model assets/mvae.safetensors --dataset "$DATASET" --frames 1000 --json > assets/mvae-eval-1000.json
 for p in $POLICIES; do
   $T eval-policy --task "$(task_of "$p")" --mvae assets/mvae.safetensors --low-level assets/target.safetensors \
     --policy "assets/$p.safetensors" --dataset "$DATASET" --json > "assets/$p-eval.json"
 done
+# Second looks that docs/policies.md quotes: the Joystick over 300 episodes, the Path follower on another seed.
+$T eval-policy --task joystick --mvae assets/mvae.safetensors --policy assets/joystick.safetensors --dataset "$DATASET" \
+  --episodes 300 --seed 2 --json > assets/joystick-eval-300-s2.json
+$T eval-policy --task path --mvae assets/mvae.safetensors --policy assets/path.safetensors --dataset "$DATASET" \
+  --seed 2 --json > assets/path-eval-s2.json
 UPDATE_FIXTURES=1 cargo test --release -p mvae --test decoder_reference -- --nocapture
 echo "shipped: assets/ holds the decoder of $MVAE and the policies $POLICIES"

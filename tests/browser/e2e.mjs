@@ -384,8 +384,8 @@ try {
     return { settled: settled?.t ?? Infinity, meanLate: late.reduce((a, s) => a + s.off, 0) / late.length, speed: late.reduce((a, s) => a + s.speed, 0) / late.length, asked: samples.at(-1).asked, gamepad: samples.at(-1).gamepad };
   }
 
-  // The speed the slider asks for reaches the policy; the shipped policy itself walks at about
-  // 1 m/s whatever it is asked (docs/policies.md), so the actual speed is reported, not asserted.
+  // The speed the slider asks for reaches the policy; the actual speed is reported here and
+  // asserted by the `shift` check below.
   await check('Joystick: holding d turns the character to the camera\'s right within 2 s and asks for the slider\'s speed', async () => {
     await page.waitForFunction(() => window.mvae.status().cells.joystick?.steps > 5, null, { timeout: 20000 });
     const speed = 1.5;
@@ -425,6 +425,43 @@ try {
     }, [1, 0], 1.5);
     console.log(`  joystick touch: within 30° after ${r.settled.toFixed(1)} s, mean ${r.meanLate.toFixed(0)}° off after 2 s`);
     assert.ok(r.settled <= 3, JSON.stringify(r));
+  });
+
+  // Issue 31's goal: `shift` runs. Holding w at the slider's first (walking) speed, then shift:
+  // the actual speed (the cell's 0.5 s mean) above 2.4 m/s within 3 s of pressing it, and below
+  // 1.6 m/s within 3 s of letting it go. Seconds are control steps at 30 Hz, as above.
+  await check('Joystick: holding shift with w runs above 2.4 m/s within 3 s, and letting go of shift walks below 1.6 m/s within 3 s', async () => {
+    const canvas = page.locator('#joystick-canvas');
+    await canvas.scrollIntoViewIfNeeded();
+    const box = await canvas.boundingBox();
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    const walk = await page.evaluate(() => {
+      const el = document.getElementById('joystick-speed');
+      el.value = window.mvae.joystick.walk_speed();
+      el.dispatchEvent(new Event('input'));
+      return Number(el.value);
+    });
+    // Seconds from now until the actual speed is `reached`: Infinity if not within 3 s.
+    const until = async (reached) => {
+      const s0 = (await cellStatus('joystick')).steps;
+      for (let t = 0; t < 3; ) {
+        await page.waitForTimeout(50);
+        const s = await cellStatus('joystick');
+        t = (s.steps - s0) / 30;
+        if (s.speed !== undefined && reached(s.speed)) return { t, speed: s.speed, asked: s.desiredSpeed };
+      }
+      return { t: Infinity, speed: (await cellStatus('joystick')).speed };
+    };
+    await page.keyboard.down('w');
+    await page.waitForTimeout(2000);
+    await page.keyboard.down('Shift');
+    const run = await until((v) => v > 2.4);
+    await page.keyboard.up('Shift');
+    const back = await until((v) => v < 1.6);
+    await page.keyboard.up('w');
+    console.log(`  joystick shift: above 2.4 m/s after ${run.t.toFixed(1)} s (asked ${run.asked}), below 1.6 after ${back.t.toFixed(1)} s (asked ${back.asked}, the slider ${walk})`);
+    assert.ok(run.t <= 3, `running: ${JSON.stringify(run)}`);
+    assert.ok(back.t <= 3, `walking again: ${JSON.stringify(back)}`);
   });
 
   await check('Path follower: a path drawn with the mouse is followed within 1 m on average', async () => {

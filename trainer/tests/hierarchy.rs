@@ -33,21 +33,26 @@ fn the_high_level_action_is_a_target_the_low_level_walks_to() {
         envs.place(&model, i, &pose, Root::new(Vec2::ZERO, 0.0));
     }
     // Character 0's target is always 40 ft to its left (it turns left, round and round),
-    // character 1's straight ahead (it walks on).
+    // character 1's straight ahead (it walks on, each step along its own facing: the target moves
+    // with that facing, so the sway of a run, which a real target would correct, adds up freely
+    // here and the heading itself is not asked to stay put).
     let mut turned = [0f32; 2];
+    let (mut forward, mut sideways) = (0f32, 0f32);
     for _ in 0..150 {
         envs.step(&model, &data, &[1.0, 0.0, 0.0, 1.0]);
         for (i, t) in turned.iter_mut().enumerate() {
             *t += envs.chars.pose(i)[2];
         }
+        // Root velocity in the previous frame's facing: x left, z forward (metres per frame).
+        sideways += envs.chars.pose(1)[0];
+        forward += envs.chars.pose(1)[1];
     }
-    let ahead = envs.chars.roots[1].position;
     assert!(turned[0].to_degrees() > 90.0, "sent left, turned {}°", turned[0].to_degrees());
-    // Heading 0 faces world +z.
     assert!(
-        turned[1].abs().to_degrees() < 30.0 && ahead.y > 4.0 && ahead.y > 3.0 * ahead.x.abs(),
-        "sent ahead, turned {}°, went to {ahead}",
-        turned[1].to_degrees()
+        forward > 4.0 && forward > 5.0 * sideways.abs() && turned[1].abs() < turned[0] / 2.0,
+        "sent ahead: {forward} m forward, {sideways} m sideways in its own facing, turned {}° (left: {}°)",
+        turned[1].to_degrees(),
+        turned[0].to_degrees()
     );
 }
 
