@@ -161,9 +161,10 @@ try {
   // Issue 33 asks for targets 6 m away in four directions, each reached (within 2 ft) in 20 s. The
   // paper's planner (N = 200, H = 4) "can generally navigate towards and circle around the target"
   // and "has difficulty ... within two feet" (§4.2): from the reset pose, one 6 m ahead is reached
-  // within 20 s in 6 of 10 native trials (`cargo run --release -p trainer --example mpc_approach --
-  // 6 0 10`), and the others circle it about 2 m away. So this checks what it does every time: it
-  // heads for the target, at least 3 m nearer within 20 s, and says whether it reached it.
+  // within 20 s in 1 of 5 native trials on the shipped decoder (`cargo run --release -p trainer
+  // --example mpc_approach -- 6 0 5`; 6 of 10 on the walking one before it), and the others circle
+  // it. So this checks what it does every time: it heads for the target, at least 3 m nearer
+  // within 20 s, and says whether it reached it.
   await check('MPC: a target 6 m ahead is approached by 3 m within 20 s, the character in the picture throughout, its rollouts visible', async () => {
     const canvas = page.locator('#mpc-canvas');
     await canvas.scrollIntoViewIfNeeded();

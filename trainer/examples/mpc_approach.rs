@@ -6,12 +6,14 @@
 //! cargo run --release -p trainer --example mpc_approach -- [distance_m] [bearings_rad,...] [trials] [f32|int16]
 //! A trial approaches when the character gets 1 m closer within 300 control steps (10 s), and
 //! reaches when it comes within the reach radius (2 ft) within 600 (20 s, the browser test's wait).
+//! A trial whose character diverges (the page would reset it where it stood) ends there, counted.
 //! The fourth argument is the rollouts' arithmetic (the applied step is f32 either way).
 
 use glam::Vec2;
 use mvae::character::Root;
 use mvae::controller::{mpc, Characters};
 use mvae::dataset::Dataset;
+use mvae::divergence::character_diverged;
 use mvae::model::{MotionModel, Precision};
 use mvae::task::Target;
 use rand::SeedableRng;
@@ -34,7 +36,7 @@ fn main() -> anyhow::Result<()> {
     let clips = Dataset::load("assets/clips.safetensors".as_ref()).map_err(anyhow::Error::msg)?;
     let pose = clips.frame(clips.clips[0].mid_motion());
     for &bearing in &bearings {
-        let (mut approached, mut reached) = (Vec::new(), Vec::new());
+        let (mut approached, mut reached, mut diverged) = (Vec::new(), Vec::new(), 0);
         for seed in 0..trials {
             let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
             let mut chars = Characters::new(&model, &[pose], vec![Root::default()]);
@@ -44,7 +46,11 @@ fn main() -> anyhow::Result<()> {
             let d0 = task.distance(&r);
             let mut closer = None;
             for step in 1..=REACH_STEPS {
-                mpc::control_step(&model, &mut chars, &task, mpc::Plan { precision, ..Default::default() }, &mut rng)?;
+                let planned = mpc::control_step(&model, &mut chars, &task, mpc::Plan { precision, ..Default::default() }, &mut rng);
+                if planned.is_err() || character_diverged(&model.info.skeleton, &model.info.layout, chars.pose(0), &chars.roots[0]) {
+                    diverged += 1;
+                    break;
+                }
                 if closer.is_none() && task.distance(&chars.roots[0]) <= d0 - 1.0 {
                     closer = Some(step);
                 }
@@ -60,7 +66,8 @@ fn main() -> anyhow::Result<()> {
             v.get(v.len() / 2).map_or("-".into(), |s| format!("{:.1} s", *s as f32 / 30.0))
         };
         println!(
-            "target {distance} m at {bearing:+.2} rad: approached in {}/{trials} (median {}), reached in {}/{trials} (median {})",
+            "target {distance} m at {bearing:+.2} rad: approached in {}/{trials} (median {}), reached in {}/{trials} (median {}), \
+             diverged in {diverged}",
             approached.len(),
             median(&mut approached),
             reached.len(),

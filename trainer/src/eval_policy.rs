@@ -40,9 +40,10 @@ pub struct EvalPolicyArgs {
     /// Episodes (1200 frames, the Maze's 1500), run side by side; the Path's on each path.
     #[arg(long, default_value_t = 100, value_parser = crate::flags::count_to(crate::flags::MAX_CHARACTERS))]
     pub episodes: usize,
-    /// Episodes of the MPC baseline (Target tasks; each control step plans 200 × 4 rollouts): 50
-    /// keep its targets per minute's standard error near 10 % (both are reported).
-    #[arg(long, default_value_t = 50, value_parser = crate::flags::count_to(crate::flags::MAX_CHARACTERS))]
+    /// Episodes of the MPC baseline (Target tasks; each control step plans 200 × 4 rollouts): 100
+    /// keep its targets per minute's standard error under 10 % (both are reported; 50 gave 12 % on
+    /// the motion-range decoder).
+    #[arg(long, default_value_t = 100, value_parser = crate::flags::count_to(crate::flags::MAX_CHARACTERS))]
     pub mpc_episodes: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
