@@ -32,8 +32,9 @@ pub struct TrainPolicyArgs {
     /// Stop after this many simulated frames (the paper: 1e8).
     #[arg(long, default_value_t = 20_000_000, value_parser = clap::value_parser!(u64).range(1..=10_000_000_000))]
     pub frames: u64,
-    /// Also stop after the update at which this run's training time (collection + update, summed
-    /// over its log, so a resumed run counts its earlier sessions) reaches this many minutes.
+    /// Train within this many minutes: this run's training time (collection + update, summed over its
+    /// log, so a resumed run counts its earlier sessions) plus one more update, timed as the last one
+    /// was, must fit in it, or the run stops.
     #[arg(long, value_parser = crate::flags::minutes)]
     pub minutes: Option<f64>,
     /// Weight of the energy penalty of the Target tasks (0: the policy "without" it, Figure 7);
@@ -315,7 +316,7 @@ fn train<T: Task + Send + Sync>(
     // A resumed run whose log has already spent the budget trains no further update.
     if args.resume {
         if let Some(spent) = budget_spent(&read_log(&csv)?, ppo.update, args.minutes) {
-            println!("time budget already reached: {spent:.1} min of training; nothing to do");
+            println!("time budget reached: {spent:.1} min of training, another update would pass it; nothing to do");
             return Ok(());
         }
     }
@@ -354,7 +355,7 @@ fn train<T: Task + Send + Sync>(
             bar.println(line);
         }
         if let Some(spent) = budget_spent(&log, ppo.update, args.minutes) {
-            println!("time budget reached: {spent:.1} min of training");
+            println!("time budget reached: {spent:.1} min of training, another update would pass it");
             break;
         }
     }
@@ -381,17 +382,23 @@ impl LogRow for UpdateStats {
     }
 }
 
-/// The minutes of training the log records through update `through`, when they reach the `--minutes` budget.
+/// The minutes of training the log records through update `through`, when one more update, as long as
+/// the last one, would take them past the `--minutes` budget (so a run's logged time stays within it).
 fn budget_spent(log: &[UpdateStats], through: usize, minutes: Option<f64>) -> Option<f64> {
     let spent = training_seconds(log, through) / 60.0;
-    minutes.filter(|&m| spent >= m).map(|_| spent)
+    let next = log.iter().rfind(|r| r.update <= through).map_or(0.0, update_seconds) / 60.0;
+    minutes.filter(|&m| spent + next > m).map(|_| spent)
 }
 
 /// Σ (collect_s + update_s) over the log's rows up to update `through`: the time this run has spent training.
 /// (Rows past the checkpoint, logged by a run killed before it saved, are not counted.)
 fn training_seconds(log: &[UpdateStats], through: usize) -> f64 {
-    // A time that is not a number counts as none.
-    log.iter().filter(|r| r.update <= through).flat_map(|r| [r.collect_s, r.update_s]).filter(|v| !v.is_nan()).map(f64::from).sum()
+    log.iter().filter(|r| r.update <= through).map(update_seconds).sum()
+}
+
+/// One update's collect_s + update_s; a time that is not a number counts as none.
+fn update_seconds(r: &UpdateStats) -> f64 {
+    [r.collect_s, r.update_s].into_iter().filter(|v| !v.is_nan()).map(f64::from).sum()
 }
 
 /// Return and successes per minute against millions of frames.
@@ -419,9 +426,12 @@ mod tests {
         let log = [row(1, 20.0, 30.5), row(2, 10.0, 5.0)];
         assert!((super::training_seconds(&log, 2) - 65.5).abs() < 1e-6);
         assert!((super::training_seconds(&log, 1) - 50.5).abs() < 1e-6);
-        // 65.5 s of training spends a 1-minute budget; at update 1 (50.5 s) it is not spent yet.
-        assert!(super::budget_spent(&log, 2, Some(1.0)).is_some_and(|m| (m - 65.5 / 60.0).abs() < 1e-9));
-        assert_eq!(super::budget_spent(&log, 1, Some(1.0)), None);
+        // After 65.5 s, another 15 s update would pass 80 s; after 50.5 s, another 50.5 s would pass 100 s.
+        assert!(super::budget_spent(&log, 2, Some(80.0 / 60.0)).is_some_and(|m| (m - 65.5 / 60.0).abs() < 1e-9));
+        assert!(super::budget_spent(&log, 1, Some(100.0 / 60.0)).is_some());
+        // ... and within 81 s and 101 s they fit.
+        assert_eq!(super::budget_spent(&log, 2, Some(81.0 / 60.0)), None);
+        assert_eq!(super::budget_spent(&log, 1, Some(101.0 / 60.0)), None);
         assert_eq!(super::budget_spent(&log, 2, None), None);
     }
 
