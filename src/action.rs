@@ -7,8 +7,13 @@ use crate::skeleton::{side_of, Side, Skeleton};
 
 /// A kick: a foot joint this high above the ground (m).
 pub const KICK_FOOT_HEIGHT: f32 = 0.5;
-/// A punch or a slash: a hand this far in front of the chest (m, along the facing direction).
+/// A slash: a hand this far in front of the chest (m, along the facing direction). The data's
+/// slashes reach 0.45–0.46 m, its locomotion at most 0.42 (a running arm's swing).
 pub const REACH: f32 = 0.4;
+/// A punch: a hand this far from the chest across the ground, in any direction (m). One of the
+/// data's two punch takes throws its punches to the side (0.33 m in front, 0.55 m away); both
+/// reach 0.55–0.56 m, its locomotion at most 0.46 and its slashes 0.47.
+pub const PUNCH_REACH: f32 = 0.5;
 
 /// The test of one action type on a pose (joint positions in root space: y up, z forward).
 #[derive(Clone, Debug, PartialEq)]
@@ -19,6 +24,8 @@ pub enum Signature {
     FootAbove { feet: Vec<usize> },
     /// Any of these hands [`REACH`] in front of the chest.
     HandInFront { hands: Vec<usize>, chest: usize },
+    /// Any of these hands [`PUNCH_REACH`] from the chest across the ground.
+    HandAway { hands: Vec<usize>, chest: usize },
 }
 
 impl Signature {
@@ -42,7 +49,8 @@ impl Signature {
                 Some(Self::HandsAboveHead { hands: both, head: head? })
             }
             "kick" => Some(Self::FootAbove { feet: some(feet)? }),
-            "punch" | "slash" => Some(Self::HandInFront { hands: some(hands.clone())?, chest: chest? }),
+            "slash" => Some(Self::HandInFront { hands: some(hands.clone())?, chest: chest? }),
+            "punch" => Some(Self::HandAway { hands: some(hands.clone())?, chest: chest? }),
             _ => None,
         }
     }
@@ -54,6 +62,10 @@ impl Signature {
             Self::HandsAboveHead { hands, head } => hands.iter().all(|&h| at(h).y > at(*head).y),
             Self::FootAbove { feet } => feet.iter().any(|&f| at(f).y > KICK_FOOT_HEIGHT),
             Self::HandInFront { hands, chest } => hands.iter().any(|&h| at(h).z - at(*chest).z > REACH),
+            Self::HandAway { hands, chest } => hands.iter().any(|&h| {
+                let d = at(h) - at(*chest);
+                d.x.hypot(d.z) > PUNCH_REACH
+            }),
         }
     }
 }
@@ -95,8 +107,12 @@ mod tests {
         assert!(sig("raise-both").shows(&layout, &both_up) && sig("raise-right").shows(&layout, &both_up));
         assert!(sig("kick").shows(&layout, &pose(&layout, &[(6, [-0.1, 0.55, 0.5])])));
         assert!(!sig("kick").shows(&layout, &pose(&layout, &[(6, [-0.1, 0.45, 0.5])])));
-        assert!(sig("punch").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.45])])));
-        assert!(!sig("punch").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.35])])));
+        assert!(sig("slash").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.45])])));
+        assert!(!sig("slash").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.35])])));
+        // A punch to the side counts (0.52 m away, 0.3 in front); one 0.45 m ahead does not.
+        assert!(sig("punch").shows(&layout, &pose(&layout, &[(4, [-0.42, 1.3, 0.3])])));
+        assert!(!sig("punch").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.45])])));
+        assert!(!sig("slash").shows(&layout, &pose(&layout, &[(4, [-0.42, 1.3, 0.3])])));
         assert_eq!(Signature::of("locomotion", &s), None);
         let headless = Skeleton { names: s.names.iter().map(|n| n.replace("Head", "Top")).collect(), ..s.clone() };
         assert_eq!(Signature::of("raise-left", &headless), None);

@@ -1,7 +1,7 @@
 //! `trainer import`: BVH files → one pose dataset file (docs/formats.md).
 
 use crate::io::write_atomic;
-use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, Kind, SourceClip, TransitionOptions};
+use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -515,7 +515,7 @@ fn transitions(
                 sources: if t.from == t.to { vec![t.from.clone()] } else { vec![t.from.clone(), t.to.clone()] },
                 trimmed: 0,
             };
-            let takes = (t.kind == Kind::WalkToRest).then(|| t.to.clone());
+            let takes = t.kind.stops().then(|| t.to.clone());
             (clip, t.frames, takes)
         })
         .collect())

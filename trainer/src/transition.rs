@@ -37,8 +37,11 @@ const REST_FOOT_SPEED: f32 = 0.01;
 /// frames are at rest. The data's raise-up clips stand still throughout, its kicks for 8 frames
 /// before the kick.
 const MIN_REST_FRAMES: usize = 5;
-/// Stops and starts blend over this many times the options' window ([`Kind::window`]).
+/// Stops from a walk and starts blend over this many times the options' window ([`Kind::window`]).
 const REST_WINDOW_FACTOR: usize = 2;
+/// A stop from a run over this many times it: from the runs' 2.3–3 m/s to rest in 1.5 s at the
+/// default window, about as hard as a walk's stop (1.1 m/s in 1 s).
+const RUN_STOP_WINDOW_FACTOR: usize = 3;
 
 /// How many transitions, how long, which random pairs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,8 +73,8 @@ pub enum Class {
     FastWalk,
     SlowRun,
     FastRun,
-    /// A clip other than locomotion that starts standing still (an action): walks stop into its
-    /// first rest frames.
+    /// A clip other than locomotion that starts standing still (an action): walks and runs stop
+    /// into its first rest frames.
     StillStart,
     /// A clip other than locomotion that ends standing still: walks start from its last rest frames.
     StillEnd,
@@ -99,6 +102,9 @@ pub enum Kind {
     /// stops or starts.
     WalkToRest,
     RestToWalk,
+    /// A run slowing to a stop the same way: without it an action asked for while running has no
+    /// data to follow (the model knows only walks stopping).
+    RunToRest,
 }
 
 impl Kind {
@@ -114,7 +120,7 @@ impl Kind {
     ];
 
     /// The kinds between locomotion and rest, made where the data has still clips.
-    pub const REST: [Kind; 2] = [Kind::WalkToRest, Kind::RestToWalk];
+    pub const REST: [Kind; 3] = [Kind::WalkToRest, Kind::RestToWalk, Kind::RunToRest];
 
     /// What a kind's random pairs are seeded by: the blends' index in [`Kind::ALL`], the bends
     /// after them, the rest kinds after those (so a kind's clips do not change when another is added).
@@ -123,6 +129,7 @@ impl Kind {
             Kind::RunTurnLeft | Kind::RunTurnRight => Kind::ALL.len() as u64,
             Kind::WalkToRest => Kind::ALL.len() as u64 + 1,
             Kind::RestToWalk => Kind::ALL.len() as u64 + 2,
+            Kind::RunToRest => Kind::ALL.len() as u64 + 3,
             k => Kind::ALL.iter().position(|&a| a == k).unwrap_or(0) as u64,
         }
     }
@@ -131,11 +138,16 @@ impl Kind {
     /// a start takes longer than a change of gait (from 1.1 m/s to rest in 1 s at 30 Hz with the
     /// default 15).
     fn window(self, window: usize) -> usize {
-        if Kind::REST.contains(&self) {
-            REST_WINDOW_FACTOR * window
-        } else {
-            window
+        match self {
+            Kind::RunToRest => RUN_STOP_WINDOW_FACTOR * window,
+            Kind::WalkToRest | Kind::RestToWalk => REST_WINDOW_FACTOR * window,
+            _ => window,
         }
+    }
+
+    /// A stop: it ends at rest in the first frames of an action clip, which it is typed as.
+    pub fn stops(self) -> bool {
+        matches!(self, Kind::WalkToRest | Kind::RunToRest)
     }
 
     /// A continuation of every clip's end rather than random pairs.
@@ -157,6 +169,7 @@ impl Kind {
             Kind::RunTurnRight => "run-turn-right",
             Kind::WalkToRest => "walk-to-rest",
             Kind::RestToWalk => "rest-to-walk",
+            Kind::RunToRest => "run-to-rest",
         }
     }
 
@@ -172,6 +185,7 @@ impl Kind {
             Kind::WalkOn => (Class::Walk, Class::Walk),
             Kind::WalkToRest => (Class::Walk, Class::StillStart),
             Kind::RestToWalk => (Class::StillEnd, Class::Walk),
+            Kind::RunToRest => (Class::Run, Class::StillStart),
         }
     }
 }
@@ -411,8 +425,8 @@ fn blend(x: &Local, xf: &[WorldFrame], a: usize, y: &Local, b: usize, window: us
     for k in 1..=window + margin {
         let w = if k <= window { smoothstep(k as f32 / (window + 1) as f32) } else { 1.0 };
         let (ta, tb) = match kind {
-            Kind::WalkToRest => ((a + k).min(x.positions.len() - 1), b + k.saturating_sub(window)),
             Kind::RestToWalk => (a, b + k),
+            _ if kind.stops() => ((a + k).min(x.positions.len() - 1), b + k.saturating_sub(window)),
             _ => ((a + k).min(x.positions.len() - 1), b + k),
         };
         let (dx, dhx) = x.deltas[ta];
@@ -529,8 +543,8 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
         } else if Kind::REST.contains(&kind) {
             // Stops into (starts out of) every kind of action alike, however few its clips: the
             // options' pairs for each content of the still clips.
-            let stop = kind == Kind::WalkToRest;
-            let (still, walks) = if stop { (&to, &from) } else { (&from, &to) };
+            let stop = kind.stops();
+            let (still, moving) = if stop { (&to, &from) } else { (&from, &to) };
             let mut contents: Vec<Option<&str>> = still.iter().map(|&i| clips[i].content).collect();
             contents.sort_unstable();
             contents.dedup();
@@ -539,7 +553,7 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
                 let of: Vec<usize> = still.iter().copied().filter(|&i| clips[i].content == content).collect();
                 for _ in 0..opts.pairs_per_kind {
                     let s = of[rng.random_range(0..of.len())];
-                    let w = walks[rng.random_range(0..walks.len())];
+                    let w = moving[rng.random_range(0..moving.len())];
                     pairs.push(if stop { (w, vec![s]) } else { (s, vec![w]) });
                 }
             }
@@ -570,7 +584,7 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
                 // A stop ends in the clip's first rest frames.
                 let b_end = match kind {
                     k if k.continues() => (nb / 2).clamp(2, nb - window - margin),
-                    Kind::WalkToRest => y.rest.0.clamp(2, nb - margin - 1),
+                    k if k.stops() => y.rest.0.clamp(2, nb - margin - 1),
                     _ => nb - window - margin,
                 };
                 for a in a_range.clone() {
@@ -785,34 +799,44 @@ mod tests {
     }
 
     #[test]
-    fn walks_stop_into_an_actions_first_rest_frames_and_start_from_its_last() {
-        let (walk, act) = (clip(120, 0.04, 30.0, 0.0), action());
+    fn walks_and_runs_stop_into_an_actions_first_rest_frames_and_walks_start_from_its_last() {
+        let (walk, run, act) = (clip(120, 0.04, 30.0, 0.0), clip(120, 0.09, 20.0, 0.0), action());
         let l = Local::new(&act, &AXES).with_rest([1, 0]);
         // Frames 0–20 are still; frame 60 has the pose of rest but the foot moved into it.
         assert_eq!(l.rest, (21, 19));
         let clips = [
             SourceClip { name: "w", content: Some("walk"), frames: &walk },
+            SourceClip { name: "r", content: Some("run"), frames: &run },
             SourceClip { name: "a", content: Some("raise-up-left-hand"), frames: &act },
         ];
         let opts = TransitionOptions { pairs_per_kind: 2, ..Default::default() };
         let ts = synthesize(&clips, [1, 0], &AXES, &opts);
-        let window = REST_WINDOW_FACTOR * opts.window;
         for kind in Kind::REST {
             let made: Vec<&Transition> = ts.iter().filter(|t| t.kind == kind).collect();
             assert!(!made.is_empty(), "{kind:?}");
+            let (window, pace) = match kind {
+                Kind::RunToRest => (RUN_STOP_WINDOW_FACTOR * opts.window, 0.09),
+                _ => (REST_WINDOW_FACTOR * opts.window, 0.04),
+            };
             for t in made {
+                let from = match kind {
+                    Kind::RunToRest => "r",
+                    Kind::WalkToRest => "w",
+                    _ => "a",
+                };
+                assert_eq!(t.from, from);
                 assert_eq!(t.frames.len(), opts.margin + 1 + window + opts.margin);
                 let speed: Vec<f32> = features(&t.frames, &AXES).iter().map(|r| r[0].hypot(r[1])).collect();
                 let (first, last) = (&speed[..opts.margin], &speed[opts.margin + window..]);
-                let (moving, still) = if kind == Kind::WalkToRest { (first, last) } else { (last, first) };
-                assert!(moving.iter().all(|s| (s - 0.04).abs() < 1e-4) && still.iter().all(|s| *s < 1e-4), "{kind:?} {speed:?}");
+                let (moving, still) = if kind.stops() { (first, last) } else { (last, first) };
+                assert!(moving.iter().all(|s| (s - pace).abs() < 1e-4) && still.iter().all(|s| *s < 1e-4), "{kind:?} {speed:?}");
                 // The lower foot (this toy's only foot, which slides as it swings) stays put
                 // through the blend.
                 for f in opts.margin + 1..=opts.margin + window {
                     let slid = t.frames[f].positions[1] - t.frames[f - 1].positions[1];
                     assert!(slid.x.hypot(slid.z) < 1e-5, "{kind:?} frame {f}: {slid}");
                 }
-                if kind == Kind::WalkToRest {
+                if kind.stops() {
                     assert!(t.to_frame < 21, "stops in the first rest frames: {}", t.to_frame);
                 } else {
                     assert!(t.from_frame >= 60, "starts from the last rest frames: {}", t.from_frame);
@@ -820,6 +844,6 @@ mod tests {
             }
         }
         // Locomotion alone has no rest clips, and makes none of these.
-        assert!(synthesize(&clips[..1], [1, 0], &AXES, &opts).iter().all(|t| !Kind::REST.contains(&t.kind)));
+        assert!(synthesize(&clips[..2], [1, 0], &AXES, &opts).iter().all(|t| !Kind::REST.contains(&t.kind)));
     }
 }

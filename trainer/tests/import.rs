@@ -318,16 +318,16 @@ fn motion_types_follow_the_content_and_its_mirror() {
     }
 }
 
-/// With `--transitions`, walks stop into an action's first rest frames and start from its last
-/// (`transition::Kind::REST`); a stop is typed as the action it leads into (a mirrored action's as
-/// the other side's), a start as locomotion.
+/// With `--transitions`, walks and runs stop into an action's first rest frames and walks start
+/// from its last (`transition::Kind::REST`); a stop is typed as the action it leads into (a
+/// mirrored action's as the other side's), a start as locomotion.
 #[test]
 fn stops_into_an_action_are_typed_as_the_action() {
     use trainer::import::TypeMap;
     use trainer::transition::TransitionOptions;
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir(dir.path().join("cfg")).unwrap();
-    write(&dir, "cfg/content_label.txt", "dataset-2_walk\ndataset-2_raise-up-left-hand\n");
+    write(&dir, "cfg/content_label.txt", "dataset-2_walk\ndataset-2_raise-up-left-hand\ndataset-2_run\n");
     let with_feet = |text: String| text.replace("LowerLeg", "Foot");
     // Standing still: the walk's first frame, held.
     let first = circle_walk(1, 100.0);
@@ -337,8 +337,9 @@ fn stops_into_an_action_are_typed_as_the_action() {
         write(&dir, "walk.bvh", &with_feet(circle_walk(80, 100.0))),
         write(&dir, "walk2.bvh", &with_feet(circle_walk(80, 150.0))),
         write(&dir, "raise.bvh", &with_feet(still)),
+        write(&dir, "run.bvh", &with_feet(circle_walk(80, 300.0))),
     ];
-    for (name, content) in [("walk", 0), ("walk2", 0), ("raise", 1)] {
+    for (name, content) in [("walk", 0), ("walk2", 0), ("raise", 1), ("run", 2)] {
         write(&dir, &format!("{name}.json"), &format!(r#"{{"content": {content}}}"#));
     }
     let types = TypeMap::parse("raise-up-left-hand raise-left\nraise-up-right-hand raise-right\n").unwrap();
@@ -346,9 +347,10 @@ fn stops_into_an_action_are_typed_as_the_action() {
     let opts = ImportOptions { mirror: true, transitions: Some(t), motion_types: Some(types), ..ImportOptions::default() };
     let d = import(&files, &opts, false).unwrap().dataset;
     let of = |kind: &str| d.clips.iter().filter(|c| c.name.starts_with(&format!("transition_{kind}_"))).collect::<Vec<_>>();
-    let (stops, starts) = (of("walk-to-rest"), of("rest-to-walk"));
-    assert!(!stops.is_empty() && !starts.is_empty());
-    for c in stops {
+    let (walk_stops, run_stops, starts) = (of("walk-to-rest"), of("run-to-rest"), of("rest-to-walk"));
+    assert!(!walk_stops.is_empty() && !run_stops.is_empty() && !starts.is_empty());
+    assert!(run_stops.iter().all(|c| c.sources[0].starts_with("run")), "{:?}", run_stops.iter().map(|c| &c.sources).collect::<Vec<_>>());
+    for c in walk_stops.into_iter().chain(run_stops) {
         let want = if c.sources[1] == "raise" { 1 } else { 2 };
         assert!((c.start..c.end).all(|i| d.motion_type(i) == want), "{} {:?}", c.name, c.sources);
     }
