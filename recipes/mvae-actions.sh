@@ -1,10 +1,10 @@
 #!/bin/bash
 # The MVAE with actions (issue 36): the locomotion and action clips, mirrored, with the motion range's transitions
-# (--transitions --run-turns 0.5), stops into and starts out of the still action clips, and each frame's motion type
-# (--motion-types data/subsets/motion-types.txt; docs/mvae-training.md "Acyclic actions"); then the paper's full
-# schedule (20/20/140 epochs of 30,000 rollouts of 8 steps, beta 0.5, seed 1), its random walks against the
-# locomotion mocap, and the actions triggered (eval-actions). Outputs in runs/mvae-actions/. Run again after a
-# kill: the import is kept and training resumes from its checkpoint.
+# (--transitions --run-turns 0.5), walks' and runs' stops into and walks' starts out of the still action clips,
+# and each frame's motion type (--motion-types data/subsets/motion-types.txt; docs/mvae-training.md "Acyclic
+# actions"); then the paper's full schedule (20/20/140 epochs of 30,000 rollouts of 8 steps, beta 0.5, seed 1),
+# its random walks against the locomotion mocap, and the actions triggered (eval-actions). Outputs in
+# runs/mvae-actions/. Run again after a kill: the import is kept and training resumes from its checkpoint.
 #   DATA   the Bandai-Namco folder (default data/bandai-namco: bash scripts/get-data.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
