@@ -110,19 +110,21 @@ impl<T: Task> Envs<T> {
         debug_assert_eq!(out.len(), self.len() * (f + T::FEATURES));
     }
 
-    /// One step under `policy`: each character takes its mean action or, with probability
-    /// `p_random`, a random latent (the prior's `z ~ N(0, I)`, as the action `z / 4`: the paper's
-    /// variations, §6.3, which do not say which distribution).
+    /// One step under `policy`: each character takes its mean action or a random latent (the
+    /// prior's `z ~ N(0, I)`, as the action `z / 4`): with probability `p_random` (the paper's
+    /// variations, §6.3, which do not say which distribution), and always while its motion type is
+    /// an action ([`Characters::motion_type`] not locomotion). The task policies are trained on
+    /// locomotion: one choosing the latents through an action steers it back to walking (issue 36
+    /// measured a raise shown in 42 % of triggers under the Joystick, 92 % under the prior).
     pub fn step_policy(&mut self, model: &MotionModel, data: &Dataset, policy: &Policy, p_random: f32) -> candle_core::Result<Step> {
         let mut obs = Vec::new();
         self.observe(&mut obs);
         let mut actions = self.latent_actions(&policy.act(&obs, self.len())?)?;
-        if p_random > 0.0 {
-            for a in actions.chunks_exact_mut(model.latent_size()) {
-                if self.rng.random::<f32>() < p_random {
-                    let z = random_latents(&mut self.rng, a.len());
-                    a.iter_mut().zip(z).for_each(|(a, z)| *a = z / ACTION_SCALE);
-                }
+        for (i, a) in actions.chunks_exact_mut(model.latent_size()).enumerate() {
+            let in_action = self.chars.motion_type(i) != 0;
+            if in_action || (p_random > 0.0 && self.rng.random::<f32>() < p_random) {
+                let z = random_latents(&mut self.rng, a.len());
+                a.iter_mut().zip(z).for_each(|(a, z)| *a = z / ACTION_SCALE);
             }
         }
         Ok(self.step_latent(model, data, &actions))

@@ -2,11 +2,14 @@
 //! the raise triggered from the walk by `eval-actions`' code, and its measures of the mocap.
 
 use mvae::action::Signature;
+use mvae::character::Root;
 use mvae::controller::policy::{Policy, PolicyConfig, PolicyInfo};
 use mvae::dataset::{Clip, Dataset};
+use mvae::env::Envs;
 use mvae::model::{MotionModel, MvaeConfig};
 use mvae::pose::PoseLayout;
 use mvae::skeleton::Skeleton;
+use mvae::task::Joystick;
 use trainer::eval_actions::{evaluate, Driver};
 use trainer::ppo::{Ppo, PpoConfig};
 use trainer::train::{TrainConfig, Trainer};
@@ -101,22 +104,37 @@ fn a_raise_triggered_from_a_walk_shows_and_the_mocap_measures_agree() {
     assert_eq!(a["diverged"], 0, "{a}");
     // Under a Joystick policy (one whose output layer is zero: it always asks for z = 0, the
     // prior's mean), the forced type raises the hand as well; a policy for another task is refused.
-    let policy = |task: &str| {
+    let policy = |task: &str, bias: f32| {
         let cfg = PolicyConfig { observation: model.frame_size() + 2, action: model.latent_size(), hidden: vec![16, 16] };
         let info = PolicyInfo { config: cfg.clone(), task: task.into(), pose: model.frame_size(), decoder: model.file_hash.clone() };
         let mut ppo = Ppo::new(cfg, PpoConfig { envs: 2, ..PpoConfig::default() }).unwrap();
-        let output: Vec<_> = ppo.net.entries.iter().filter(|e| e.name.starts_with("actor.2.")).map(|e| e.range()).collect();
-        assert_eq!(output.len(), 2, "the output layer's weight and bias");
-        output.into_iter().for_each(|r| ppo.params[r].fill(0.0));
+        let mut output: Vec<_> = ppo.net.entries.iter().filter(|e| e.name.starts_with("actor.2.")).map(|e| e.name.as_str()).collect();
+        output.sort();
+        assert_eq!(output, ["actor.2.bias", "actor.2.weight"], "the output layer's weight and bias");
+        for e in ppo.net.entries.iter().filter(|e| e.name.starts_with("actor.2.")) {
+            ppo.params[e.range()].fill(if e.name.ends_with("bias") { bias } else { 0.0 });
+        }
         Policy::from_bytes(&ppo.policy_bytes(&info, &serde_json::json!({}))).unwrap()
     };
-    let joystick = policy("joystick");
+    let joystick = policy("joystick", 0.0);
     let v = evaluate(&model, &d, 20, 10, Driver::Joystick(&joystick), 3).unwrap();
     let a = &v["actions"][0];
     assert!(v["driver"].as_str().unwrap().starts_with("Joystick policy"), "{}", v["driver"]);
     assert!(a["success_rate"].as_f64().unwrap() >= 0.9, "{a}");
     assert_eq!(a["diverged"], 0, "{a}");
-    let target = policy("target");
+    // A policy that always asks for z = 4 tanh(2) ≈ 3.9 in every dimension chooses the latents of a character
+    // in locomotion, and none of one in an action: the prior's do (Envs::step_policy).
+    let pushy = policy("joystick", 2.0);
+    let mut envs = Envs::new(&model, &d, Joystick::default(), None, 2, 5);
+    let walk = d.frame(d.clips[0].mid_motion());
+    (0..2).for_each(|i| envs.place(&model, i, walk, Root::default()));
+    envs.chars.force_motion_type(1, 1, 10);
+    let mut pushed = envs.chars.clone();
+    pushed.step(&model, &vec![4.0 * 2f32.tanh(); 2 * model.latent_size()]);
+    envs.step_policy(&model, &d, &pushy, 0.0).unwrap();
+    assert_eq!(envs.chars.pose(0), pushed.pose(0), "in locomotion the policy's latent");
+    assert_ne!(envs.chars.pose(1), pushed.pose(1), "in an action the prior's latent");
+    let target = policy("target", 0.0);
     assert!(evaluate(&model, &d, 5, 10, Driver::Joystick(&target), 3).unwrap_err().to_string().contains("target task"));
     // A model without types has no actions to evaluate.
     let plain =
