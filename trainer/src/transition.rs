@@ -28,9 +28,10 @@ const CONTINUE_SPAN: usize = 15;
 /// Clips searched for the best continuation of each clip.
 const CONTINUE_CANDIDATES: usize = 40;
 
-/// A frame is at rest when its root moves less than this (m per frame, 0.1 m/s at 30 Hz) and
-/// neither foot more than [`REST_FOOT_SPEED`].
-const REST_ROOT_SPEED: f32 = 0.1 / 30.0;
+/// A frame is at rest when its root moves less than this (m per frame, 0.2 m/s at 30 Hz) and
+/// neither foot more than [`REST_FOOT_SPEED`]. The data's fighters sway in their guard: the kick's
+/// root moves up to 0.16 m/s in the 1.5 s it stands before it kicks.
+const REST_ROOT_SPEED: f32 = 0.2 / 30.0;
 /// 0.3 m/s at 30 Hz.
 const REST_FOOT_SPEED: f32 = 0.01;
 /// A clip is [`Class::StillStart`] (or [`Class::StillEnd`]) when this many of its first (last)
@@ -74,7 +75,7 @@ pub enum Class {
     SlowRun,
     FastRun,
     /// A clip other than locomotion that starts standing still (an action): walks and runs stop
-    /// into its first rest frames.
+    /// at the last of its first rest frames, where the action begins.
     StillStart,
     /// A clip other than locomotion that ends standing still: walks start from its last rest frames.
     StillEnd,
@@ -581,15 +582,20 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
             for &k in targets.iter().filter(|&&k| k != i && locals[k].positions.len() >= window + margin + 2) {
                 let y = &locals[k];
                 let nb = y.positions.len();
-                // A stop ends in the clip's first rest frames.
-                let b_end = match kind {
-                    k if k.continues() => (nb / 2).clamp(2, nb - window - margin),
-                    k if k.stops() => y.rest.0.clamp(2, nb - margin - 1),
-                    _ => nb - window - margin,
+                // A stop ends at the last frame of the clip's first rest, so that the action
+                // follows it at once: the rest frames are alike, and a stop into the first of the
+                // kick's 45 (it stands in guard before it kicks) showed the kick 3 s after the trigger.
+                let b_range = match kind {
+                    k if k.continues() => 1..(nb / 2).clamp(2, nb - window - margin),
+                    k if k.stops() => {
+                        let last = y.rest.0.clamp(2, nb - margin - 1) - 1;
+                        last..last + 1
+                    }
+                    _ => 1..nb - window - margin,
                 };
                 for a in a_range.clone() {
                     let lower = usize::from(x.positions[a][feet[1]].y < x.positions[a][feet[0]].y);
-                    for b in 1..b_end {
+                    for b in b_range.clone() {
                         let c = cost(x, a, y, b);
                         if best[lower].is_none_or(|(bc, ..)| c < bc) {
                             best[lower] = Some((c, k, a, b));
@@ -799,7 +805,7 @@ mod tests {
     }
 
     #[test]
-    fn walks_and_runs_stop_into_an_actions_first_rest_frames_and_walks_start_from_its_last() {
+    fn walks_and_runs_stop_where_an_actions_first_rest_ends_and_walks_start_from_its_last_rest() {
         let (walk, run, act) = (clip(120, 0.04, 30.0, 0.0), clip(120, 0.09, 20.0, 0.0), action());
         let l = Local::new(&act, &AXES).with_rest([1, 0]);
         // Frames 0–20 are still; frame 60 has the pose of rest but the foot moved into it.
@@ -837,7 +843,7 @@ mod tests {
                     assert!(slid.x.hypot(slid.z) < 1e-5, "{kind:?} frame {f}: {slid}");
                 }
                 if kind.stops() {
-                    assert!(t.to_frame < 21, "stops in the first rest frames: {}", t.to_frame);
+                    assert_eq!(t.to_frame, 20, "stops in the last of the first rest frames");
                 } else {
                     assert!(t.from_frame >= 60, "starts from the last rest frames: {}", t.from_frame);
                 }
