@@ -5,7 +5,9 @@
 use crate::pose::PoseLayout;
 use crate::skeleton::{side_of, Side, Skeleton};
 
-/// A kick: a foot joint this high above the ground (m).
+/// A kick: a foot joint this high above the ground (m), in front of the hips. The data's runs lift
+/// a foot as high behind them (1.1 % of the locomotion frames, 163 of its 1,792 clips, all 0.15 m
+/// or more behind the hips); its kicks above this height are 0.45 m in front of them at the median.
 pub const KICK_FOOT_HEIGHT: f32 = 0.5;
 /// A slash: a hand this far in front of the chest (m, along the facing direction). The data's
 /// slashes reach 0.45–0.46 m, its locomotion at most 0.42 (a running arm's swing).
@@ -20,8 +22,8 @@ pub const PUNCH_REACH: f32 = 0.5;
 pub enum Signature {
     /// Every one of these hands above the head joint (the raise-up actions).
     HandsAboveHead { hands: Vec<usize>, head: usize },
-    /// Any of these foot joints above [`KICK_FOOT_HEIGHT`].
-    FootAbove { feet: Vec<usize> },
+    /// Any of these foot joints above [`KICK_FOOT_HEIGHT`] and in front of the hips.
+    FootAbove { feet: Vec<usize>, hips: usize },
     /// Any of these hands [`REACH`] in front of the chest.
     HandInFront { hands: Vec<usize>, chest: usize },
     /// Any of these hands [`PUNCH_REACH`] from the chest across the ground.
@@ -39,6 +41,7 @@ impl Signature {
         let hand = |side: Side| hands.iter().copied().filter(|&j| side_of(&skeleton.names[j]) == side).collect::<Vec<_>>();
         let head = named("head").first().copied();
         let chest = named("chest").first().or(named("spine").last()).copied();
+        let hips = named("hips").first().copied().or((!skeleton.is_empty()).then_some(0));
         let feet = named("toe").into_iter().chain(named("foot")).collect::<Vec<_>>();
         let some = |v: Vec<usize>| Some(v).filter(|v| !v.is_empty());
         match motion_type {
@@ -48,7 +51,7 @@ impl Signature {
                 let both = [some(hand(Side::Left))?, some(hand(Side::Right))?].concat();
                 Some(Self::HandsAboveHead { hands: both, head: head? })
             }
-            "kick" => Some(Self::FootAbove { feet: some(feet)? }),
+            "kick" => Some(Self::FootAbove { feet: some(feet)?, hips: hips? }),
             "slash" => Some(Self::HandInFront { hands: some(hands.clone())?, chest: chest? }),
             "punch" => Some(Self::HandAway { hands: some(hands.clone())?, chest: chest? }),
             _ => None,
@@ -60,7 +63,7 @@ impl Signature {
         let at = |j: usize| layout.position(pose, j);
         match self {
             Self::HandsAboveHead { hands, head } => hands.iter().all(|&h| at(h).y > at(*head).y),
-            Self::FootAbove { feet } => feet.iter().any(|&f| at(f).y > KICK_FOOT_HEIGHT),
+            Self::FootAbove { feet, hips } => feet.iter().any(|&f| at(f).y > KICK_FOOT_HEIGHT && at(f).z > at(*hips).z),
             Self::HandInFront { hands, chest } => hands.iter().any(|&h| at(h).z - at(*chest).z > REACH),
             Self::HandAway { hands, chest } => hands.iter().any(|&h| {
                 let d = at(h) - at(*chest);
@@ -107,6 +110,8 @@ mod tests {
         assert!(sig("raise-both").shows(&layout, &both_up) && sig("raise-right").shows(&layout, &both_up));
         assert!(sig("kick").shows(&layout, &pose(&layout, &[(6, [-0.1, 0.55, 0.5])])));
         assert!(!sig("kick").shows(&layout, &pose(&layout, &[(6, [-0.1, 0.45, 0.5])])));
+        // A running foot as high behind the hips is no kick.
+        assert!(!sig("kick").shows(&layout, &pose(&layout, &[(6, [-0.1, 0.55, -0.3])])));
         assert!(sig("slash").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.45])])));
         assert!(!sig("slash").shows(&layout, &pose(&layout, &[(4, [-0.1, 1.3, 0.35])])));
         // A punch to the side counts (0.52 m away, 0.3 in front); one 0.45 m ahead does not.
