@@ -207,9 +207,15 @@ impl Dataset {
     }
 
     /// The same frames with a motion type per clip (an index into `names`, one per clip).
-    pub fn with_clip_types(mut self, names: Vec<String>, of_clip: &[u8]) -> Self {
+    pub fn with_clip_types(self, names: Vec<String>, of_clip: &[u8]) -> Self {
         assert_eq!(of_clip.len(), self.clips.len(), "one type per clip");
         let of_frame = self.clips.iter().zip(of_clip).flat_map(|(c, &t)| std::iter::repeat_n(t, c.len())).collect();
+        self.with_frame_types(names, of_frame)
+    }
+
+    /// The same frames with a motion type per frame (an index into `names`).
+    pub fn with_frame_types(mut self, names: Vec<String>, of_frame: Vec<u8>) -> Self {
+        assert_eq!(of_frame.len(), self.num_frames(), "one type per frame");
         self.motion_types = MotionTypes { names, of_frame };
         self
     }

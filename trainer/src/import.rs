@@ -1,7 +1,7 @@
 //! `trainer import`: BVH files → one pose dataset file (docs/formats.md).
 
 use crate::io::write_atomic;
-use crate::transition::{gait_of, run_length_without_tail, run_turns, synthesize, Class, SourceClip, TransitionOptions};
+use crate::transition::{gait_of, run_length_without_tail, run_turns, still_tail, synthesize, Class, SourceClip, TransitionOptions};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -454,13 +454,29 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
             typed_as.push(takes);
         }
     }
+    // A captured action's last still frames, where it is over: typed locomotion (see below).
+    let tails: Vec<usize> = match &opts.motion_types {
+        Some(t) => clips
+            .iter()
+            .map(|(c, frames)| if t.type_of(c.content.as_deref()).unwrap_or(0) != 0 { still_tail(frames, &axes) } else { 0 })
+            .collect(),
+        None => vec![],
+    };
     let clips: Vec<_> = clips.into_iter().map(|(c, frames)| (c, features(&frames, &axes))).collect();
     let mut dataset = Dataset::new(layout, skeleton, clips, 1.0 / frame_time);
     if let Some(t) = &opts.motion_types {
         let content: HashMap<&str, Option<&str>> = dataset.clips.iter().map(|c| (c.name.as_str(), c.content.as_deref())).collect();
-        let of_clip: Vec<u8> =
-            typed_as.iter().map(|takes| takes.as_deref().map_or(0, |name| t.type_of(content[name]).unwrap_or(0))).collect();
-        dataset = dataset.with_clip_types(t.names.clone(), &of_clip);
+        // Each clip's frames typed as the clip it takes its type from, but for the still frames that
+        // end a captured action: the action is over and it is locomotion again, the change back the
+        // model must learn to predict (without it a character held in an action type stood still:
+        // docs/mvae-training.md, "Acyclic actions").
+        let mut of_frame = Vec::with_capacity(dataset.num_frames());
+        for (k, (c, takes)) in dataset.clips.iter().zip(&typed_as).enumerate() {
+            let ty = takes.as_deref().map_or(0, |name| t.type_of(content[name]).unwrap_or(0));
+            let over = tails.get(k).copied().unwrap_or(0).min(c.len());
+            of_frame.extend(std::iter::repeat_n(ty, c.len() - over).chain(std::iter::repeat_n(0, over)));
+        }
+        dataset = dataset.with_frame_types(t.names.clone(), of_frame);
     }
     // What the dataset reader would refuse is not written (extreme but finite values, a frame time
     // outside 1 ms to 1 s); the error names the clip (its file) and frame.

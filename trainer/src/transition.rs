@@ -32,7 +32,7 @@ const CONTINUE_CANDIDATES: usize = 40;
 /// neither foot more than [`REST_FOOT_SPEED`]. The data's fighters sway in their guard: the kick's
 /// root moves up to 0.16 m/s in the 1.5 s it stands before it kicks.
 const REST_ROOT_SPEED: f32 = 0.2 / 30.0;
-/// 0.3 m/s at 30 Hz.
+/// 0.3 m/s at 30 Hz: a foot at rest (and in [`still_tail`] every joint).
 const REST_FOOT_SPEED: f32 = 0.01;
 /// A clip is [`Class::StillStart`] (or [`Class::StillEnd`]) when this many of its first (last)
 /// frames are at rest. The data's raise-up clips stand still throughout, its kicks for 8 frames
@@ -382,6 +382,22 @@ fn cost(x: &Local, a: usize, y: &Local, b: usize) -> f32 {
                 + (VELOCITY_FRAMES * (x.velocities[a][j] - y.velocities[b][j])).length_squared()
         })
         .sum()
+}
+
+/// How many of a clip's last frames stand still: the root below [`REST_ROOT_SPEED`] and every joint
+/// below [`REST_FOOT_SPEED`], after the clip's last movement (0 for a clip that never moves). An
+/// action is over there: the import types them as locomotion, so that the data has the type change
+/// back that the model must predict (the starts leave from such frames, typed locomotion).
+pub fn still_tail(frames: &[WorldFrame], axes: &RootAxes) -> usize {
+    let l = Local::new(frames, axes);
+    let still = |t: usize| l.deltas[t].0.length() < REST_ROOT_SPEED && l.velocities[t].iter().all(|v| v.length() < REST_FOOT_SPEED);
+    let n = frames.len();
+    let tail = (1..n).rev().take_while(|&t| still(t)).count();
+    if tail + 1 >= n {
+        0
+    } else {
+        tail
+    }
 }
 
 /// A run clip is cut after its last frame at this fraction of its peak speed (smoothed over

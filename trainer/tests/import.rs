@@ -318,6 +318,35 @@ fn motion_types_follow_the_content_and_its_mirror() {
     }
 }
 
+/// An action is over where its clip stands still to the end: those frames are typed locomotion, so
+/// the data has the change back to locomotion (a start leaves from such frames). A clip that never
+/// moves keeps its type throughout.
+#[test]
+fn an_actions_still_end_is_typed_locomotion() {
+    use trainer::import::TypeMap;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("cfg")).unwrap();
+    write(&dir, "cfg/content_label.txt", "dataset-2_walk\ndataset-2_raise-up-left-hand\n");
+    // 20 moving frames, then the last of them held for 10 more.
+    let moving = circle_walk(20, 100.0);
+    let last = moving.lines().last().unwrap().to_string();
+    let held = format!("{}{}", moving.replace("Frames: 20", "Frames: 30"), format!("{last}\n").repeat(10));
+    let files = vec![write(&dir, "walk.bvh", &circle_walk(20, 100.0)), write(&dir, "raise.bvh", &held)];
+    for (name, content) in [("walk", 0), ("raise", 1)] {
+        write(&dir, &format!("{name}.json"), &format!(r#"{{"content": {content}}}"#));
+    }
+    let types = TypeMap::parse("raise-up-left-hand raise-left\nraise-up-right-hand raise-right\n").unwrap();
+    let opts = ImportOptions { mirror: true, motion_types: Some(types), ..ImportOptions::default() };
+    let d = import(&files, &opts, false).unwrap().dataset;
+    for (name, t) in [("raise", 1), ("raise_mirror", 2)] {
+        let c = d.clips.iter().find(|c| c.name == name).unwrap();
+        let of: Vec<usize> = (c.start..c.end).map(|i| d.motion_type(i)).collect();
+        assert_eq!(of, [vec![t; 19], vec![0; 10]].concat(), "{name}");
+    }
+    let walk = d.clips.iter().find(|c| c.name == "walk").unwrap();
+    assert!((walk.start..walk.end).all(|i| d.motion_type(i) == 0));
+}
+
 /// With `--transitions`, walks and runs stop into an action's first rest frames and walks start
 /// from its last (`transition::Kind::REST`); a stop is typed as the action it leads into (a
 /// mirrored action's as the other side's), a start as locomotion.
