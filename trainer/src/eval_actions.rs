@@ -6,8 +6,8 @@
 //! (so the state is the model's own), is forced into the action's type for `--steps` decoder steps,
 //! and goes on under the driver: the random walk, or a Joystick policy trained on the model asked
 //! to walk ([`WALK_SPEED`]) in a direction drawn per trigger, which hands the latents to the prior
-//! while the character is in an action ([`Envs::step_policy`]), as on the page. It succeeded if the action's [`Signature`] shows within
-//! [`SUCCESS_WINDOW_S`] of the trigger, and came back to locomotion if the root moves faster than
+//! while the character is in an action ([`Envs::step_policy`]), as on the page. It succeeded if
+//! the action's [`Signature`] shows within [`SUCCESS_WINDOW_S`] of the trigger, and came back to locomotion if the root moves faster than
 //! [`MOVING_SPEED`] within [`BACK_WINDOW_S`] after the forced steps end.
 
 use crate::eval::quantile;

@@ -473,7 +473,7 @@ pub fn import(files: &[PathBuf], opts: &ImportOptions, progress: bool) -> Result
         let mut of_frame = Vec::with_capacity(dataset.num_frames());
         for (k, (c, takes)) in dataset.clips.iter().zip(&typed_as).enumerate() {
             let ty = takes.as_deref().map_or(0, |name| t.type_of(content[name]).unwrap_or(0));
-            let over = tails.get(k).copied().unwrap_or(0).min(c.len());
+            let over = tails[k];
             of_frame.extend(std::iter::repeat_n(ty, c.len() - over).chain(std::iter::repeat_n(0, over)));
         }
         dataset = dataset.with_frame_types(t.names.clone(), of_frame);

@@ -30,13 +30,13 @@ const CONTINUE_CANDIDATES: usize = 40;
 
 /// A frame is at rest when its root moves less than this (m per frame, 0.2 m/s at 30 Hz) and
 /// neither foot more than [`REST_FOOT_SPEED`]. The data's fighters sway in their guard: the kick's
-/// root moves up to 0.16 m/s in the 1.5 s it stands before it kicks.
+/// root moves up to 0.16 m/s in the 1.4 s it stands before it kicks.
 const REST_ROOT_SPEED: f32 = 0.2 / 30.0;
 /// 0.3 m/s at 30 Hz: a foot at rest (and in [`still_tail`] every joint).
 const REST_FOOT_SPEED: f32 = 0.01;
 /// A clip is [`Class::StillStart`] (or [`Class::StillEnd`]) when this many of its first (last)
-/// frames are at rest. The data's raise-up clips stand still throughout, its kicks for 8 frames
-/// before the kick.
+/// frames are at rest. The data's raise-up clips stand still throughout (but for the arms), its
+/// kick for 43 frames before the kick.
 const MIN_REST_FRAMES: usize = 5;
 /// Stops from a walk and starts blend over this many times the options' window ([`Kind::window`]).
 const REST_WINDOW_FACTOR: usize = 2;
@@ -146,7 +146,8 @@ impl Kind {
         }
     }
 
-    /// A stop: it ends at rest in the first frames of an action clip, which it is typed as.
+    /// A stop: it ends at rest at the last of the first still frames of an action clip, which it
+    /// is typed as.
     pub fn stops(self) -> bool {
         matches!(self, Kind::WalkToRest | Kind::RunToRest)
     }
@@ -600,7 +601,7 @@ pub fn synthesize(clips: &[SourceClip], feet: [usize; 2], axes: &RootAxes, opts:
                 let nb = y.positions.len();
                 // A stop ends at the last frame of the clip's first rest, so that the action
                 // follows it at once: the rest frames are alike, and a stop into the first of the
-                // kick's 45 (it stands in guard before it kicks) showed the kick 3 s after the trigger.
+                // kick's 43 (it stands in guard before it kicks) showed the kick 3 s after the trigger.
                 let b_range = match kind {
                     k if k.continues() => 1..(nb / 2).clamp(2, nb - window - margin),
                     k if k.stops() => {
